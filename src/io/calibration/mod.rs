@@ -1,0 +1,245 @@
+//! Calibration readers: each turns one calibration format into a [`Rig`] in mm.
+//!
+//! | format | file | convention in the file | world frame of the rig |
+//! |---|---|---|---|
+//! | `voxelpose` | `calibration_*.json` | `x_cam = R (X - T)`, T = centre, mm | as the file (z up for Shelf/Campus) |
+//! | `panoptic` | `calibration_<seq>.json` | `x_cam = R X + t`, cm, y down | z up after the release's axis swap (default), or the file's own |
+//! | `opencv-yaml` | EasyMocap `intri.yml` + `extri.yml` | `x_cam = R X + T`, unit from options | as the file |
+//! | `pose2sim` | Pose2Sim / Anipose `.toml` | `x_cam = R X + t`, metres | as the file |
+//!
+//! [`CalibrationFormat::Auto`] decides by content, never by file name alone.
+
+pub mod opencv_yaml;
+pub mod panoptic;
+pub mod pose2sim_toml;
+pub mod voxelpose;
+
+use super::ReadError;
+use crate::rig::Rig;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use std::fmt;
+use std::path::Path;
+use std::str::FromStr;
+
+/// A calibration format, or `Auto` to decide by content.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CalibrationFormat {
+    #[default]
+    Auto,
+    VoxelPose,
+    Panoptic,
+    OpencvYaml,
+    Pose2SimToml,
+}
+
+impl CalibrationFormat {
+    pub fn name(&self) -> &'static str {
+        match self {
+            CalibrationFormat::Auto => "auto",
+            CalibrationFormat::VoxelPose => "voxelpose",
+            CalibrationFormat::Panoptic => "panoptic",
+            CalibrationFormat::OpencvYaml => "opencv-yaml",
+            CalibrationFormat::Pose2SimToml => "pose2sim",
+        }
+    }
+}
+
+impl fmt::Display for CalibrationFormat {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for CalibrationFormat {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Ok(match s.to_ascii_lowercase().as_str() {
+            "auto" => CalibrationFormat::Auto,
+            "voxelpose" | "shelf" | "campus" => CalibrationFormat::VoxelPose,
+            "panoptic" => CalibrationFormat::Panoptic,
+            "opencv-yaml" | "opencv" | "easymocap" | "yaml" | "yml" => {
+                CalibrationFormat::OpencvYaml
+            }
+            "pose2sim" | "anipose" | "toml" => CalibrationFormat::Pose2SimToml,
+            _ => {
+                return Err(format!(
+                    "unknown calibration format '{s}' (known: auto, voxelpose, panoptic, \
+                     opencv-yaml, pose2sim)"
+                ));
+            }
+        })
+    }
+}
+
+/// The HD cameras the release uses for Panoptic.
+pub const PANOPTIC_DEFAULT_CAMERAS: [&str; 5] = ["00_03", "00_06", "00_12", "00_13", "00_23"];
+
+/// Reader options; `Default` gives what each format's users expect.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationOptions {
+    pub format: CalibrationFormat,
+    /// Panoptic: the cameras to take, by name (default [`PANOPTIC_DEFAULT_CAMERAS`]).
+    pub panoptic_cameras: Vec<String>,
+    /// Panoptic: swap the y-down world to z up as the release does (default true).
+    pub panoptic_z_up: bool,
+    /// OpenCV YAML: millimetres per length unit of the file (default 1000: metres).
+    pub yaml_mm_per_unit: f64,
+    /// Image size `(width, height)` for every camera, for formats that lack it
+    /// (VoxelPose JSON, EasyMocap YAML without `H_`/`W_`), or to override.
+    pub image_size: Option<(u32, u32)>,
+}
+
+impl Default for CalibrationOptions {
+    fn default() -> Self {
+        CalibrationOptions {
+            format: CalibrationFormat::Auto,
+            panoptic_cameras: PANOPTIC_DEFAULT_CAMERAS
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            panoptic_z_up: true,
+            yaml_mm_per_unit: 1000.0,
+            image_size: None,
+        }
+    }
+}
+
+/// A rig as read, with the format used and what the reader had to decide.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    pub rig: Rig,
+    pub format: CalibrationFormat,
+    /// Things a user should know (e.g. an image size that was estimated).
+    pub notes: Vec<String>,
+}
+
+/// Reads a calibration file (or, for OpenCV YAML, a folder holding
+/// `intri.yml` and `extri.yml`) into a rig.
+pub fn read_calibration(
+    path: &Path,
+    options: &CalibrationOptions,
+) -> Result<Calibration, ReadError> {
+    let format = match options.format {
+        CalibrationFormat::Auto => detect_format(path)?,
+        f => f,
+    };
+    let mut calibration = match format {
+        CalibrationFormat::VoxelPose => voxelpose::read(path, options)?,
+        CalibrationFormat::Panoptic => panoptic::read(path, options)?,
+        CalibrationFormat::OpencvYaml => opencv_yaml::read(path, options)?,
+        CalibrationFormat::Pose2SimToml => pose2sim_toml::read(path, options)?,
+        CalibrationFormat::Auto => unreachable!("detect_format never returns Auto"),
+    };
+    if let Some((w, h)) = options.image_size {
+        for cam in &mut calibration.rig.cameras {
+            cam.width = w;
+            cam.height = h;
+        }
+    }
+    check_rig(path, &calibration.rig)?;
+    Ok(calibration)
+}
+
+/// Decides the format of a calibration by its content.
+pub fn detect_format(path: &Path) -> Result<CalibrationFormat, ReadError> {
+    if path.is_dir() {
+        if path.join("intri.yml").exists() || path.join("extri.yml").exists() {
+            return Ok(CalibrationFormat::OpencvYaml);
+        }
+        return Err(ReadError::format(
+            path,
+            "folder",
+            "a calibration folder must hold EasyMocap's intri.yml and extri.yml",
+        ));
+    }
+    let text = super::read_text(path)?;
+    let head = text.trim_start();
+    if head.starts_with("%YAML") || text.contains("!!opencv-matrix") {
+        return Ok(CalibrationFormat::OpencvYaml);
+    }
+    if head.starts_with('{') {
+        let value: serde_json::Value = super::parse_json(path, &text)?;
+        if value.get("cameras").is_some_and(|c| c.is_array()) {
+            return Ok(CalibrationFormat::Panoptic);
+        }
+        let first_camera = value.as_object().and_then(|obj| obj.values().next());
+        if first_camera.is_some_and(|cam| cam.get("R").is_some() && cam.get("fx").is_some()) {
+            return Ok(CalibrationFormat::VoxelPose);
+        }
+        return Err(ReadError::format(
+            path,
+            "top level",
+            "JSON that is neither a Panoptic calibration (a \"cameras\" list) nor a \
+             VoxelPose one (objects with \"R\", \"T\", \"fx\", ...); give --format",
+        ));
+    }
+    if head.starts_with('[') && text.contains("matrix") {
+        return Ok(CalibrationFormat::Pose2SimToml);
+    }
+    Err(ReadError::format(
+        path,
+        "start of file",
+        "unknown calibration format (expected VoxelPose or Panoptic JSON, OpenCV YAML, or \
+         Pose2Sim TOML); give --format",
+    ))
+}
+
+/// Checks what every rig must satisfy, whatever the format.
+fn check_rig(path: &Path, rig: &Rig) -> Result<(), ReadError> {
+    if rig.cameras.is_empty() {
+        return Err(ReadError::format(path, "whole file", "no cameras"));
+    }
+    for (i, cam) in rig.cameras.iter().enumerate() {
+        let place = format!("camera \"{}\"", cam.name);
+        if rig.cameras[..i].iter().any(|c| c.name == cam.name) {
+            return Err(ReadError::format(path, place, "camera name appears twice"));
+        }
+        if !(cam.fx > 0.0 && cam.fy > 0.0) {
+            return Err(ReadError::format(
+                path,
+                place,
+                "focal lengths must be positive",
+            ));
+        }
+        if cam.width == 0 || cam.height == 0 {
+            return Err(ReadError::format(
+                path,
+                place,
+                "image size must be positive",
+            ));
+        }
+        let r = cam.rotation;
+        let err = (r * r.transpose() - Matrix3::identity()).abs().max();
+        if !err.is_finite() || err > 1e-3 || (r.determinant() - 1.0).abs() > 1e-3 {
+            return Err(ReadError::format(
+                path,
+                place,
+                format!(
+                    "rotation is not a rotation matrix (|R Rᵀ - I| = {err:.2e}, det = {:.4})",
+                    r.determinant()
+                ),
+            ));
+        }
+        let all = [
+            cam.fx,
+            cam.fy,
+            cam.cx,
+            cam.cy,
+            cam.skew,
+            cam.center.x,
+            cam.center.y,
+            cam.center.z,
+        ];
+        if all.iter().any(|v| !v.is_finite())
+            || cam.distortion.coefficients().iter().any(|v| !v.is_finite())
+        {
+            return Err(ReadError::format(path, place, "a parameter is not finite"));
+        }
+    }
+    Ok(())
+}
+
+/// A rotation matrix from a Rodrigues (axis-angle) vector.
+pub fn rotation_from_rodrigues(v: &Vector3<f64>) -> Matrix3<f64> {
+    *Rotation3::new(*v).matrix()
+}

@@ -1,0 +1,141 @@
+//! Poses: 2D detections per view and frame, and the 3D poses the method outputs.
+//!
+//! Every detection reader ends in [`Detections`]: per frame, per camera of the
+//! rig (in rig order), a list of [`Pose2d`] in COCO-17 joint order (the
+//! networks' joint set; see `skeleton`). A keypoint whose confidence is <= 0
+//! or whose values are NaN or infinite is **missing**: it is stored as
+//! `(0, 0, 0)` and has weight 0 everywhere downstream, so no NaN ever passes.
+
+use crate::skeleton::Skeleton;
+
+/// One 2D keypoint: distorted pixels and detector confidence in (0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Keypoint2d {
+    pub x: f64,
+    pub y: f64,
+    /// 0 means missing.
+    pub confidence: f64,
+}
+
+impl Keypoint2d {
+    /// The missing keypoint.
+    pub const MISSING: Keypoint2d = Keypoint2d {
+        x: 0.0,
+        y: 0.0,
+        confidence: 0.0,
+    };
+
+    /// A keypoint from raw detector values, applying the missing rule.
+    pub fn from_raw(x: f64, y: f64, confidence: f64) -> Self {
+        if confidence > 0.0 && confidence.is_finite() && x.is_finite() && y.is_finite() {
+            Keypoint2d { x, y, confidence }
+        } else {
+            Keypoint2d::MISSING
+        }
+    }
+
+    /// True unless missing.
+    pub fn is_present(&self) -> bool {
+        self.confidence > 0.0
+    }
+}
+
+/// One person's 2D pose in one view, COCO-17 order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Pose2d {
+    pub keypoints: Vec<Keypoint2d>,
+}
+
+impl Pose2d {
+    /// Number of keypoints that are not missing.
+    pub fn present_count(&self) -> usize {
+        self.keypoints.iter().filter(|k| k.is_present()).count()
+    }
+}
+
+/// All 2D poses of one frame: `views[c]` belongs to camera `c` of the rig.
+/// A camera with no entry for the frame has an empty list.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Frame {
+    /// The frame number the input gives (not a position in a list).
+    pub number: u64,
+    pub views: Vec<Vec<Pose2d>>,
+}
+
+impl Frame {
+    /// An empty frame for a rig of `cameras` cameras.
+    pub fn empty(number: u64, cameras: usize) -> Self {
+        Frame {
+            number,
+            views: vec![Vec::new(); cameras],
+        }
+    }
+
+    /// Total number of 2D poses over all views.
+    pub fn pose_count(&self) -> usize {
+        self.views.iter().map(Vec::len).sum()
+    }
+}
+
+/// What a detection reader returns: frames in increasing frame order plus
+/// what it decided on the way (for the CLI to print).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detections {
+    pub frames: Vec<Frame>,
+    /// The joint set found in the input (poses are converted to COCO-17).
+    pub source_skeleton: Skeleton,
+    /// Input names (folders, keys) -> rig camera names, as used.
+    pub camera_map: Vec<(String, String)>,
+}
+
+/// One 3D joint in world mm with a confidence in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Keypoint3d {
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub confidence: f64,
+}
+
+/// One person's 3D pose in a frame, COCO-17 order, world mm.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Pose3d {
+    pub keypoints: Vec<Keypoint3d>,
+    /// Pose score in [0, 1] (mean joint confidence unless stated otherwise).
+    pub score: f64,
+    /// Stable identity over frames, when tracking is on.
+    pub track_id: Option<u64>,
+}
+
+/// The 3D poses of one frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Frame3d {
+    pub number: u64,
+    pub poses: Vec<Pose3d>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn missing_rule_never_keeps_nan_or_nonpositive() {
+        assert_eq!(
+            Keypoint2d::from_raw(f64::NAN, 1.0, 0.9),
+            Keypoint2d::MISSING
+        );
+        assert_eq!(
+            Keypoint2d::from_raw(1.0, f64::INFINITY, 0.9),
+            Keypoint2d::MISSING
+        );
+        assert_eq!(
+            Keypoint2d::from_raw(1.0, 2.0, f64::NAN),
+            Keypoint2d::MISSING
+        );
+        assert_eq!(Keypoint2d::from_raw(1.0, 2.0, 0.0), Keypoint2d::MISSING);
+        assert_eq!(Keypoint2d::from_raw(1.0, 2.0, -1.0), Keypoint2d::MISSING);
+        let k = Keypoint2d::from_raw(1.0, 2.0, 0.5);
+        assert!(k.is_present());
+        assert_eq!((k.x, k.y, k.confidence), (1.0, 2.0, 0.5));
+    }
+}

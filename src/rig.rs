@@ -1,0 +1,108 @@
+//! A rig: the ordered cameras of one calibration, in one world frame.
+//!
+//! Every calibration reader ends in a [`Rig`]. Lengths are millimetres; the
+//! world frame is the calibration's own (z up for Shelf, Campus, Pose2Sim and
+//! EasyMocap rigs, and for Panoptic after its axis swap). Camera order is the
+//! order of the file; detections refer to cameras by [`Camera::name`].
+
+use crate::camera::Camera;
+use nalgebra::Point3;
+use serde::Serialize;
+
+/// The cameras of one calibration, in file order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rig {
+    pub cameras: Vec<Camera>,
+}
+
+impl Rig {
+    /// A rig from cameras; names must be unique (readers check this).
+    pub fn new(cameras: Vec<Camera>) -> Self {
+        Rig { cameras }
+    }
+
+    /// Index of the camera with this name.
+    pub fn camera_index(&self, name: &str) -> Option<usize> {
+        self.cameras.iter().position(|c| c.name == name)
+    }
+
+    /// Number of cameras.
+    pub fn len(&self) -> usize {
+        self.cameras.len()
+    }
+
+    /// True for a rig without cameras (readers never return one).
+    pub fn is_empty(&self) -> bool {
+        self.cameras.is_empty()
+    }
+
+    /// Camera names in order.
+    pub fn names(&self) -> Vec<&str> {
+        self.cameras.iter().map(|c| c.name.as_str()).collect()
+    }
+
+    /// Mean of the camera centres, a rough middle of the scene's surroundings.
+    pub fn centroid(&self) -> Point3<f64> {
+        let n = self.cameras.len().max(1) as f64;
+        let sum = self
+            .cameras
+            .iter()
+            .fold(nalgebra::Vector3::zeros(), |acc, c| acc + c.center.coords);
+        Point3::from(sum / n)
+    }
+
+    /// The summary that `sweeppose cameras` prints.
+    pub fn summary(&self) -> RigSummary {
+        RigSummary {
+            units: "mm",
+            cameras: self
+                .cameras
+                .iter()
+                .map(|c| CameraSummary {
+                    name: c.name.clone(),
+                    width: c.width,
+                    height: c.height,
+                    center: [c.center.x, c.center.y, c.center.z],
+                    fx: c.fx,
+                    fy: c.fy,
+                    cx: c.cx,
+                    cy: c.cy,
+                    skew: c.skew,
+                    distortion_model: c.distortion.model_name(),
+                    distortion: c.distortion.coefficients(),
+                    rotation: [
+                        [c.rotation[(0, 0)], c.rotation[(0, 1)], c.rotation[(0, 2)]],
+                        [c.rotation[(1, 0)], c.rotation[(1, 1)], c.rotation[(1, 2)]],
+                        [c.rotation[(2, 0)], c.rotation[(2, 1)], c.rotation[(2, 2)]],
+                    ],
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A rig as JSON for people to check: `{"units": "mm", "cameras": [...]}`.
+#[derive(Debug, Clone, Serialize)]
+pub struct RigSummary {
+    pub units: &'static str,
+    pub cameras: Vec<CameraSummary>,
+}
+
+/// One camera of a [`RigSummary`]. `distortion` is `[k1, k2, k3, p1, p2]` for
+/// Brown-Conrady, `[k1, k2, k3, k4]` for fisheye.
+#[derive(Debug, Clone, Serialize)]
+pub struct CameraSummary {
+    pub name: String,
+    pub width: u32,
+    pub height: u32,
+    pub center: [f64; 3],
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub skew: f64,
+    pub distortion_model: &'static str,
+    pub distortion: Vec<f64>,
+    /// Camera from world, row-major.
+    pub rotation: [[f64; 3]; 3],
+}
