@@ -12,6 +12,7 @@
 //! conventions are stated once, in [`camera`]. Joint orders live in [`skeleton`].
 
 pub mod camera;
+pub mod config;
 pub mod io;
 pub mod pose;
 pub mod rig;

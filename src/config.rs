@@ -1,0 +1,140 @@
+//! The method's settings: planes, sigmas, score function, soft-argmax, fusion.
+//!
+//! One [`SweepConfig`] travels with a model file (the networks only make sense
+//! with the score volumes they were trained on) and drives learning-free runs.
+//! Wherever the paper and the authors' release differ, both are offered here
+//! (PAPER-NOTES §11); the defaults are the release's until evaluation decides.
+
+use serde::{Deserialize, Serialize};
+
+/// How a reprojection distance `τ` (pixels) becomes a score in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScoreFunction {
+    /// Release, Shelf/Campus: `exp(-τ² / σ²)`.
+    #[default]
+    ReleaseGaussian,
+    /// Paper: `exp(-τ² / (2σ²))`.
+    PaperGaussian,
+    /// Release, Panoptic: `exp(-τ / σ)`.
+    Laplacian,
+}
+
+/// How the nearest reference pose is chosen per plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Matching {
+    /// Release: mean of squared pixel distances weighted by the reference
+    /// pose's confidences.
+    #[default]
+    ReleaseWeightedSquared,
+    /// Paper: sum of pixel distances over joints present in both poses.
+    PaperSumDistance,
+}
+
+/// How a depth distribution over planes becomes one depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum SoftArgmax {
+    /// Expectation over all planes.
+    Plain,
+    /// Paper: the window of `window` planes (every start) with the largest
+    /// mass, expectation inside it.
+    Sliding { window: usize },
+    /// Release: non-overlapping windows `[0, w), [w, 2w), ...`.
+    FixedWindows { window: usize },
+}
+
+/// How per-view 3D poses of a cluster are averaged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum FusionWeighting {
+    /// Per joint, weighted by joint confidence (release, Panoptic).
+    #[default]
+    Confidence,
+    /// One weight per pose, `90° - angle(torso normal, camera ray)` (release,
+    /// Shelf/Campus).
+    CameraAngle,
+}
+
+/// Clustering of per-view 3D poses within a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FusionConfig {
+    /// Single-linkage cut: mean per-joint distance, mm.
+    pub threshold_mm: f64,
+    pub weighting: FusionWeighting,
+    /// Clusters supported by fewer target cameras are dropped (1 keeps all,
+    /// as the release does; 2 removes single-view ghosts).
+    pub min_views: usize,
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        FusionConfig {
+            threshold_mm: 100.0,
+            weighting: FusionWeighting::Confidence,
+            min_views: 2,
+        }
+    }
+}
+
+/// Everything that shapes score volumes and their reading.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepConfig {
+    /// Person-level planes D.
+    pub depth_planes: usize,
+    /// Person-level range `[dmin, dmax]` in mm; `None` = derive from the rig.
+    pub depth_range_mm: Option<[f64; 2]>,
+    /// Joint-level planes D_rel.
+    pub relative_planes: usize,
+    /// Joint-level half range: planes span `[-r, r]` around the person depth.
+    pub relative_range_mm: f64,
+    /// Person-level sigma, pixels.
+    pub pose_sigma_px: f64,
+    /// Joint-level sigma, pixels.
+    pub joint_sigma_px: f64,
+    pub score_function: ScoreFunction,
+    pub matching: Matching,
+    /// Person level soft-argmax.
+    pub person_softargmax: SoftArgmax,
+    /// Joint level soft-argmax.
+    pub joint_softargmax: SoftArgmax,
+    pub fusion: FusionConfig,
+}
+
+impl Default for SweepConfig {
+    /// The release's Shelf settings (PAPER-NOTES §2, §5, §6), but dropping
+    /// single-view clusters.
+    fn default() -> Self {
+        SweepConfig {
+            depth_planes: 64,
+            depth_range_mm: None,
+            relative_planes: 64,
+            relative_range_mm: 1000.0,
+            pose_sigma_px: 10.0,
+            joint_sigma_px: 8.0,
+            score_function: ScoreFunction::ReleaseGaussian,
+            matching: Matching::ReleaseWeightedSquared,
+            person_softargmax: SoftArgmax::FixedWindows { window: 16 },
+            joint_softargmax: SoftArgmax::Plain,
+            fusion: FusionConfig::default(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_round_trips_through_json() {
+        let c = SweepConfig {
+            depth_range_mm: Some([1000.0, 8000.0]),
+            person_softargmax: SoftArgmax::Sliding { window: 16 },
+            ..Default::default()
+        };
+        let text = serde_json::to_string(&c).unwrap();
+        let back: SweepConfig = serde_json::from_str(&text).unwrap();
+        assert_eq!(c, back);
+    }
+}
