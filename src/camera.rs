@@ -273,7 +273,11 @@ impl Camera {
 
     /// Projects a world point (mm) to a distorted pixel.
     pub fn project(&self, point_in_world: &Point3<f64>) -> Projection {
-        let pc = self.camera_from_world(point_in_world);
+        self.project_from_camera(&self.camera_from_world(point_in_world))
+    }
+
+    /// Projects a point given in this camera's frame (mm) to a distorted pixel.
+    pub fn project_from_camera(&self, pc: &Vector3<f64>) -> Projection {
         // Keep a point on the camera plane finite, like the release's 1e-5 guard.
         let z = if pc.z.abs() < 1e-9 {
             1e-9_f64.copysign(pc.z)

@@ -13,10 +13,15 @@
 
 pub mod camera;
 pub mod config;
+pub mod estimate;
+pub mod fuse;
 pub mod io;
 pub mod pose;
 pub mod rig;
 pub mod skeleton;
+pub mod softargmax;
+pub mod sweep;
+pub mod synth;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};
 pub use pose::{Detections, Frame, Frame3d, Keypoint2d, Keypoint3d, Pose2d, Pose3d};

@@ -1,0 +1,422 @@
+//! One frame through the method: target views -> score volumes -> depths ->
+//! 3D poses -> fusion.
+//!
+//! Depths are read off score volumes by a [`DepthReader`]: the trained
+//! networks (`nets`) or [`LearningFree`], which takes the argmax of the fused
+//! score volume itself, so that the tool works without a model and tests run
+//! without training. All target poses of a frame go to the reader as one
+//! batch per level, the shape a network wants.
+
+use crate::camera::Undistortion;
+use crate::config::SweepConfig;
+use crate::fuse::{ViewPose, fuse};
+use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
+use crate::rig::Rig;
+use crate::softargmax::argmax_refined;
+use crate::sweep::{Planes, ReferenceView, SweepParams, Sweeper, derive_depth_range};
+use nalgebra::Point2;
+
+/// A depth read off one distribution: fractional plane index and confidence.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DepthReading {
+    pub index: f64,
+    /// The peak of the distribution (networks: softmax peak; learning-free:
+    /// the score at the argmax), in [0, 1].
+    pub peak: f64,
+}
+
+/// Turns batches of score volumes into depths.
+pub trait DepthReader {
+    /// `volumes` is `[B, J, D]`; writes B readings of the person depth.
+    fn person_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    );
+    /// `volumes` is `[B, J, D_rel]`; writes B x J readings of the relative depths.
+    fn relative_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    );
+}
+
+/// The learning-free reader: person depth at the argmax of the joint-summed
+/// score volume, each joint's relative depth at the argmax of its row, both
+/// refined by a parabola through the peak.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct LearningFree;
+
+impl DepthReader for LearningFree {
+    fn person_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        out.clear();
+        let mut summed = vec![0.0f32; planes];
+        for volume in volumes.chunks_exact(joints * planes) {
+            summed.fill(0.0);
+            for row in volume.chunks_exact(planes) {
+                for (s, v) in summed.iter_mut().zip(row) {
+                    *s += v;
+                }
+            }
+            let (index, top) = argmax_refined(&summed);
+            out.push(DepthReading {
+                index,
+                peak: top / joints as f64,
+            });
+        }
+    }
+
+    fn relative_depths(
+        &self,
+        volumes: &[f32],
+        _joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        out.clear();
+        out.extend(volumes.chunks_exact(planes).map(|row| {
+            let (index, peak) = argmax_refined(row);
+            DepthReading { index, peak }
+        }));
+    }
+}
+
+/// Why an estimator cannot be built for a rig.
+#[derive(Debug, thiserror::Error)]
+pub enum EstimateError {
+    #[error("the rig has {0} camera(s); the plane sweep needs at least 2")]
+    TooFewCameras(usize),
+    #[error("camera \"{0}\" shares no field of view with any other camera; give a depth range")]
+    NoOverlap(String),
+    #[error("invalid depth range [{0}, {1}] mm: need 0 < dmin < dmax")]
+    BadRange(f64, f64),
+}
+
+/// The method, set up for one rig: plane depths per target camera, config,
+/// and the depth reader.
+pub struct Estimator<'a, R: DepthReader> {
+    rig: &'a Rig,
+    config: SweepConfig,
+    reader: R,
+    person_planes: Vec<Planes>,
+    undistortion: Undistortion,
+}
+
+/// Per-frame work buffers, reused across frames (one per thread).
+#[derive(Default)]
+pub struct Workspace {
+    sweeper: Sweeper,
+    depths: Vec<f64>,
+    volumes: Vec<f32>,
+    readings: Vec<DepthReading>,
+    targets: Vec<(usize, usize)>,
+}
+
+impl<'a, R: DepthReader> Estimator<'a, R> {
+    /// Sets up the planes: the config's range, else one derived per camera.
+    pub fn new(rig: &'a Rig, config: SweepConfig, reader: R) -> Result<Self, EstimateError> {
+        if rig.len() < 2 {
+            return Err(EstimateError::TooFewCameras(rig.len()));
+        }
+        let mut person_planes = Vec::with_capacity(rig.len());
+        for (c, cam) in rig.cameras.iter().enumerate() {
+            let (lo, hi) = match config.depth_range_mm {
+                Some([lo, hi]) => (lo, hi),
+                None => {
+                    let r = derive_depth_range(rig, c)
+                        .ok_or_else(|| EstimateError::NoOverlap(cam.name.clone()))?;
+                    (r.min_mm, r.max_mm)
+                }
+            };
+            if !(lo > 0.0 && hi > lo) {
+                return Err(EstimateError::BadRange(lo, hi));
+            }
+            person_planes.push(Planes::new(lo, hi, config.depth_planes));
+        }
+        Ok(Estimator {
+            rig,
+            config,
+            reader,
+            person_planes,
+            undistortion: Undistortion::Exact,
+        })
+    }
+
+    /// Uses the release's one-step undistortion (parity runs).
+    pub fn with_undistortion(mut self, undistortion: Undistortion) -> Self {
+        self.undistortion = undistortion;
+        self
+    }
+
+    /// The person-level planes of each target camera (to print what was used).
+    pub fn person_planes(&self) -> &[Planes] {
+        &self.person_planes
+    }
+
+    pub fn config(&self) -> &SweepConfig {
+        &self.config
+    }
+
+    fn params(&self, sigma_px: f64) -> SweepParams {
+        SweepParams {
+            sigma_px,
+            score_function: self.config.score_function,
+            matching: self.config.matching,
+            undistortion: self.undistortion,
+        }
+    }
+
+    /// The 3D pose of every 2D detection of every target view.
+    pub fn view_poses(&self, frame: &Frame, ws: &mut Workspace) -> Vec<ViewPose> {
+        let joints = 17;
+        let (d, d_rel) = (self.config.depth_planes, self.config.relative_planes);
+        ws.targets.clear();
+        for (t, poses) in frame.views.iter().enumerate() {
+            for (n, pose) in poses.iter().enumerate() {
+                if pose.keypoints.len() == joints && pose.present_count() > 0 {
+                    ws.targets.push((t, n));
+                }
+            }
+        }
+        let references = |t: usize| -> Vec<ReferenceView<'_>> {
+            frame
+                .views
+                .iter()
+                .enumerate()
+                .filter(|(v, _)| *v != t)
+                .map(|(v, poses)| ReferenceView {
+                    camera: &self.rig.cameras[v],
+                    poses,
+                })
+                .collect()
+        };
+
+        // Stage 1: person depth.
+        let person = self.params(self.config.pose_sigma_px);
+        ws.volumes.clear();
+        ws.volumes.resize(ws.targets.len() * joints * d, 0.0);
+        for (b, &(t, n)) in ws.targets.iter().enumerate() {
+            self.person_planes[t].fill(&mut ws.depths);
+            let refs = references(t);
+            let out = &mut ws.volumes[b * joints * d..(b + 1) * joints * d];
+            ws.sweeper.score_volume(
+                &self.rig.cameras[t],
+                &frame.views[t][n],
+                &refs,
+                &ws.depths,
+                &person,
+                out,
+            );
+        }
+        self.reader
+            .person_depths(&ws.volumes, joints, d, &mut ws.readings);
+        let person_depths: Vec<f64> = ws
+            .targets
+            .iter()
+            .zip(&ws.readings)
+            .map(|(&(t, _), r)| self.person_planes[t].depth_at(r.index))
+            .collect();
+
+        // Stage 2: joint depths relative to it.
+        let joint = self.params(self.config.joint_sigma_px);
+        ws.volumes.clear();
+        ws.volumes.resize(ws.targets.len() * joints * d_rel, 0.0);
+        for (b, &(t, n)) in ws.targets.iter().enumerate() {
+            Planes::relative(person_depths[b], self.config.relative_range_mm, d_rel)
+                .fill(&mut ws.depths);
+            let refs = references(t);
+            let out = &mut ws.volumes[b * joints * d_rel..(b + 1) * joints * d_rel];
+            ws.sweeper.score_volume(
+                &self.rig.cameras[t],
+                &frame.views[t][n],
+                &refs,
+                &ws.depths,
+                &joint,
+                out,
+            );
+        }
+        self.reader
+            .relative_depths(&ws.volumes, joints, d_rel, &mut ws.readings);
+
+        ws.targets
+            .iter()
+            .enumerate()
+            .map(|(b, &(t, n))| {
+                let cam = &self.rig.cameras[t];
+                let rel = Planes::relative(person_depths[b], self.config.relative_range_mm, d_rel);
+                let keypoints = frame.views[t][n]
+                    .keypoints
+                    .iter()
+                    .zip(&ws.readings[b * joints..(b + 1) * joints])
+                    .map(|(k, r)| {
+                        if !k.is_present() {
+                            return Keypoint3d::default();
+                        }
+                        let x = cam.back_project(
+                            &Point2::new(k.x, k.y),
+                            rel.depth_at(r.index),
+                            self.undistortion,
+                        );
+                        Keypoint3d {
+                            x: x.x,
+                            y: x.y,
+                            z: x.z,
+                            confidence: k.confidence * r.peak,
+                        }
+                    })
+                    .collect::<Vec<_>>();
+                let score = keypoints.iter().map(|k| k.confidence).sum::<f64>() / joints as f64;
+                ViewPose {
+                    camera: t,
+                    pose: Pose3d {
+                        keypoints,
+                        score,
+                        track_id: None,
+                    },
+                }
+            })
+            .collect()
+    }
+
+    /// The fused 3D poses of one frame.
+    pub fn estimate(&self, frame: &Frame, ws: &mut Workspace) -> Frame3d {
+        let views = self.view_poses(frame, ws);
+        Frame3d {
+            number: frame.number,
+            poses: fuse(self.rig, &views, &self.config.fusion),
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::io::calibration::{CalibrationOptions, read_calibration};
+    use crate::skeleton::coco;
+    use crate::synth::figure::Figure;
+    use crate::synth::{ObserveParams, observe, person_depth};
+    use nalgebra::Point3;
+    use rand::SeedableRng;
+
+    pub(crate) fn shelf_rig() -> Rig {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/calibration_shelf.json");
+        read_calibration(&path, &CalibrationOptions::default())
+            .expect("shipped fixture")
+            .rig
+    }
+
+    pub(crate) fn shelf_people() -> Vec<[Point3<f64>; 17]> {
+        vec![
+            Figure::standing(-500.0, -800.0, 0.4).joints(),
+            Figure {
+                arm_raise: 1.2,
+                stride: -0.3,
+                ..Figure::standing(800.0, 700.0, 2.5)
+            }
+            .joints(),
+            Figure {
+                height_mm: 1600.0,
+                ..Figure::standing(1600.0, -1000.0, -1.3)
+            }
+            .joints(),
+        ]
+    }
+
+    fn mpjpe(a: &[Point3<f64>; 17], b: &Pose3d) -> f64 {
+        a.iter()
+            .zip(&b.keypoints)
+            .map(|(g, k)| (g - Point3::new(k.x, k.y, k.z)).norm())
+            .sum::<f64>()
+            / 17.0
+    }
+
+    #[test]
+    fn person_volume_peaks_within_one_plane_of_the_true_depth() {
+        let rig = shelf_rig();
+        let people = shelf_people();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let (frame, who) = observe(&rig, &people, &ObserveParams { noise_px: 1.0 }, 0, &mut rng);
+        let config = SweepConfig {
+            depth_range_mm: Some([1000.0, 8000.0]),
+            ..Default::default()
+        };
+        let est = Estimator::new(&rig, config, LearningFree).unwrap();
+        let mut sweeper = Sweeper::new();
+        let mut depths = Vec::new();
+        let mut checked = 0;
+        for (t, poses) in frame.views.iter().enumerate() {
+            let planes = est.person_planes()[t];
+            planes.fill(&mut depths);
+            let refs: Vec<_> = frame
+                .views
+                .iter()
+                .enumerate()
+                .filter(|(v, _)| *v != t)
+                .map(|(v, p)| ReferenceView {
+                    camera: &rig.cameras[v],
+                    poses: p,
+                })
+                .collect();
+            for (n, pose) in poses.iter().enumerate() {
+                let mut volume = vec![0.0; 17 * 64];
+                sweeper.score_volume(
+                    &rig.cameras[t],
+                    pose,
+                    &refs,
+                    &depths,
+                    &est.params(10.0),
+                    &mut volume,
+                );
+                // The person depth is the hips' depth (PAPER-NOTES §7), so the
+                // hip rows of the volume must peak there.
+                let hips: Vec<f32> = (0..64)
+                    .map(|i| volume[coco::LEFT_HIP * 64 + i] + volume[coco::RIGHT_HIP * 64 + i])
+                    .collect();
+                let peak_plane = argmax_refined(&hips).0.round();
+                let truth = planes.index_of(person_depth(&rig, t, &people[who[t][n]]));
+                assert!(
+                    (peak_plane - truth).abs() <= 1.0,
+                    "view {t} pose {n}: peak {peak_plane}, truth {truth}"
+                );
+                checked += 1;
+            }
+        }
+        assert!(checked >= 10, "only {checked} poses seen");
+    }
+
+    #[test]
+    fn learning_free_reconstructs_a_synthetic_shelf_scene() {
+        let rig = shelf_rig();
+        let people = shelf_people();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let (frame, _) = observe(&rig, &people, &ObserveParams { noise_px: 1.0 }, 0, &mut rng);
+        for range in [Some([1000.0, 8000.0]), None] {
+            let config = SweepConfig {
+                depth_range_mm: range,
+                ..Default::default()
+            };
+            let est = Estimator::new(&rig, config, LearningFree).unwrap();
+            let out = est.estimate(&frame, &mut Workspace::default());
+            assert_eq!(out.poses.len(), people.len(), "range {range:?}");
+            for person in &people {
+                let best = out
+                    .poses
+                    .iter()
+                    .map(|p| mpjpe(person, p))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(best < 50.0, "range {range:?}: MPJPE {best:.1} mm");
+            }
+        }
+    }
+}
