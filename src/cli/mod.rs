@@ -3,6 +3,7 @@
 
 mod cameras;
 mod detections;
+mod infer;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -24,6 +25,8 @@ enum Command {
     Cameras(cameras::Args),
     /// Read 2D detections for a rig, print a summary, optionally convert to JSON Lines.
     Detections(detections::Args),
+    /// Estimate 3D poses from calibrated 2D detections.
+    Infer(infer::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -39,6 +42,21 @@ impl Output {
             eprintln!("{msg}");
         }
     }
+
+    /// A progress bar on a terminal; hidden when quiet or stderr is a pipe,
+    /// so callers never branch.
+    pub fn progress(&self, len: u64, what: &str) -> indicatif::ProgressBar {
+        use std::io::IsTerminal;
+        if self.quiet || !std::io::stderr().is_terminal() {
+            return indicatif::ProgressBar::hidden();
+        }
+        let bar = indicatif::ProgressBar::new(len);
+        let template = format!("{{bar:40}} {{pos}}/{{len}} {what} [{{elapsed_precise}} < {{eta_precise}}]");
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
+            bar.set_style(style);
+        }
+        bar
+    }
 }
 
 pub fn main() -> ExitCode {
@@ -47,6 +65,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Cameras(args) => cameras::run(args, out),
         Command::Detections(args) => detections::run(args, out),
+        Command::Infer(args) => infer::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
