@@ -14,6 +14,7 @@
 pub mod camera;
 pub mod config;
 pub mod estimate;
+pub mod eval;
 pub mod fuse;
 pub mod io;
 pub mod pose;

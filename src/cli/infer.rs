@@ -2,15 +2,15 @@
 
 use super::detections::DetectionArgs;
 use super::{CalibrationArgs, Output};
-use anyhow::{bail, Context};
+use anyhow::{Context, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use sweeppose::config::SweepConfig;
 use sweeppose::estimate::{Estimator, LearningFree, Workspace};
 use sweeppose::io::calibration::read_calibration;
 use sweeppose::io::detections::read_detections;
-use sweeppose::io::output::jsonl::JsonlWriter;
 use sweeppose::io::output::PoseWriter;
+use sweeppose::io::output::jsonl::JsonlWriter;
 use sweeppose::skeleton::Skeleton;
 
 #[derive(clap::Args)]
@@ -43,7 +43,9 @@ pub struct Args {
 }
 
 fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
-    let (a, b) = s.split_once("..").ok_or_else(|| format!("'{s}' is not A..B"))?;
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("'{s}' is not A..B"))?;
     let a: f64 = a.trim().parse().map_err(|_| format!("'{s}': bad start"))?;
     let b: f64 = b.trim().parse().map_err(|_| format!("'{s}': bad end"))?;
     if !(a > 0.0 && b > a && b.is_finite()) {
@@ -66,7 +68,10 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    let mut config = SweepConfig { depth_range_mm: args.depth_range, ..SweepConfig::default() };
+    let mut config = SweepConfig {
+        depth_range_mm: args.depth_range,
+        ..SweepConfig::default()
+    };
     if let Some(t) = args.fusion_threshold {
         config.fusion.threshold_mm = t;
     }
@@ -81,7 +86,11 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             planes.first_mm,
             planes.last_mm,
             planes.count,
-            if args.depth_range.is_some() { "" } else { ", derived from the rig" }
+            if args.depth_range.is_some() {
+                ""
+            } else {
+                ", derived from the rig"
+            }
         ));
     }
     let bar = out.progress(det.frames.len() as u64, "frames");
@@ -97,12 +106,17 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         .collect();
     bar.finish_and_clear();
     let elapsed = started.elapsed().as_secs_f64();
-    let file = std::fs::File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let file = std::fs::File::create(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
     let mut writer = JsonlWriter::new(std::io::BufWriter::new(file));
     for f in &frames {
-        writer.write_frame(f, Skeleton::Coco17).with_context(|| format!("writing {}", args.out.display()))?;
+        writer
+            .write_frame(f, Skeleton::Coco17)
+            .with_context(|| format!("writing {}", args.out.display()))?;
     }
-    writer.finish().with_context(|| format!("writing {}", args.out.display()))?;
+    writer
+        .finish()
+        .with_context(|| format!("writing {}", args.out.display()))?;
     let people: usize = frames.iter().map(|f| f.poses.len()).sum();
     out.note(&format!(
         "wrote {} frames, {} poses to {} ({:.1} frames/s)",

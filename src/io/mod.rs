@@ -7,6 +7,7 @@
 
 pub mod calibration;
 pub mod detections;
+pub mod mat;
 pub mod output;
 
 use std::fmt;
