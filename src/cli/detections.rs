@@ -63,7 +63,7 @@ fn parse_pair(s: &str) -> Result<(String, String), String> {
     Ok((a.trim().to_string(), b.trim().to_string()))
 }
 
-fn parse_range(s: &str) -> Result<std::ops::RangeInclusive<u64>, String> {
+pub fn parse_range(s: &str) -> Result<std::ops::RangeInclusive<u64>, String> {
     let (a, b) = s
         .split_once("..")
         .ok_or_else(|| format!("'{s}' is not A..B"))?;

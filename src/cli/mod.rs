@@ -3,6 +3,7 @@
 
 mod cameras;
 mod detections;
+mod eval;
 mod infer;
 
 use clap::{Parser, Subcommand};
@@ -27,6 +28,8 @@ enum Command {
     Detections(detections::Args),
     /// Estimate 3D poses from calibrated 2D detections.
     Infer(infer::Args),
+    /// Evaluate predictions with the published protocols.
+    Eval(eval::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -67,6 +70,7 @@ pub fn main() -> ExitCode {
         Command::Cameras(args) => cameras::run(args, out),
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
+        Command::Eval(args) => eval::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -198,3 +198,156 @@ mod tests {
         assert!((s.group_pcp(&[8]) - 0.5).abs() < 1e-12);
     }
 }
+
+/// Which benchmark: decides the head rule and the test frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dataset {
+    Shelf,
+    Campus,
+}
+
+impl Dataset {
+    pub fn head_rule(&self) -> HeadRule {
+        match self {
+            Dataset::Shelf => HeadRule::Shelf,
+            Dataset::Campus => HeadRule::Campus,
+        }
+    }
+
+    /// The protocol's test frames (0-based, inclusive ranges).
+    pub fn test_frames(&self) -> &'static [(u64, u64)] {
+        match self {
+            Dataset::Shelf => &super::benchmark::SHELF_TEST_FRAMES,
+            Dataset::Campus => &super::benchmark::CAMPUS_TEST_FRAMES,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Dataset::Shelf => "Shelf",
+            Dataset::Campus => "Campus",
+        }
+    }
+}
+
+impl std::str::FromStr for Dataset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "shelf" => Ok(Dataset::Shelf),
+            "campus" => Ok(Dataset::Campus),
+            _ => Err(format!("unknown dataset '{s}' (shelf or campus)")),
+        }
+    }
+}
+
+/// PCP of the evaluated actors over a set of frames.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PcpReport {
+    pub dataset: Dataset,
+    pub actors: Vec<ActorScore>,
+    /// Frames evaluated (with or without ground truth).
+    pub frames: usize,
+    /// Evaluated frames for which the predictions had no line.
+    pub frames_without_predictions: usize,
+}
+
+impl PcpReport {
+    /// Mean PCP over actors, in [0, 1] (the paper's "Avg").
+    pub fn average(&self) -> f64 {
+        if self.actors.is_empty() {
+            return 0.0;
+        }
+        self.actors.iter().map(ActorScore::pcp).sum::<f64>() / self.actors.len() as f64
+    }
+
+    /// Recall at 500 mm over all (actor, frame) pairs with ground truth.
+    pub fn recall_500(&self) -> f64 {
+        let (r, n) = self
+            .actors
+            .iter()
+            .fold((0, 0), |(r, n), a| (r + a.recalled_500, n + a.frames));
+        if n == 0 { 0.0 } else { r as f64 / n as f64 }
+    }
+
+    /// The paper's table as Markdown: per actor and average, by part group.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::new();
+        let actors = self.actors.len();
+        s.push_str("| | ");
+        for a in 0..actors {
+            s.push_str(&format!("Actor {} | ", a + 1));
+        }
+        s.push_str("Average |\n|---|");
+        s.push_str(&"---|".repeat(actors + 1));
+        s.push('\n');
+        for (name, parts) in PART_GROUPS {
+            s.push_str(&format!("| {name} | "));
+            let vals: Vec<f64> = self
+                .actors
+                .iter()
+                .map(|a| a.group_pcp(parts) * 100.0)
+                .collect();
+            for v in &vals {
+                s.push_str(&format!("{v:.1} | "));
+            }
+            s.push_str(&format!(
+                "{:.1} |\n",
+                vals.iter().sum::<f64>() / actors.max(1) as f64
+            ));
+        }
+        s.push_str("| **Total PCP** | ");
+        for a in &self.actors {
+            s.push_str(&format!("**{:.1}** | ", a.pcp() * 100.0));
+        }
+        s.push_str(&format!("**{:.1}** |\n", self.average() * 100.0));
+        s.push_str(&format!(
+            "\nRecall@500mm {:.1} %; mean best MPJPE {:.1} mm; {} frames, {} with ground truth poses.\n",
+            self.recall_500() * 100.0,
+            {
+                let (sum, n) = self.actors.iter().fold((0.0, 0), |(s, n), a| (s + a.mpjpe_sum, n + a.mpjpe_count));
+                if n == 0 { 0.0 } else { sum / n as f64 }
+            },
+            self.frames,
+            self.actors.iter().map(|a| a.frames).sum::<usize>(),
+        ));
+        s
+    }
+}
+
+/// Scores predicted frames against ground truth over `frames` (0-based,
+/// inclusive ranges), evaluating the first `actors` actors.
+pub fn evaluate(
+    dataset: Dataset,
+    gt: &super::benchmark::ActorsGroundTruth,
+    predictions: &[crate::pose::Frame3d],
+    frames: &[(u64, u64)],
+    actors: usize,
+) -> PcpReport {
+    let by_number: std::collections::HashMap<u64, &crate::pose::Frame3d> =
+        predictions.iter().map(|f| (f.number, f)).collect();
+    let rule = dataset.head_rule();
+    let mut scores = vec![ActorScore::default(); actors.min(gt.actors.len())];
+    let (mut count, mut missing) = (0, 0);
+    for f in frames.iter().flat_map(|&(a, b)| a..=b) {
+        count += 1;
+        let preds: Vec<[P3; 14]> = match by_number.get(&f) {
+            Some(frame) => frame.poses.iter().map(|p| to_tum14(p, rule)).collect(),
+            None => {
+                missing += 1;
+                Vec::new()
+            }
+        };
+        for (a, score) in scores.iter_mut().enumerate() {
+            if let Some(Some(g)) = gt.actors[a].get(f as usize) {
+                score_frame(score, &preds, g);
+            }
+        }
+    }
+    PcpReport {
+        dataset,
+        actors: scores,
+        frames: count,
+        frames_without_predictions: missing,
+    }
+}

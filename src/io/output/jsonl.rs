@@ -129,3 +129,138 @@ mod tests {
         assert_eq!(String::from_utf8(buf).unwrap(), format!("{line}\n"));
     }
 }
+
+#[derive(serde::Deserialize)]
+struct ReadLine {
+    frame: u64,
+    #[serde(default)]
+    skeleton: Option<String>,
+    poses: Vec<ReadPose>,
+}
+
+#[derive(serde::Deserialize)]
+struct ReadPose {
+    keypoints: Vec<[f64; 4]>,
+    #[serde(default)]
+    score: Option<f64>,
+    #[serde(default)]
+    track_id: Option<u64>,
+}
+
+/// Reads a poses file written by [`JsonlWriter`] (for evaluation and
+/// rendering). Blank lines are skipped; only COCO-17 files are accepted.
+pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::io::ReadError> {
+    use crate::io::ReadError;
+    use crate::pose::{Keypoint3d, Pose3d};
+    let text = crate::io::read_text(path)?;
+    let mut frames = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = |col: usize| format!("line {}, column {col}", i + 1);
+        let parsed: ReadLine = serde_json::from_str(line)
+            .map_err(|e| ReadError::format(path, place(e.column()), e.to_string()))?;
+        if let Some(sk) = &parsed.skeleton {
+            if sk != Skeleton::Coco17.name() {
+                return Err(ReadError::format(
+                    path,
+                    place(1),
+                    format!("skeleton \"{sk}\"; expected coco17"),
+                ));
+            }
+        }
+        let mut poses = Vec::with_capacity(parsed.poses.len());
+        for (n, p) in parsed.poses.into_iter().enumerate() {
+            if p.keypoints.len() != 17 {
+                return Err(ReadError::format(
+                    path,
+                    format!("line {}, pose {n}", i + 1),
+                    format!("{} keypoints; expected 17 (coco17)", p.keypoints.len()),
+                ));
+            }
+            let keypoints = p
+                .keypoints
+                .iter()
+                .map(|k| Keypoint3d {
+                    x: k[0],
+                    y: k[1],
+                    z: k[2],
+                    confidence: k[3],
+                })
+                .collect::<Vec<_>>();
+            let score = p.score.unwrap_or(0.0);
+            if keypoints.iter().any(|k| {
+                !(k.x.is_finite() && k.y.is_finite() && k.z.is_finite() && k.confidence.is_finite())
+            }) || !score.is_finite()
+            {
+                return Err(ReadError::format(
+                    path,
+                    format!("line {}, pose {n}", i + 1),
+                    "non-finite value",
+                ));
+            }
+            poses.push(Pose3d {
+                keypoints,
+                score,
+                track_id: p.track_id,
+            });
+        }
+        frames.push(Frame3d {
+            number: parsed.frame,
+            poses,
+        });
+    }
+    Ok(frames)
+}
+
+#[cfg(test)]
+mod read_tests {
+    use super::*;
+    use crate::pose::{Keypoint3d, Pose3d};
+    use std::io::Write;
+
+    #[test]
+    fn written_poses_read_back() {
+        let frame = Frame3d {
+            number: 7,
+            poses: vec![Pose3d {
+                keypoints: vec![
+                    Keypoint3d {
+                        x: 1.0,
+                        y: 2.0,
+                        z: 3.0,
+                        confidence: 0.5
+                    };
+                    17
+                ],
+                score: 0.5,
+                track_id: Some(3),
+            }],
+        };
+        let mut f = tempfile::NamedTempFile::new().unwrap();
+        writeln!(f, "{}", frame_to_line(&frame, Skeleton::Coco17)).unwrap();
+        writeln!(f).unwrap();
+        assert_eq!(read_poses(f.path()).unwrap(), vec![frame]);
+    }
+
+    #[test]
+    fn broken_lines_name_the_line() {
+        let mut f = tempfile::NamedTempFile::new().unwrap();
+        writeln!(f, r#"{{"frame": 1, "poses": []}}"#).unwrap();
+        writeln!(
+            f,
+            r#"{{"frame": 2, "poses": [{{"keypoints": [[1,2,3,1]]}}]}}"#
+        )
+        .unwrap();
+        let err = read_poses(f.path()).unwrap_err().to_string();
+        assert!(
+            err.contains("line 2, pose 0") && err.contains("expected 17"),
+            "{err}"
+        );
+        let mut g = tempfile::NamedTempFile::new().unwrap();
+        writeln!(g, r#"{{"frame": 1, "poses": [}}"#).unwrap();
+        let err = read_poses(g.path()).unwrap_err().to_string();
+        assert!(err.contains("line 1, column"), "{err}");
+    }
+}
