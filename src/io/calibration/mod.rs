@@ -14,7 +14,7 @@ pub mod panoptic;
 pub mod pose2sim_toml;
 pub mod voxelpose;
 
-use super::ReadError;
+use super::{ReadError, check_finite};
 use crate::rig::Rig;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::fmt;
@@ -242,4 +242,106 @@ fn check_rig(path: &Path, rig: &Rig) -> Result<(), ReadError> {
 /// A rotation matrix from a Rodrigues (axis-angle) vector.
 pub fn rotation_from_rodrigues(v: &Vector3<f64>) -> Matrix3<f64> {
     *Rotation3::new(*v).matrix()
+}
+
+/// `place` narrowed to one field: `camera "00_03", field "K"`.
+pub(crate) fn field_place(place: &str, field: &str) -> String {
+    format!("{place}, field \"{field}\"")
+}
+
+/// Pinhole intrinsics as read from a 3x3 `K`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub skew: f64,
+}
+
+/// Splits a row-major 3x3 `K` into intrinsics. Rejects what [`crate::camera::Camera`]
+/// cannot represent (a bottom row other than `0 0 1`, or `K[1][0] != 0`) instead of
+/// silently dropping it, since that would move every projected pixel.
+pub(crate) fn intrinsics_from_k(
+    path: &Path,
+    place: &str,
+    field: &str,
+    k: &[f64],
+) -> Result<Intrinsics, ReadError> {
+    let here = field_place(place, field);
+    if k.len() != 9 {
+        return Err(ReadError::format(
+            path,
+            here,
+            format!("expected 3x3 (9 numbers), got {} numbers", k.len()),
+        ));
+    }
+    check_finite(path, place, field, k)?;
+    if k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || (k[8] - 1.0).abs() > 1e-12 {
+        return Err(ReadError::format(
+            path,
+            here,
+            format!(
+                "not a camera matrix: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got \
+                 second row starting {} and bottom row [{}, {}, {}]",
+                k[3], k[6], k[7], k[8]
+            ),
+        ));
+    }
+    if !(k[0] > 0.0 && k[4] > 0.0) {
+        return Err(ReadError::format(
+            path,
+            here,
+            format!(
+                "focal lengths must be positive, got fx = {}, fy = {}",
+                k[0], k[4]
+            ),
+        ));
+    }
+    Ok(Intrinsics {
+        fx: k[0],
+        fy: k[4],
+        cx: k[2],
+        cy: k[5],
+        skew: k[1],
+    })
+}
+
+/// Checks that `r` is a proper rotation, naming the field when it is not.
+/// `check_rig` tests again later, but only knows the camera, not the field.
+pub(crate) fn check_rotation(
+    path: &Path,
+    place: &str,
+    field: &str,
+    r: &Matrix3<f64>,
+) -> Result<(), ReadError> {
+    let err = (r * r.transpose() - Matrix3::identity()).abs().max();
+    let det = r.determinant();
+    if !err.is_finite() || err > 1e-3 || (det - 1.0).abs() > 1e-3 {
+        return Err(ReadError::format(
+            path,
+            field_place(place, field),
+            format!("not a rotation matrix (|R Rᵀ - I| = {err:.2e}, det = {det:.4})"),
+        ));
+    }
+    Ok(())
+}
+
+/// An image side given as a number (Pose2Sim writes `1088.0`): must be a positive
+/// whole number that fits a `u32`.
+pub(crate) fn image_side(
+    path: &Path,
+    place: &str,
+    field: &str,
+    value: f64,
+) -> Result<u32, ReadError> {
+    if !(value.is_finite() && value >= 1.0 && value <= f64::from(u32::MAX) && value.fract() == 0.0)
+    {
+        return Err(ReadError::format(
+            path,
+            field_place(place, field),
+            format!("image size must be a positive whole number, got {value}"),
+        ));
+    }
+    Ok(value as u32)
 }
