@@ -327,6 +327,12 @@ pub(crate) fn check_rotation(
     Ok(())
 }
 
+/// An image size guessed from the principal point, for files that have none.
+pub(crate) fn size_from_principal_point(cx: f64, cy: f64) -> (u32, u32) {
+    let side = |c: f64| (2.0 * c).round().clamp(1.0, f64::from(u32::MAX)) as u32;
+    (side(cx), side(cy))
+}
+
 /// An image side given as a number (Pose2Sim writes `1088.0`): must be a positive
 /// whole number that fits a `u32`.
 pub(crate) fn image_side(
