@@ -173,7 +173,13 @@ pub fn detect_format(path: &Path) -> Result<CalibrationFormat, ReadError> {
              VoxelPose one (objects with \"R\", \"T\", \"fx\", ...); give --format",
         ));
     }
-    if head.starts_with('[') && text.contains("matrix") {
+    // TOML files may open with `#` comments (hand-edited or Anipose-written ones).
+    let first_toml_line = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    if first_toml_line.starts_with('[') && text.contains("matrix") {
         return Ok(CalibrationFormat::Pose2SimToml);
     }
     Err(ReadError::format(
