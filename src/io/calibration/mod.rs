@@ -137,7 +137,46 @@ pub fn read_calibration(
         }
     }
     check_rig(path, &calibration.rig)?;
+    snap_rotations(&mut calibration);
     Ok(calibration)
+}
+
+/// Replaces each camera's `R` by the nearest rotation.
+///
+/// Files print `R` to a few digits (Shelf's is orthonormal only to ~1e-6), and
+/// `Camera` inverts `R` by its transpose: left as read, back-projecting and
+/// re-projecting a corner pixel of Shelf misses it by 2e-4 px. Snapping moves
+/// Shelf's pixels by under 2e-3 px (1.7e-3 measured over its floor area), far
+/// below any detector's noise; a larger correction (still within `check_rig`'s
+/// 1e-3) is reported in the notes.
+fn snap_rotations(calibration: &mut Calibration) {
+    for cam in &mut calibration.rig.cameras {
+        let r = cam.rotation;
+        let err = (r * r.transpose() - Matrix3::identity()).abs().max();
+        if err <= 1e-12 {
+            continue;
+        }
+        let svd = r.svd(true, true);
+        let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+            continue;
+        };
+        let mut snapped = u * v_t;
+        if snapped.determinant() < 0.0 {
+            // Unreachable after check_rig's det test; kept so the result is a rotation.
+            let mut u = u;
+            u.column_mut(2).neg_mut();
+            snapped = u * v_t;
+        }
+        // The centre is the file's (or derived from t with the file's R); keep it.
+        cam.rotation = snapped;
+        if err > 1e-5 {
+            calibration.notes.push(format!(
+                "camera \"{}\": rotation was orthonormal only to {err:.1e}; replaced by the \
+                 nearest rotation",
+                cam.name
+            ));
+        }
+    }
 }
 
 /// Decides the format of a calibration by its content.
@@ -356,4 +395,34 @@ pub(crate) fn image_side(
         ));
     }
     Ok(value as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point3;
+
+    #[test]
+    fn snapping_shelf_rotations_moves_pixels_by_under_two_thousandths() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/calibration_shelf.json");
+        let raw = voxelpose::read(&path, &CalibrationOptions::default()).unwrap();
+        let snapped = read_calibration(&path, &CalibrationOptions::default()).unwrap();
+        let mut worst: f64 = 0.0;
+        for (a, b) in raw.rig.cameras.iter().zip(&snapped.rig.cameras) {
+            let r = b.rotation;
+            assert!((r * r.transpose() - Matrix3::identity()).abs().max() < 1e-14);
+            assert!((a.rotation - r).abs().max() < 2e-6);
+            // Points over Shelf's floor area, from the floor to head height.
+            for x in [-1500.0, 0.0, 1500.0] {
+                for y in [-1500.0, 0.0, 1500.0] {
+                    for z in [0.0, 1800.0] {
+                        let p = Point3::new(x, y, z);
+                        worst = worst.max((a.project(&p).pixel - b.project(&p).pixel).norm());
+                    }
+                }
+            }
+        }
+        assert!(worst > 0.0 && worst < 2e-3, "{worst}");
+        assert!(snapped.notes.is_empty());
+    }
 }
