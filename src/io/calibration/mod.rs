@@ -14,7 +14,7 @@ pub mod panoptic;
 pub mod pose2sim_toml;
 pub mod voxelpose;
 
-use super::ReadError;
+use super::{ReadError, check_finite};
 use crate::rig::Rig;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::fmt;
@@ -137,7 +137,46 @@ pub fn read_calibration(
         }
     }
     check_rig(path, &calibration.rig)?;
+    snap_rotations(&mut calibration);
     Ok(calibration)
+}
+
+/// Replaces each camera's `R` by the nearest rotation.
+///
+/// Files print `R` to a few digits (Shelf's is orthonormal only to ~1e-6), and
+/// `Camera` inverts `R` by its transpose: left as read, back-projecting and
+/// re-projecting a corner pixel of Shelf misses it by 2e-4 px. Snapping moves
+/// Shelf's pixels by under 2e-3 px (1.7e-3 measured over its floor area), far
+/// below any detector's noise; a larger correction (still within `check_rig`'s
+/// 1e-3) is reported in the notes.
+fn snap_rotations(calibration: &mut Calibration) {
+    for cam in &mut calibration.rig.cameras {
+        let r = cam.rotation;
+        let err = (r * r.transpose() - Matrix3::identity()).abs().max();
+        if err <= 1e-12 {
+            continue;
+        }
+        let svd = r.svd(true, true);
+        let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+            continue;
+        };
+        let mut snapped = u * v_t;
+        if snapped.determinant() < 0.0 {
+            // Unreachable after check_rig's det test; kept so the result is a rotation.
+            let mut u = u;
+            u.column_mut(2).neg_mut();
+            snapped = u * v_t;
+        }
+        // The centre is the file's (or derived from t with the file's R); keep it.
+        cam.rotation = snapped;
+        if err > 1e-5 {
+            calibration.notes.push(format!(
+                "camera \"{}\": rotation was orthonormal only to {err:.1e}; replaced by the \
+                 nearest rotation",
+                cam.name
+            ));
+        }
+    }
 }
 
 /// Decides the format of a calibration by its content.
@@ -173,7 +212,13 @@ pub fn detect_format(path: &Path) -> Result<CalibrationFormat, ReadError> {
              VoxelPose one (objects with \"R\", \"T\", \"fx\", ...); give --format",
         ));
     }
-    if head.starts_with('[') && text.contains("matrix") {
+    // TOML files may open with `#` comments (hand-edited or Anipose-written ones).
+    let first_toml_line = text
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty() && !l.starts_with('#'))
+        .unwrap_or("");
+    if first_toml_line.starts_with('[') && text.contains("matrix") {
         return Ok(CalibrationFormat::Pose2SimToml);
     }
     Err(ReadError::format(
@@ -242,4 +287,142 @@ fn check_rig(path: &Path, rig: &Rig) -> Result<(), ReadError> {
 /// A rotation matrix from a Rodrigues (axis-angle) vector.
 pub fn rotation_from_rodrigues(v: &Vector3<f64>) -> Matrix3<f64> {
     *Rotation3::new(*v).matrix()
+}
+
+/// `place` narrowed to one field: `camera "00_03", field "K"`.
+pub(crate) fn field_place(place: &str, field: &str) -> String {
+    format!("{place}, field \"{field}\"")
+}
+
+/// Pinhole intrinsics as read from a 3x3 `K`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub skew: f64,
+}
+
+/// Splits a row-major 3x3 `K` into intrinsics. Rejects what [`crate::camera::Camera`]
+/// cannot represent (a bottom row other than `0 0 1`, or `K[1][0] != 0`) instead of
+/// silently dropping it, since that would move every projected pixel.
+pub(crate) fn intrinsics_from_k(
+    path: &Path,
+    place: &str,
+    field: &str,
+    k: &[f64],
+) -> Result<Intrinsics, ReadError> {
+    let here = field_place(place, field);
+    if k.len() != 9 {
+        return Err(ReadError::format(
+            path,
+            here,
+            format!("expected 3x3 (9 numbers), got {} numbers", k.len()),
+        ));
+    }
+    check_finite(path, place, field, k)?;
+    if k[3] != 0.0 || k[6] != 0.0 || k[7] != 0.0 || (k[8] - 1.0).abs() > 1e-12 {
+        return Err(ReadError::format(
+            path,
+            here,
+            format!(
+                "not a camera matrix: expected [[fx, s, cx], [0, fy, cy], [0, 0, 1]], got \
+                 second row starting {} and bottom row [{}, {}, {}]",
+                k[3], k[6], k[7], k[8]
+            ),
+        ));
+    }
+    if !(k[0] > 0.0 && k[4] > 0.0) {
+        return Err(ReadError::format(
+            path,
+            here,
+            format!(
+                "focal lengths must be positive, got fx = {}, fy = {}",
+                k[0], k[4]
+            ),
+        ));
+    }
+    Ok(Intrinsics {
+        fx: k[0],
+        fy: k[4],
+        cx: k[2],
+        cy: k[5],
+        skew: k[1],
+    })
+}
+
+/// Checks that `r` is a proper rotation, naming the field when it is not.
+/// `check_rig` tests again later, but only knows the camera, not the field.
+pub(crate) fn check_rotation(
+    path: &Path,
+    place: &str,
+    field: &str,
+    r: &Matrix3<f64>,
+) -> Result<(), ReadError> {
+    let err = (r * r.transpose() - Matrix3::identity()).abs().max();
+    let det = r.determinant();
+    if !err.is_finite() || err > 1e-3 || (det - 1.0).abs() > 1e-3 {
+        return Err(ReadError::format(
+            path,
+            field_place(place, field),
+            format!("not a rotation matrix (|R Rᵀ - I| = {err:.2e}, det = {det:.4})"),
+        ));
+    }
+    Ok(())
+}
+
+/// An image size guessed from the principal point, for files that have none.
+pub(crate) fn size_from_principal_point(cx: f64, cy: f64) -> (u32, u32) {
+    let side = |c: f64| (2.0 * c).round().clamp(1.0, f64::from(u32::MAX)) as u32;
+    (side(cx), side(cy))
+}
+
+/// An image side given as a number (Pose2Sim writes `1088.0`): must be a positive
+/// whole number that fits a `u32`.
+pub(crate) fn image_side(
+    path: &Path,
+    place: &str,
+    field: &str,
+    value: f64,
+) -> Result<u32, ReadError> {
+    if !(value.is_finite() && value >= 1.0 && value <= f64::from(u32::MAX) && value.fract() == 0.0)
+    {
+        return Err(ReadError::format(
+            path,
+            field_place(place, field),
+            format!("image size must be a positive whole number, got {value}"),
+        ));
+    }
+    Ok(value as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Point3;
+
+    #[test]
+    fn snapping_shelf_rotations_moves_pixels_by_under_two_thousandths() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/calibration_shelf.json");
+        let raw = voxelpose::read(&path, &CalibrationOptions::default()).unwrap();
+        let snapped = read_calibration(&path, &CalibrationOptions::default()).unwrap();
+        let mut worst: f64 = 0.0;
+        for (a, b) in raw.rig.cameras.iter().zip(&snapped.rig.cameras) {
+            let r = b.rotation;
+            assert!((r * r.transpose() - Matrix3::identity()).abs().max() < 1e-14);
+            assert!((a.rotation - r).abs().max() < 2e-6);
+            // Points over Shelf's floor area, from the floor to head height.
+            for x in [-1500.0, 0.0, 1500.0] {
+                for y in [-1500.0, 0.0, 1500.0] {
+                    for z in [0.0, 1800.0] {
+                        let p = Point3::new(x, y, z);
+                        worst = worst.max((a.project(&p).pixel - b.project(&p).pixel).norm());
+                    }
+                }
+            }
+        }
+        assert!(worst > 0.0 && worst < 2e-3, "{worst}");
+        assert!(snapped.notes.is_empty());
+    }
 }
