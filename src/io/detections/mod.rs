@@ -220,3 +220,114 @@ pub fn frames_from_map(
         })
         .collect()
 }
+
+/// A serde error's message without serde_json's own " at line L column C"
+/// suffix, for readers that place the error themselves.
+pub(crate) fn bare_message(err: &impl fmt::Display) -> String {
+    let text = err.to_string();
+    match text.rfind(" at line ") {
+        Some(i) => text[..i].to_string(),
+        None => text,
+    }
+}
+
+/// The error for an input camera the rig does not have.
+pub(crate) fn unknown_camera(
+    path: &Path,
+    place: impl Into<super::Place>,
+    rig: &Rig,
+    options: &DetectionOptions,
+    input_name: &str,
+) -> ReadError {
+    let mapped = options
+        .camera_map
+        .iter()
+        .find(|(from, _)| from == input_name)
+        .map(|(_, to)| format!(" (--camera-map sends it to \"{to}\")"))
+        .unwrap_or_default();
+    ReadError::format(
+        path,
+        place,
+        format!(
+            "camera \"{input_name}\"{mapped} is not in the rig (cameras: {}); \
+             use --camera-map {input_name}=NAME",
+            rig.names().join(", ")
+        ),
+    )
+}
+
+/// Shared by the readers' tests: rigs built in code, so that reader tests do
+/// not depend on a calibration reader.
+#[cfg(test)]
+pub(crate) mod test_support {
+    use crate::camera::{Camera, Distortion};
+    use crate::rig::Rig;
+    use nalgebra::{Matrix3, Point3};
+    use std::path::{Path, PathBuf};
+
+    /// A rig of identical cameras with these names.
+    pub fn rig(names: &[&str]) -> Rig {
+        Rig::new(
+            names
+                .iter()
+                .map(|n| Camera {
+                    name: n.to_string(),
+                    width: 1000,
+                    height: 1000,
+                    fx: 1000.0,
+                    fy: 1000.0,
+                    cx: 500.0,
+                    cy: 500.0,
+                    skew: 0.0,
+                    distortion: Distortion::NONE,
+                    rotation: Matrix3::identity(),
+                    center: Point3::new(0.0, 0.0, -3000.0),
+                })
+                .collect(),
+        )
+    }
+
+    /// A file under `../shared/data`, or `None` (with a note) where it is absent.
+    pub fn shared(rel: &str) -> Option<PathBuf> {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../shared/data")
+            .join(rel);
+        if p.exists() {
+            Some(p)
+        } else {
+            eprintln!(
+                "skipping: {} not found (../shared/data is absent)",
+                p.display()
+            );
+            None
+        }
+    }
+
+    /// A file under `tests/data`.
+    pub fn fixture(rel: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data")
+            .join(rel)
+    }
+
+    /// Writes `bytes` to a fresh file named `name` in a fresh folder.
+    pub fn write_tmp(name: &str, bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join(name);
+        std::fs::write(&p, bytes).unwrap();
+        (dir, p)
+    }
+
+    /// Asserts that an error's text names the file and contains every `parts`.
+    pub fn assert_err(err: &crate::io::ReadError, file: &Path, parts: &[&str]) {
+        let text = err.to_string();
+        assert!(
+            text.contains(&file.display().to_string()),
+            "expected the path {} in: {text}",
+            file.display()
+        );
+        for p in parts {
+            assert!(text.contains(p), "expected '{p}' in: {text}");
+        }
+    }
+}
