@@ -263,7 +263,7 @@ fn read_file(
             continue;
         }
         let place = format!("person {i}");
-        if values.len() % 3 != 0 {
+        if !values.len().is_multiple_of(3) {
             return Err(ReadError::format(
                 file,
                 place,
