@@ -161,14 +161,16 @@ pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::io::Rea
         let place = |col: usize| format!("line {}, column {col}", i + 1);
         let parsed: ReadLine = serde_json::from_str(line)
             .map_err(|e| ReadError::format(path, place(e.column()), e.to_string()))?;
-        if let Some(sk) = &parsed.skeleton {
-            if sk != Skeleton::Coco17.name() {
-                return Err(ReadError::format(
-                    path,
-                    place(1),
-                    format!("skeleton \"{sk}\"; expected coco17"),
-                ));
-            }
+        if let Some(sk) = parsed
+            .skeleton
+            .as_deref()
+            .filter(|sk| *sk != Skeleton::Coco17.name())
+        {
+            return Err(ReadError::format(
+                path,
+                place(1),
+                format!("skeleton \"{sk}\"; expected coco17"),
+            ));
         }
         let mut poses = Vec::with_capacity(parsed.poses.len());
         for (n, p) in parsed.poses.into_iter().enumerate() {
