@@ -63,9 +63,12 @@ pub struct FusionConfig {
     /// Single-linkage cut: mean per-joint distance, mm.
     pub threshold_mm: f64,
     pub weighting: FusionWeighting,
-    /// Clusters supported by fewer target cameras are dropped (1 keeps all,
-    /// as the release does; 2 removes single-view ghosts).
+    /// Clusters supported by fewer cameras are dropped (1 keeps all, as the
+    /// release does; 2 removes single-view ghosts). See `fuse`.
     pub min_views: usize,
+    /// A reference camera supports a 3D pose when the pose reprojects onto
+    /// one of its detections with at most this median joint error, pixels.
+    pub support_px: f64,
 }
 
 impl Default for FusionConfig {
@@ -74,6 +77,7 @@ impl Default for FusionConfig {
             threshold_mm: 100.0,
             weighting: FusionWeighting::Confidence,
             min_views: 2,
+            support_px: 30.0,
         }
     }
 }

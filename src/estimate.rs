@@ -276,6 +276,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                     })
                     .collect::<Vec<_>>();
                 let score = keypoints.iter().map(|k| k.confidence).sum::<f64>() / joints as f64;
+                let support = self.support(frame, t, &keypoints);
                 ViewPose {
                     camera: t,
                     pose: Pose3d {
@@ -283,9 +284,46 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                         score,
                         track_id: None,
                     },
+                    support,
                 }
             })
             .collect()
+    }
+
+    /// The cameras whose detections agree with a 3D pose estimated in target
+    /// view `t`: `t` itself and every other camera with a detection within
+    /// `support_px` (median over joints placed in both) of its reprojection.
+    fn support(&self, frame: &Frame, t: usize, keypoints: &[Keypoint3d]) -> Vec<usize> {
+        let mut support = vec![t];
+        let mut errors: Vec<f64> = Vec::with_capacity(keypoints.len());
+        for (v, poses) in frame.views.iter().enumerate() {
+            if v == t || poses.is_empty() {
+                continue;
+            }
+            let cam = &self.rig.cameras[v];
+            let agrees = poses.iter().any(|pose| {
+                errors.clear();
+                for (k, d) in keypoints.iter().zip(&pose.keypoints) {
+                    if k.confidence > 0.0 && d.is_present() {
+                        let p = cam.project(&nalgebra::Point3::new(k.x, k.y, k.z));
+                        if p.in_front {
+                            errors.push((p.pixel.x - d.x).hypot(p.pixel.y - d.y));
+                        }
+                    }
+                }
+                // A few joints could agree by chance.
+                if errors.len() < 4 {
+                    return false;
+                }
+                let mid = errors.len() / 2;
+                let (_, median, _) = errors.select_nth_unstable_by(mid, f64::total_cmp);
+                *median <= self.config.fusion.support_px
+            });
+            if agrees {
+                support.push(v);
+            }
+        }
+        support
     }
 
     /// The fused 3D poses of one frame.

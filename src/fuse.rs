@@ -4,9 +4,11 @@
 //! once per camera that saw them. Poses are clustered by single linkage on the
 //! mean per-joint distance (joints present in both), cut at a threshold
 //! (PAPER-NOTES §6); each cluster is averaged. Unlike the release, clusters
-//! supported by fewer than `min_views` target cameras are dropped by default:
-//! a person seen by one camera has no cross-view evidence and is usually a
-//! far-off ghost.
+//! supported by fewer than `min_views` cameras are dropped by default: a
+//! person seen by one camera has no cross-view evidence and is usually a
+//! far-off ghost. A camera supports a cluster when it is a member's target
+//! view or when a member's 3D pose reprojects onto one of its detections
+//! ([`ViewPose::support`], computed by `estimate`).
 
 use crate::config::{FusionConfig, FusionWeighting};
 use crate::pose::{Keypoint3d, Pose3d};
@@ -20,6 +22,9 @@ pub struct ViewPose {
     /// The target camera (index into the rig).
     pub camera: usize,
     pub pose: Pose3d,
+    /// Cameras whose detections agree with this pose, the target included
+    /// (sorted rig indices).
+    pub support: Vec<usize>,
 }
 
 /// Mean distance over joints present in both poses; infinite when none is.
@@ -181,7 +186,10 @@ pub fn fuse(rig: &Rig, poses: &[ViewPose], config: &FusionConfig) -> Vec<Pose3d>
     cluster(poses, config.threshold_mm)
         .into_iter()
         .filter_map(|members| {
-            let mut cameras: Vec<usize> = members.iter().map(|&i| poses[i].camera).collect();
+            let mut cameras: Vec<usize> = members
+                .iter()
+                .flat_map(|&i| poses[i].support.iter().copied().chain([poses[i].camera]))
+                .collect();
             cameras.sort_unstable();
             cameras.dedup();
             if cameras.len() < config.min_views {
@@ -244,6 +252,10 @@ mod tests {
         };
         let fused = fuse(&rig(3), &poses, &config);
         assert_eq!(fused.len(), 2, "two people, ghost dropped");
+        // A lone view pose that another camera's detections support is kept.
+        let mut supported = poses.clone();
+        supported[5].support = vec![0, 2];
+        assert_eq!(fuse(&rig(3), &supported, &config).len(), 3);
         // Confidence-weighted mean of offsets 0, 20, -10 is 10/3 mm.
         let expected = a.joints()[0].x + 10.0 / 3.0;
         assert!((fused[0].keypoints[0].x - expected).abs() < 1e-9);
