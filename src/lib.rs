@@ -14,6 +14,7 @@
 pub mod camera;
 pub mod config;
 pub mod io;
+pub mod nets;
 pub mod pose;
 pub mod rig;
 pub mod skeleton;
