@@ -167,6 +167,10 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
         &self.config
     }
 
+    pub fn rig(&self) -> &Rig {
+        self.rig
+    }
+
     fn params(&self, sigma_px: f64) -> SweepParams {
         SweepParams {
             sigma_px,

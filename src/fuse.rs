@@ -226,6 +226,7 @@ mod tests {
                 score: 0.8,
                 track_id: None,
             },
+            support: vec![camera],
         }
     }
 

@@ -17,6 +17,7 @@ pub mod estimate;
 pub mod eval;
 pub mod fuse;
 pub mod io;
+pub mod nets;
 pub mod pose;
 pub mod rig;
 pub mod skeleton;

@@ -6,11 +6,13 @@ use anyhow::{Context, bail};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use sweeppose::config::SweepConfig;
-use sweeppose::estimate::{Estimator, LearningFree, Workspace};
+use sweeppose::estimate::{DepthReader, Estimator, LearningFree, Workspace};
 use sweeppose::io::calibration::read_calibration;
 use sweeppose::io::detections::read_detections;
 use sweeppose::io::output::PoseWriter;
 use sweeppose::io::output::jsonl::JsonlWriter;
+use sweeppose::nets::Model;
+use sweeppose::pose::{Frame, Frame3d};
 use sweeppose::skeleton::Skeleton;
 
 #[derive(clap::Args)]
@@ -25,6 +27,9 @@ pub struct Args {
     detections: PathBuf,
     #[command(flatten)]
     input: DetectionArgs,
+    /// The trained model (safetensors) whose networks read the depths.
+    #[arg(long, conflicts_with = "no_model")]
+    model: Option<PathBuf>,
     /// Run without networks: depths at the argmax of the score volumes.
     #[arg(long)]
     no_model: bool,
@@ -54,10 +59,50 @@ fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
     Ok([a, b])
 }
 
-pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
-    if !args.no_model {
-        bail!("no trained model is available yet: run with --no-model (learning-free mode)");
+/// Runs every frame through the estimator, in parallel, in frame order.
+fn estimate_all<R: DepthReader + Sync>(
+    estimator: Estimator<'_, R>,
+    frames: &[Frame],
+    out: Output,
+) -> anyhow::Result<Vec<Frame3d>> {
+    for (cam, planes) in estimator
+        .rig()
+        .cameras
+        .iter()
+        .zip(estimator.person_planes())
+    {
+        out.note(&format!(
+            "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",
+            cam.name,
+            planes.first_mm,
+            planes.last_mm,
+            planes.count,
+            if estimator.config().depth_range_mm.is_some() {
+                ""
+            } else {
+                ", derived from the rig"
+            }
+        ));
     }
+    let bar = out.progress(frames.len() as u64, "frames");
+    let result = frames
+        .par_iter()
+        .map_init(Workspace::default, |ws, frame| {
+            let f = estimator.estimate(frame, ws);
+            bar.inc(1);
+            f
+        })
+        .collect();
+    bar.finish_and_clear();
+    Ok(result)
+}
+
+pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
+    let model = match (&args.model, args.no_model) {
+        (Some(path), _) => Some(Model::load(path)?),
+        (None, true) => None,
+        (None, false) => bail!("give --model FILE, or --no-model for the learning-free mode"),
+    };
     let cal = read_calibration(&args.calibration, &args.calib.options())?;
     for n in &cal.notes {
         out.note(&format!("note: {n}"));
@@ -78,33 +123,15 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     if let Some(m) = args.min_views {
         config.fusion.min_views = m.max(1);
     }
-    let estimator = Estimator::new(&cal.rig, config, LearningFree)?;
-    for (cam, planes) in cal.rig.cameras.iter().zip(estimator.person_planes()) {
-        out.note(&format!(
-            "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",
-            cam.name,
-            planes.first_mm,
-            planes.last_mm,
-            planes.count,
-            if args.depth_range.is_some() {
-                ""
-            } else {
-                ", derived from the rig"
-            }
-        ));
-    }
-    let bar = out.progress(det.frames.len() as u64, "frames");
     let started = std::time::Instant::now();
-    let frames: Vec<_> = det
-        .frames
-        .par_iter()
-        .map_init(Workspace::default, |ws, frame| {
-            let f = estimator.estimate(frame, ws);
-            bar.inc(1);
-            f
-        })
-        .collect();
-    bar.finish_and_clear();
+    let frames = match model {
+        Some(m) => estimate_all(Estimator::new(&cal.rig, config, m)?, &det.frames, out)?,
+        None => estimate_all(
+            Estimator::new(&cal.rig, config, LearningFree)?,
+            &det.frames,
+            out,
+        )?,
+    };
     let elapsed = started.elapsed().as_secs_f64();
     let file = std::fs::File::create(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
