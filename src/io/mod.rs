@@ -8,6 +8,7 @@
 pub mod calibration;
 pub mod detections;
 pub mod mat;
+pub mod mocap;
 pub mod output;
 
 use std::fmt;
