@@ -109,9 +109,9 @@ impl Bvh {
         self.joints.iter().position(|j| j.name == name)
     }
 
-    /// Forward kinematics of frame `frame`.
-    pub fn pose(&self, frame: usize) -> Vec<JointPose> {
-        self.fk(self.frames.get(frame).map(|v| v.as_slice()))
+    /// Forward kinematics of frame `frame` (0-based), `None` past the end.
+    pub fn pose(&self, frame: usize) -> Option<Vec<JointPose>> {
+        self.frames.get(frame).map(|v| self.fk(Some(v)))
     }
 
     /// The rest pose: every joint at its OFFSET with no rotation.
@@ -240,10 +240,20 @@ impl<'a> Parser<'_, 'a> {
         &mut self,
         name: &str,
         parent: Option<usize>,
+        depth: usize,
         joints: &mut Vec<Joint>,
         next_channel: &mut usize,
     ) -> Result<(), ReadError> {
         let inside = format!("joint '{name}'");
+        // Real skeletons are ~10 deep; a limit keeps hostile files from
+        // exhausting the stack.
+        if depth > MAX_DEPTH {
+            let line = self.toks.last_line;
+            return Err(self.err(
+                line,
+                format!("{inside} is nested deeper than {MAX_DEPTH} joints"),
+            ));
+        }
         self.expect("{", &inside)?;
         let offset = self.offset(&inside)?;
         let l = self.expect("CHANNELS", &inside)?;
@@ -287,7 +297,7 @@ impl<'a> Parser<'_, 'a> {
                     if joints.iter().any(|j| j.name == child) {
                         return Err(self.err(l, format!("joint name '{child}' used twice")));
                     }
-                    self.joint(child, Some(me), joints, next_channel)?;
+                    self.joint(child, Some(me), depth + 1, joints, next_channel)?;
                 }
                 "End" => {
                     self.expect("Site", &inside)?;
@@ -307,6 +317,9 @@ impl<'a> Parser<'_, 'a> {
         }
     }
 }
+
+/// Deepest joint nesting accepted.
+const MAX_DEPTH: usize = 256;
 
 /// Value after a `Frames:` / `Frame Time:` label, however spaced.
 fn header_value<'a>(line: &'a str, label: &str) -> Option<&'a str> {
@@ -343,7 +356,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
     let mut next_channel = 0;
     p.expect("ROOT", "the hierarchy")?;
     let (root, _) = p.expect_any("the root's name", "the hierarchy")?;
-    p.joint(root, None, &mut joints, &mut next_channel)?;
+    p.joint(root, None, 0, &mut joints, &mut next_channel)?;
     if let Some((t, l)) = p.toks.next() {
         return Err(p.err(
             l,
@@ -679,8 +692,9 @@ pub fn to_motion(path: &Path, bvh: &Bvh) -> Result<Motion, ReadError> {
     let idx = indices(bvh, c)
         .ok_or_else(|| ReadError::format(path, "HIERARCHY", "joint lookup failed"))?;
     let skip = usize::from(c.drop_first_frame);
-    let frames = (skip..bvh.frames.len())
-        .map(|f| coco_frame(&bvh.pose(f), &idx, c.mm_per_unit))
+    let frames = bvh.frames[skip.min(bvh.frames.len())..]
+        .iter()
+        .map(|values| coco_frame(&bvh.fk(Some(values)), &idx, c.mm_per_unit))
         .collect();
     let name = path
         .file_stem()
@@ -804,7 +818,7 @@ mod tests {
             let mut hips = Vec::new();
             let mut ankles = Vec::new();
             for (k, pose) in m.frames.iter().enumerate().step_by(5) {
-                let raw = bvh.pose(k + skip);
+                let raw = bvh.pose(k + skip).unwrap();
                 // Facing from the feet (ankle → toe, both feet), independent
                 // of the COCO joints being checked.
                 let mut fwd = Vector3::zeros();
@@ -860,7 +874,7 @@ mod tests {
             let head = bvh.joint("Head").unwrap();
             let tops: Vec<f64> = (1..bvh.frames.len())
                 .map(|f| {
-                    let pose = bvh.pose(f);
+                    let pose = bvh.pose(f).unwrap();
                     yup_to_zup_mm(&bvh.end_site(&pose, head).unwrap(), c.mm_per_unit).z
                 })
                 .collect();
@@ -868,7 +882,7 @@ mod tests {
             // The first frame of the MotionBuilder file is the T-pose: hips at
             // standing height.
             let m = to_motion(&p, &bvh).unwrap();
-            let t = bvh.pose(0);
+            let t = bvh.pose(0).unwrap();
             let hip_t = yup_to_zup_mm(&t[bvh.joint(c.body[6]).unwrap()].position, c.mm_per_unit).z;
             eprintln!(
                 "{rel}: head top median {height:.0} mm, frame-1 hip z {hip_t:.0} mm, {} frames",
@@ -901,12 +915,12 @@ mod tests {
                 Channel::Rotation(2)
             ]
         );
-        let f0 = b.pose(0);
+        let f0 = b.pose(0).unwrap();
         assert!((f0[1].position - Vector3::new(0.0, 100.0, 0.0)).norm() < 1e-12);
         // Frame 2: root at (1, 2, 3) turned 90° about z: the spine's +y
         // offset points to −x; the spine's own 90° about z turns its End Site
         // a further 90°: −y.
-        let f1 = b.pose(1);
+        let f1 = b.pose(1).unwrap();
         assert!((f1[1].position - Vector3::new(-9.0, 2.0, 3.0)).norm() < 1e-9);
         assert!((b.end_site(&f1, 1).unwrap() - Vector3::new(-9.0, -3.0, 3.0)).norm() < 1e-9);
     }
@@ -919,7 +933,7 @@ mod tests {
 End Site\n{\nOFFSET 0 0 1\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n90 90 90\n";
         let (_d, p) = write_tmp("order.bvh", text);
         let b = parse(&p, text).unwrap();
-        let e = b.end_site(&b.pose(0), 0).unwrap();
+        let e = b.end_site(&b.pose(0).unwrap(), 0).unwrap();
         assert!((e - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-12, "{e}");
     }
 
@@ -930,7 +944,7 @@ JOINT c\n{\nOFFSET 5 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xro
 End Site\n{\nOFFSET 1 0 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 5 0 0 0 0 0\n";
         let (_d, p) = write_tmp("pos.bvh", text);
         let b = parse(&p, text).unwrap();
-        assert_eq!(b.pose(0)[1].position, Vector3::new(5.0, 0.0, 0.0));
+        assert_eq!(b.pose(0).unwrap()[1].position, Vector3::new(5.0, 0.0, 0.0));
     }
 
     #[test]
@@ -1032,6 +1046,18 @@ End Site\n{\nOFFSET 1 0 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 5 
                 "expected '{want}' in: {err}"
             );
         }
+    }
+
+    #[test]
+    fn absurd_nesting_is_an_error_not_a_stack_overflow() {
+        let mut text = String::from("HIERARCHY\nROOT j0\n{\nOFFSET 0 0 0\nCHANNELS 0\n");
+        for k in 1..400 {
+            text.push_str(&format!("JOINT j{k}\n{{\nOFFSET 0 1 0\nCHANNELS 0\n"));
+        }
+        text.push_str("MOTION\nFrames: 0\nFrame Time: 0.1\n");
+        let (_d, p) = write_tmp("deep.bvh", &text);
+        let err = parse(&p, &text).unwrap_err().to_string();
+        assert!(err.contains("nested deeper than 256"), "{err}");
     }
 
     #[test]
