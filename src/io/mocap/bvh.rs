@@ -34,8 +34,9 @@
 //! was rescaled to that figure, so this is a figure scale, not the actor's);
 //! Perfume and Bandai are cm. MotionBuilder and Daz files begin with an added
 //! T-pose frame, and Perfume with a reference pose at the origin: that frame
-//! is dropped. Floors are left where the data put them (feet near z ≈ 0 at
-//! the ankle's own height; see `docs/mocap.md` for the measured levels).
+//! is dropped. The data are not moved: every convention has its floor at
+//! z ≈ 0 with the ankles 75–140 mm above it (median), like the release's
+//! pool (see `docs/mocap.md` for the measured levels).
 
 use super::{Motion, coco_from_body, yup_to_zup_mm};
 use crate::io::{ReadError, read_text};
