@@ -24,26 +24,15 @@ use nalgebra::{Matrix2, Matrix3, Point2, Point3, Vector2, Vector3};
 pub enum Distortion {
     /// Brown-Conrady: radial `k1 k2 k3`, tangential `p1 p2` (OpenCV order
     /// `[k1, k2, p1, p2, k3]`).
-    BrownConrady {
-        k1: f64,
-        k2: f64,
-        k3: f64,
-        p1: f64,
-        p2: f64,
-    },
+    BrownConrady { k1: f64, k2: f64, k3: f64, p1: f64, p2: f64 },
     /// OpenCV fisheye (equidistant): `theta_d = theta (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸)`.
     Fisheye { k1: f64, k2: f64, k3: f64, k4: f64 },
 }
 
 impl Distortion {
     /// No distortion at all.
-    pub const NONE: Distortion = Distortion::BrownConrady {
-        k1: 0.0,
-        k2: 0.0,
-        k3: 0.0,
-        p1: 0.0,
-        p2: 0.0,
-    };
+    pub const NONE: Distortion =
+        Distortion::BrownConrady { k1: 0.0, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
 
     /// True when the model maps every point to itself.
     pub fn is_none(&self) -> bool {
@@ -155,11 +144,7 @@ impl Distortion {
             };
             // Damp huge steps: far outside the image the polynomial can turn back.
             let limit = 0.5 * (1.0 + n.norm());
-            let step = if step.norm() > limit {
-                step * (limit / step.norm())
-            } else {
-                step
-            };
+            let step = if step.norm() > limit { step * (limit / step.norm()) } else { step };
             n -= step;
         }
         best
@@ -257,10 +242,7 @@ impl Camera {
     /// Distorted normalised coordinates -> pixels.
     #[inline]
     fn pixel_from_distorted(&self, d: Vector2<f64>) -> Point2<f64> {
-        Point2::new(
-            self.fx * d.x + self.skew * d.y + self.cx,
-            self.fy * d.y + self.cy,
-        )
+        Point2::new(self.fx * d.x + self.skew * d.y + self.cx, self.fy * d.y + self.cy)
     }
 
     /// Pixels -> distorted normalised coordinates.
@@ -279,11 +261,7 @@ impl Camera {
     /// Projects a point given in this camera's frame (mm) to a distorted pixel.
     pub fn project_from_camera(&self, pc: &Vector3<f64>) -> Projection {
         // Keep a point on the camera plane finite, like the release's 1e-5 guard.
-        let z = if pc.z.abs() < 1e-9 {
-            1e-9_f64.copysign(pc.z)
-        } else {
-            pc.z
-        };
+        let z = if pc.z.abs() < 1e-9 { 1e-9_f64.copysign(pc.z) } else { pc.z };
         let n = Vector2::new(pc.x / z, pc.y / z);
         Projection {
             pixel: self.pixel_from_distorted(self.distortion.distort(n)),
@@ -347,11 +325,7 @@ impl Camera {
         undistortion: Undistortion,
         out: &mut [Vector2<f64>],
     ) {
-        assert_eq!(
-            pixels.len(),
-            out.len(),
-            "normalised_from_pixels: length mismatch"
-        );
+        assert_eq!(pixels.len(), out.len(), "normalised_from_pixels: length mismatch");
         for (p, o) in pixels.iter().zip(out.iter_mut()) {
             *o = self.normalised_from_pixel(p, undistortion);
         }
@@ -374,16 +348,8 @@ impl Camera {
         undistortion: Undistortion,
         out: &mut [Point3<f64>],
     ) {
-        assert_eq!(
-            pixels.len(),
-            out.len(),
-            "back_project_many: length mismatch"
-        );
-        assert_eq!(
-            depths_mm.len(),
-            out.len(),
-            "back_project_many: length mismatch"
-        );
+        assert_eq!(pixels.len(), out.len(), "back_project_many: length mismatch");
+        assert_eq!(depths_mm.len(), out.len(), "back_project_many: length mismatch");
         for ((p, &z), o) in pixels.iter().zip(depths_mm).zip(out.iter_mut()) {
             *o = self.back_project(p, z, undistortion);
         }
@@ -429,32 +395,18 @@ pub(crate) mod tests {
             p1: -0.0002,
             p2: 0.00002,
         });
-        for pixel in [
-            Point2::new(0.0, 0.0),
-            Point2::new(1919.0, 1079.0),
-            Point2::new(3.0, 1070.0),
-        ] {
+        for pixel in [Point2::new(0.0, 0.0), Point2::new(1919.0, 1079.0), Point2::new(3.0, 1070.0)]
+        {
             let x = cam.back_project(&pixel, 3000.0, Undistortion::Exact);
             let p = cam.project(&x);
-            assert!(
-                (p.pixel - pixel).norm() < 1e-6,
-                "{:?} -> {:?}",
-                pixel,
-                p.pixel
-            );
+            assert!((p.pixel - pixel).norm() < 1e-6, "{:?} -> {:?}", pixel, p.pixel);
             assert!((p.depth - 3000.0).abs() < 1e-9);
         }
     }
 
     #[test]
     fn release_first_order_is_close_for_mild_distortion() {
-        let mild = Distortion::BrownConrady {
-            k1: -0.01,
-            k2: 0.0,
-            k3: 0.0,
-            p1: 0.0,
-            p2: 0.0,
-        };
+        let mild = Distortion::BrownConrady { k1: -0.01, k2: 0.0, k3: 0.0, p1: 0.0, p2: 0.0 };
         let cam = test_camera(mild);
         let pixel = Point2::new(1500.0, 800.0);
         let exact = cam.back_project(&pixel, 3000.0, Undistortion::Exact);
@@ -466,12 +418,7 @@ pub(crate) mod tests {
 
     #[test]
     fn fisheye_round_trip() {
-        let cam = test_camera(Distortion::Fisheye {
-            k1: -0.02,
-            k2: 0.003,
-            k3: 0.0,
-            k4: 0.0,
-        });
+        let cam = test_camera(Distortion::Fisheye { k1: -0.02, k2: 0.003, k3: 0.0, k4: 0.0 });
         let pixel = Point2::new(100.0, 1000.0);
         let x = cam.back_project(&pixel, 2500.0, Undistortion::Exact);
         assert!((cam.project(&x).pixel - pixel).norm() < 1e-6);
@@ -503,10 +450,7 @@ pub(crate) mod tests {
             p1: 0.001,
             p2: -0.001,
         });
-        let pts = vec![
-            Point3::new(0.0, 0.0, 0.0),
-            Point3::new(500.0, 100.0, 1700.0),
-        ];
+        let pts = vec![Point3::new(0.0, 0.0, 0.0), Point3::new(500.0, 100.0, 1700.0)];
         let mut out = vec![cam.project(&pts[0]); 2];
         cam.project_many(&pts, &mut out);
         assert_eq!(out[1], cam.project(&pts[1]));

@@ -20,6 +20,19 @@ pub enum ScoreFunction {
     Laplacian,
 }
 
+/// The unit the sigmas are in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SigmaUnit {
+    /// Pixels of the reference image (release): the same 3D disagreement
+    /// scores differently with focal length and distance.
+    #[default]
+    Pixels,
+    /// Millimetres at the depth of the projected point in the reference
+    /// camera (`pixels * depth / f`): one sigma serves every rig.
+    Millimetres,
+}
+
 /// How the nearest reference pose is chosen per plane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -97,6 +110,10 @@ pub struct SweepConfig {
     pub pose_sigma_px: f64,
     /// Joint-level sigma, pixels.
     pub joint_sigma_px: f64,
+    /// What the two sigmas are measured in (their names say px for the
+    /// release's default).
+    #[serde(default)]
+    pub sigma_unit: SigmaUnit,
     pub score_function: ScoreFunction,
     pub matching: Matching,
     /// Person level soft-argmax.
@@ -117,6 +134,7 @@ impl Default for SweepConfig {
             relative_range_mm: 1000.0,
             pose_sigma_px: 10.0,
             joint_sigma_px: 8.0,
+            sigma_unit: SigmaUnit::Pixels,
             score_function: ScoreFunction::ReleaseGaussian,
             matching: Matching::ReleaseWeightedSquared,
             person_softargmax: SoftArgmax::FixedWindows { window: 16 },

@@ -69,10 +69,7 @@ impl DepthReader for LearningFree {
                 }
             }
             let (index, top) = argmax_refined(&summed);
-            out.push(DepthReading {
-                index,
-                peak: top / joints as f64,
-            });
+            out.push(DepthReading { index, peak: top / joints as f64 });
         }
     }
 
@@ -143,13 +140,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
             }
             person_planes.push(Planes::new(lo, hi, config.depth_planes));
         }
-        Ok(Estimator {
-            rig,
-            config,
-            reader,
-            person_planes,
-            undistortion: Undistortion::Exact,
-        })
+        Ok(Estimator { rig, config, reader, person_planes, undistortion: Undistortion::Exact })
     }
 
     /// Uses the release's one-step undistortion (parity runs).
@@ -174,6 +165,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
     fn params(&self, sigma_px: f64) -> SweepParams {
         SweepParams {
             sigma_px,
+            sigma_unit: self.config.sigma_unit,
             score_function: self.config.score_function,
             matching: self.config.matching,
             undistortion: self.undistortion,
@@ -198,10 +190,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 .iter()
                 .enumerate()
                 .filter(|(v, _)| *v != t)
-                .map(|(v, poses)| ReferenceView {
-                    camera: &self.rig.cameras[v],
-                    poses,
-                })
+                .map(|(v, poses)| ReferenceView { camera: &self.rig.cameras[v], poses })
                 .collect()
         };
 
@@ -222,8 +211,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 out,
             );
         }
-        self.reader
-            .person_depths(&ws.volumes, joints, d, &mut ws.readings);
+        self.reader.person_depths(&ws.volumes, joints, d, &mut ws.readings);
         let person_depths: Vec<f64> = ws
             .targets
             .iter()
@@ -249,8 +237,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 out,
             );
         }
-        self.reader
-            .relative_depths(&ws.volumes, joints, d_rel, &mut ws.readings);
+        self.reader.relative_depths(&ws.volumes, joints, d_rel, &mut ws.readings);
 
         ws.targets
             .iter()
@@ -271,25 +258,12 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                             rel.depth_at(r.index),
                             self.undistortion,
                         );
-                        Keypoint3d {
-                            x: x.x,
-                            y: x.y,
-                            z: x.z,
-                            confidence: k.confidence * r.peak,
-                        }
+                        Keypoint3d { x: x.x, y: x.y, z: x.z, confidence: k.confidence * r.peak }
                     })
                     .collect::<Vec<_>>();
                 let score = keypoints.iter().map(|k| k.confidence).sum::<f64>() / joints as f64;
                 let support = self.support(frame, t, &keypoints);
-                ViewPose {
-                    camera: t,
-                    pose: Pose3d {
-                        keypoints,
-                        score,
-                        track_id: None,
-                    },
-                    support,
-                }
+                ViewPose { camera: t, pose: Pose3d { keypoints, score, track_id: None }, support }
             })
             .collect()
     }
@@ -333,10 +307,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
     /// The fused 3D poses of one frame.
     pub fn estimate(&self, frame: &Frame, ws: &mut Workspace) -> Frame3d {
         let views = self.view_poses(frame, ws);
-        Frame3d {
-            number: frame.number,
-            poses: fuse(self.rig, &views, &self.config.fusion),
-        }
+        Frame3d { number: frame.number, poses: fuse(self.rig, &views, &self.config.fusion) }
     }
 }
 
@@ -353,25 +324,14 @@ pub(crate) mod tests {
     pub(crate) fn shelf_rig() -> Rig {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("tests/data/calibration_shelf.json");
-        read_calibration(&path, &CalibrationOptions::default())
-            .expect("shipped fixture")
-            .rig
+        read_calibration(&path, &CalibrationOptions::default()).expect("shipped fixture").rig
     }
 
     pub(crate) fn shelf_people() -> Vec<[Point3<f64>; 17]> {
         vec![
             Figure::standing(-500.0, -800.0, 0.4).joints(),
-            Figure {
-                arm_raise: 1.2,
-                stride: -0.3,
-                ..Figure::standing(800.0, 700.0, 2.5)
-            }
-            .joints(),
-            Figure {
-                height_mm: 1600.0,
-                ..Figure::standing(1600.0, -1000.0, -1.3)
-            }
-            .joints(),
+            Figure { arm_raise: 1.2, stride: -0.3, ..Figure::standing(800.0, 700.0, 2.5) }.joints(),
+            Figure { height_mm: 1600.0, ..Figure::standing(1600.0, -1000.0, -1.3) }.joints(),
         ]
     }
 
@@ -389,10 +349,7 @@ pub(crate) mod tests {
         let people = shelf_people();
         let mut rng = rand::rngs::StdRng::seed_from_u64(7);
         let (frame, who) = observe(&rig, &people, &ObserveParams { noise_px: 1.0 }, 0, &mut rng);
-        let config = SweepConfig {
-            depth_range_mm: Some([1000.0, 8000.0]),
-            ..Default::default()
-        };
+        let config = SweepConfig { depth_range_mm: Some([1000.0, 8000.0]), ..Default::default() };
         let est = Estimator::new(&rig, config, LearningFree).unwrap();
         let mut sweeper = Sweeper::new();
         let mut depths = Vec::new();
@@ -405,10 +362,7 @@ pub(crate) mod tests {
                 .iter()
                 .enumerate()
                 .filter(|(v, _)| *v != t)
-                .map(|(v, p)| ReferenceView {
-                    camera: &rig.cameras[v],
-                    poses: p,
-                })
+                .map(|(v, p)| ReferenceView { camera: &rig.cameras[v], poses: p })
                 .collect();
             for (n, pose) in poses.iter().enumerate() {
                 let mut volume = vec![0.0; 17 * 64];
@@ -443,20 +397,23 @@ pub(crate) mod tests {
         let people = shelf_people();
         let mut rng = rand::rngs::StdRng::seed_from_u64(11);
         let (frame, _) = observe(&rig, &people, &ObserveParams { noise_px: 1.0 }, 0, &mut rng);
-        for range in [Some([1000.0, 8000.0]), None] {
-            let config = SweepConfig {
-                depth_range_mm: range,
-                ..Default::default()
-            };
+        let millimetres = SweepConfig {
+            sigma_unit: crate::config::SigmaUnit::Millimetres,
+            pose_sigma_px: 40.0,
+            joint_sigma_px: 30.0,
+            ..Default::default()
+        };
+        for (range, base) in [
+            (Some([1000.0, 8000.0]), SweepConfig::default()),
+            (None, SweepConfig::default()),
+            (None, millimetres),
+        ] {
+            let config = SweepConfig { depth_range_mm: range, ..base };
             let est = Estimator::new(&rig, config, LearningFree).unwrap();
             let out = est.estimate(&frame, &mut Workspace::default());
             assert_eq!(out.poses.len(), people.len(), "range {range:?}");
             for person in &people {
-                let best = out
-                    .poses
-                    .iter()
-                    .map(|p| mpjpe(person, p))
-                    .fold(f64::INFINITY, f64::min);
+                let best = out.poses.iter().map(|p| mpjpe(person, p)).fold(f64::INFINITY, f64::min);
                 assert!(best < 50.0, "range {range:?}: MPJPE {best:.1} mm");
             }
         }

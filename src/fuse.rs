@@ -36,11 +36,7 @@ pub fn pose_distance(a: &Pose3d, b: &Pose3d) -> f64 {
             n += 1;
         }
     }
-    if n == 0 {
-        f64::INFINITY
-    } else {
-        sum / n as f64
-    }
+    if n == 0 { f64::INFINITY } else { sum / n as f64 }
 }
 
 fn find(parent: &mut [usize], mut i: usize) -> usize {
@@ -85,12 +81,7 @@ pub fn cluster(poses: &[ViewPose], threshold_mm: f64) -> Vec<Vec<usize>> {
 /// Frontal and back views weigh most. 0 when the torso is incomplete.
 pub fn camera_angle_weight(pose: &Pose3d, camera_center: &Point3<f64>) -> f64 {
     let k = &pose.keypoints;
-    let needed = [
-        coco::LEFT_SHOULDER,
-        coco::RIGHT_SHOULDER,
-        coco::LEFT_HIP,
-        coco::RIGHT_HIP,
-    ];
+    let needed = [coco::LEFT_SHOULDER, coco::RIGHT_SHOULDER, coco::LEFT_HIP, coco::RIGHT_HIP];
     if needed.iter().any(|&j| k[j].confidence <= 0.0) {
         return 0.0;
     }
@@ -103,10 +94,7 @@ pub fn camera_angle_weight(pose: &Pose3d, camera_center: &Point3<f64>) -> f64 {
     if denom <= 0.0 {
         return 0.0;
     }
-    let mut a = (normal.dot(&ray) / denom)
-        .clamp(-1.0, 1.0)
-        .acos()
-        .to_degrees();
+    let mut a = (normal.dot(&ray) / denom).clamp(-1.0, 1.0).acos().to_degrees();
     if a > 90.0 {
         a = 180.0 - a;
     }
@@ -144,12 +132,7 @@ pub fn average(rig: &Rig, members: &[&ViewPose], weighting: FusionWeighting) -> 
             Keypoint3d::default()
         } else if wsum > 0.0 {
             let p = sum / wsum;
-            Keypoint3d {
-                x: p.x,
-                y: p.y,
-                z: p.z,
-                confidence: csum / members.len() as f64,
-            }
+            Keypoint3d { x: p.x, y: p.y, z: p.z, confidence: csum / members.len() as f64 }
         } else {
             // Every member seen exactly side-on: fall back to a plain mean.
             let (mut s, mut n) = (Vector3::zeros(), 0.0);
@@ -161,12 +144,7 @@ pub fn average(rig: &Rig, members: &[&ViewPose], weighting: FusionWeighting) -> 
                 }
             }
             let p = s / n;
-            Keypoint3d {
-                x: p.x,
-                y: p.y,
-                z: p.z,
-                confidence: csum / members.len() as f64,
-            }
+            Keypoint3d { x: p.x, y: p.y, z: p.z, confidence: csum / members.len() as f64 }
         });
     }
     let score = if joints == 0 {
@@ -174,11 +152,7 @@ pub fn average(rig: &Rig, members: &[&ViewPose], weighting: FusionWeighting) -> 
     } else {
         keypoints.iter().map(|k| k.confidence).sum::<f64>() / joints as f64
     };
-    Pose3d {
-        keypoints,
-        score,
-        track_id: None,
-    }
+    Pose3d { keypoints, score, track_id: None }
 }
 
 /// Clusters and averages the per-view poses of one frame.
@@ -212,20 +186,11 @@ mod tests {
         let keypoints = fig
             .joints()
             .iter()
-            .map(|p| Keypoint3d {
-                x: p.x + offset,
-                y: p.y,
-                z: p.z,
-                confidence: 0.8,
-            })
+            .map(|p| Keypoint3d { x: p.x + offset, y: p.y, z: p.z, confidence: 0.8 })
             .collect();
         ViewPose {
             camera,
-            pose: Pose3d {
-                keypoints,
-                score: 0.8,
-                track_id: None,
-            },
+            pose: Pose3d { keypoints, score: 0.8, track_id: None },
             support: vec![camera],
         }
     }
@@ -247,10 +212,7 @@ mod tests {
             view_pose(1, &b, 30.0),
             view_pose(2, &ghost, 0.0),
         ];
-        let config = FusionConfig {
-            threshold_mm: 100.0,
-            ..Default::default()
-        };
+        let config = FusionConfig { threshold_mm: 100.0, ..Default::default() };
         let fused = fuse(&rig(3), &poses, &config);
         assert_eq!(fused.len(), 2, "two people, ghost dropped");
         // A lone view pose that another camera's detections support is kept.
@@ -260,10 +222,7 @@ mod tests {
         // Confidence-weighted mean of offsets 0, 20, -10 is 10/3 mm.
         let expected = a.joints()[0].x + 10.0 / 3.0;
         assert!((fused[0].keypoints[0].x - expected).abs() < 1e-9);
-        let keep_all = FusionConfig {
-            min_views: 1,
-            ..config
-        };
+        let keep_all = FusionConfig { min_views: 1, ..config };
         assert_eq!(fuse(&rig(3), &poses, &keep_all).len(), 3);
     }
 
@@ -271,11 +230,7 @@ mod tests {
     fn single_linkage_chains() {
         let a = Figure::standing(0.0, 0.0, 0.0);
         // 0 - 80 - 160: neighbours within 100 chain into one cluster.
-        let poses = vec![
-            view_pose(0, &a, 0.0),
-            view_pose(1, &a, 80.0),
-            view_pose(2, &a, 160.0),
-        ];
+        let poses = vec![view_pose(0, &a, 0.0), view_pose(1, &a, 80.0), view_pose(2, &a, 160.0)];
         assert_eq!(cluster(&poses, 100.0).len(), 1);
         assert_eq!(cluster(&poses, 50.0).len(), 3);
     }
@@ -293,10 +248,7 @@ mod tests {
         let k = &fused[0].keypoints;
         assert_eq!(k[3].confidence, 0.0);
         assert!(k[4].confidence > 0.0 && (k[4].x - a.joints()[4].x).abs() < 1e-9);
-        assert!(
-            k.iter()
-                .all(|k| k.x.is_finite() && k.y.is_finite() && k.z.is_finite())
-        );
+        assert!(k.iter().all(|k| k.x.is_finite() && k.y.is_finite() && k.z.is_finite()));
     }
 
     #[test]

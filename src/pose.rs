@@ -19,11 +19,7 @@ pub struct Keypoint2d {
 
 impl Keypoint2d {
     /// The missing keypoint.
-    pub const MISSING: Keypoint2d = Keypoint2d {
-        x: 0.0,
-        y: 0.0,
-        confidence: 0.0,
-    };
+    pub const MISSING: Keypoint2d = Keypoint2d { x: 0.0, y: 0.0, confidence: 0.0 };
 
     /// A keypoint from raw detector values, applying the missing rule.
     pub fn from_raw(x: f64, y: f64, confidence: f64) -> Self {
@@ -65,10 +61,7 @@ pub struct Frame {
 impl Frame {
     /// An empty frame for a rig of `cameras` cameras.
     pub fn empty(number: u64, cameras: usize) -> Self {
-        Frame {
-            number,
-            views: vec![Vec::new(); cameras],
-        }
+        Frame { number, views: vec![Vec::new(); cameras] }
     }
 
     /// Total number of 2D poses over all views.
@@ -120,18 +113,9 @@ mod tests {
 
     #[test]
     fn missing_rule_never_keeps_nan_or_nonpositive() {
-        assert_eq!(
-            Keypoint2d::from_raw(f64::NAN, 1.0, 0.9),
-            Keypoint2d::MISSING
-        );
-        assert_eq!(
-            Keypoint2d::from_raw(1.0, f64::INFINITY, 0.9),
-            Keypoint2d::MISSING
-        );
-        assert_eq!(
-            Keypoint2d::from_raw(1.0, 2.0, f64::NAN),
-            Keypoint2d::MISSING
-        );
+        assert_eq!(Keypoint2d::from_raw(f64::NAN, 1.0, 0.9), Keypoint2d::MISSING);
+        assert_eq!(Keypoint2d::from_raw(1.0, f64::INFINITY, 0.9), Keypoint2d::MISSING);
+        assert_eq!(Keypoint2d::from_raw(1.0, 2.0, f64::NAN), Keypoint2d::MISSING);
         assert_eq!(Keypoint2d::from_raw(1.0, 2.0, 0.0), Keypoint2d::MISSING);
         assert_eq!(Keypoint2d::from_raw(1.0, 2.0, -1.0), Keypoint2d::MISSING);
         let k = Keypoint2d::from_raw(1.0, 2.0, 0.5);

@@ -44,10 +44,8 @@ impl Rig {
     /// Mean of the camera centres, a rough middle of the scene's surroundings.
     pub fn centroid(&self) -> Point3<f64> {
         let n = self.cameras.len().max(1) as f64;
-        let sum = self
-            .cameras
-            .iter()
-            .fold(nalgebra::Vector3::zeros(), |acc, c| acc + c.center.coords);
+        let sum =
+            self.cameras.iter().fold(nalgebra::Vector3::zeros(), |acc, c| acc + c.center.coords);
         Point3::from(sum / n)
     }
 

@@ -385,11 +385,9 @@ impl Skeleton {
             17 => Ok(Skeleton::Coco17),
             18 => Ok(Skeleton::OpenPoseCoco18),
             26 => Ok(Skeleton::Halpe26),
-            25 => Err(
-                "25 joints per person is BODY_25 or BODY_25B, whose joint orders differ; \
+            25 => Err("25 joints per person is BODY_25 or BODY_25B, whose joint orders differ; \
                        say which with --skeleton body25 or --skeleton body25b"
-                    .to_string(),
-            ),
+                .to_string()),
             n => Err(format!(
                 "{n} joints per person matches no known joint set (coco17: 17, coco18: 18, \
                  body25/body25b: 25, halpe26: 26)"
@@ -436,27 +434,15 @@ pub enum HeadRule {
 type P3 = [f64; 3];
 
 fn mid(a: P3, b: P3) -> P3 {
-    [
-        (a[0] + b[0]) / 2.0,
-        (a[1] + b[1]) / 2.0,
-        (a[2] + b[2]) / 2.0,
-    ]
+    [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0, (a[2] + b[2]) / 2.0]
 }
 
 fn lerp(a: P3, b: P3, t: [f64; 3]) -> P3 {
-    [
-        a[0] + (b[0] - a[0]) * t[0],
-        a[1] + (b[1] - a[1]) * t[1],
-        a[2] + (b[2] - a[2]) * t[2],
-    ]
+    [a[0] + (b[0] - a[0]) * t[0], a[1] + (b[1] - a[1]) * t[1], a[2] + (b[2] - a[2]) * t[2]]
 }
 
 fn blend(a: P3, wa: f64, b: P3, wb: f64) -> P3 {
-    [
-        a[0] * wa + b[0] * wb,
-        a[1] * wa + b[1] * wb,
-        a[2] * wa + b[2] * wb,
-    ]
+    [a[0] * wa + b[0] * wb, a[1] * wa + b[1] * wb, a[2] * wa + b[2] * wb]
 }
 
 /// Converts a 3D COCO-17 pose (world, z up) to TUM-14 with the protocol's

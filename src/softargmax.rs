@@ -64,23 +64,16 @@ pub fn peak(p: &[f32]) -> f64 {
 /// learning-free reading of a score row. Returns (fractional index, peak value).
 pub fn argmax_refined(scores: &[f32]) -> (f64, f64) {
     let Some((i, &top)) =
-        scores
-            .iter()
-            .enumerate()
-            .fold(None, |best: Option<(usize, &f32)>, (i, v)| match best {
-                Some((_, b)) if *b >= *v => best,
-                _ => Some((i, v)),
-            })
+        scores.iter().enumerate().fold(None, |best: Option<(usize, &f32)>, (i, v)| match best {
+            Some((_, b)) if *b >= *v => best,
+            _ => Some((i, v)),
+        })
     else {
         return (0.0, 0.0);
     };
     let mut index = i as f64;
     if i > 0 && i + 1 < scores.len() {
-        let (l, c, r) = (
-            f64::from(scores[i - 1]),
-            f64::from(top),
-            f64::from(scores[i + 1]),
-        );
+        let (l, c, r) = (f64::from(scores[i - 1]), f64::from(top), f64::from(scores[i + 1]));
         let curvature = l - 2.0 * c + r;
         if curvature < 0.0 {
             index += (0.5 * (l - r) / curvature).clamp(-0.5, 0.5);
@@ -113,16 +106,10 @@ mod tests {
         p[7] = 0.2;
         // Sliding window of 4: [1,5) .. best first start is 1 (mass 0.8),
         // expectation (3*0.4 + 4*0.4)/0.8 = 3.5.
-        assert!(close(
-            read_index(&p, SoftArgmax::Sliding { window: 4 }),
-            3.5
-        ));
+        assert!(close(read_index(&p, SoftArgmax::Sliding { window: 4 }), 3.5));
         // Fixed windows [0,4) mass 0.4 and [4,8) mass 0.6: the second wins,
         // (4*0.4 + 7*0.2)/0.6 = 5.0 — the peak is cut in two.
-        assert!(close(
-            read_index(&p, SoftArgmax::FixedWindows { window: 4 }),
-            5.0
-        ));
+        assert!(close(read_index(&p, SoftArgmax::FixedWindows { window: 4 }), 5.0));
         // Plain: 3*0.4 + 4*0.4 + 7*0.2 = 4.2.
         assert!(close(read_index(&p, SoftArgmax::Plain), 4.2));
         assert!(close(peak(&p), 0.4));

@@ -31,10 +31,8 @@ const FIXTURES: [&str; 5] = [
 
 fn calibrations() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut paths: Vec<PathBuf> = FIXTURES
-        .iter()
-        .map(|f| root.join("tests/data").join(f))
-        .collect();
+    let mut paths: Vec<PathBuf> =
+        FIXTURES.iter().map(|f| root.join("tests/data").join(f)).collect();
     let shared = root.join("../shared/data");
     if shared.exists() {
         paths.extend(SHARED.iter().map(|f| shared.join(f)));
@@ -77,23 +75,15 @@ fn exact_back_projection_round_trips_on_every_real_camera() {
     let cams = cameras();
     let expected = 5 + 3 + 5 + 4 + 6;
     assert!(cams.len() >= expected, "{} cameras", cams.len());
-    let mut runner = TestRunner::new(Config {
-        cases: 512,
-        ..Config::default()
+    let mut runner = TestRunner::new(Config { cases: 512, ..Config::default() });
+    let result = runner.run(&(0.0..=1.0f64, 0.0..=1.0f64, 500.0..20000.0f64), |(u, v, depth)| {
+        for (file, cam) in &cams {
+            let pixel =
+                Point2::new(u * (f64::from(cam.width) - 1.0), v * (f64::from(cam.height) - 1.0));
+            check(file, cam, pixel, depth).map_err(TestCaseError::fail)?;
+        }
+        Ok(())
     });
-    let result = runner.run(
-        &(0.0..=1.0f64, 0.0..=1.0f64, 500.0..20000.0f64),
-        |(u, v, depth)| {
-            for (file, cam) in &cams {
-                let pixel = Point2::new(
-                    u * (f64::from(cam.width) - 1.0),
-                    v * (f64::from(cam.height) - 1.0),
-                );
-                check(file, cam, pixel, depth).map_err(TestCaseError::fail)?;
-            }
-            Ok(())
-        },
-    );
     if let Err(e) = result {
         panic!("{e}");
     }
@@ -104,14 +94,7 @@ fn corners_and_edges_round_trip() {
     // Random sampling rarely hits the exact corners, where distortion is strongest.
     for (file, cam) in cameras() {
         let (w, h) = (f64::from(cam.width) - 1.0, f64::from(cam.height) - 1.0);
-        for (x, y) in [
-            (0.0, 0.0),
-            (w, 0.0),
-            (0.0, h),
-            (w, h),
-            (w / 2.0, 0.0),
-            (0.0, h / 2.0),
-        ] {
+        for (x, y) in [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h), (w / 2.0, 0.0), (0.0, h / 2.0)] {
             for depth in [500.0, 20000.0] {
                 if let Err(e) = check(&file, &cam, Point2::new(x, y), depth) {
                     panic!("{e}");

@@ -4,9 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
 }
 
 fn sweeppose(args: &[&str]) -> Output {
@@ -37,12 +35,8 @@ fn shelf_camera_0_centre() {
     assert_eq!(camera_count(&json), 5);
     let cam = &json["cameras"][0];
     assert_eq!(cam["name"], "0");
-    let c: Vec<f64> = cam["center"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let c: Vec<f64> =
+        cam["center"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     let expect = [-1586.45, -2109.47, 1104.21];
     for (a, b) in c.iter().zip(expect) {
         assert!((a - b).abs() < 0.01, "{c:?}");

@@ -4,9 +4,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
 }
 
 fn run(args: &[&std::ffi::OsStr]) -> Output {
@@ -33,17 +31,10 @@ fn text(bytes: &[u8]) -> String {
 
 #[test]
 fn shelf_pickle_summary() {
-    let out = detections(
-        &data("shelf_pred.pkl"),
-        &data("calibration_shelf.json"),
-        &[],
-    );
+    let out = detections(&data("shelf_pred.pkl"), &data("calibration_shelf.json"), &[]);
     let stdout = text(&out.stdout);
     assert!(out.status.success(), "stderr: {}", text(&out.stderr));
-    assert!(
-        stdout.starts_with("3 frames (0..2), skeleton coco17 -> coco17"),
-        "{stdout}"
-    );
+    assert!(stdout.starts_with("3 frames (0..2), skeleton coco17 -> coco17"), "{stdout}");
     // Per-camera totals over the 3 frames, counted with numpy.
     for line in [
         "camera 0: 11 poses",
@@ -61,11 +52,8 @@ fn out_jsonl_reads_back_equal() {
     let dir = tempfile::tempdir().unwrap();
     let jsonl = dir.path().join("shelf.jsonl");
     let jsonl_arg = jsonl.to_str().unwrap();
-    let out = detections(
-        &data("shelf_pred.pkl"),
-        &data("calibration_shelf.json"),
-        &["--out", jsonl_arg],
-    );
+    let out =
+        detections(&data("shelf_pred.pkl"), &data("calibration_shelf.json"), &["--out", jsonl_arg]);
     assert!(out.status.success(), "stderr: {}", text(&out.stderr));
     assert_eq!(std::fs::read_to_string(&jsonl).unwrap().lines().count(), 3);
 
@@ -77,12 +65,9 @@ fn out_jsonl_reads_back_equal() {
     // The same frames through the library, pose for pose.
     use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
     use sweeppose::io::detections::{DetectionOptions, read_detections};
-    let rig = read_calibration(
-        &data("calibration_shelf.json"),
-        &CalibrationOptions::default(),
-    )
-    .unwrap()
-    .rig;
+    let rig = read_calibration(&data("calibration_shelf.json"), &CalibrationOptions::default())
+        .unwrap()
+        .rig;
     let a = read_detections(&data("shelf_pred.pkl"), &rig, &DetectionOptions::default()).unwrap();
     let b = read_detections(&jsonl, &rig, &DetectionOptions::default()).unwrap();
     assert_eq!(a.frames, b.frames);
@@ -104,10 +89,7 @@ fn openpose_fixture_with_skeleton_and_camera_map() {
     );
     let stdout = text(&out.stdout);
     assert!(out.status.success(), "stderr: {}", text(&out.stderr));
-    assert!(
-        stdout.starts_with("2 frames (1..2), skeleton body25b -> coco17"),
-        "{stdout}"
-    );
+    assert!(stdout.starts_with("2 frames (1..2), skeleton body25b -> coco17"), "{stdout}");
     // cam01 frames 1, 2: 2 + 3 poses (frame 1's emptied person skipped).
     assert!(stdout.contains("camera 0: 5 poses"), "{stdout}");
     assert!(stdout.contains("camera 4: 0 poses"), "{stdout}");
@@ -120,21 +102,14 @@ fn broken_inputs_fail_cleanly() {
     let bytes = std::fs::read(data("shelf_pred.pkl")).unwrap();
     std::fs::write(&cut, &bytes[..bytes.len() / 3]).unwrap();
     let bad_json = dir.path().join("bad.jsonl");
-    std::fs::write(
-        &bad_json,
-        "{\"frame\": 0, \"views\": {\"0\": [{\"keypoints\": 3}]}}\n",
-    )
-    .unwrap();
+    std::fs::write(&bad_json, "{\"frame\": 0, \"views\": {\"0\": [{\"keypoints\": 3}]}}\n")
+        .unwrap();
     let cases: Vec<(PathBuf, Vec<&str>, &str)> = vec![
         (cut.clone(), vec![], "pickle stream"),
         (bad_json.clone(), vec![], "line 1, camera \"0\""),
         (data("release/p5.pkl"), vec![], "protocol 5"),
         (data("openpose_pose2sim"), vec![], "--skeleton body25b"),
-        (
-            data("shelf_pred.pkl"),
-            vec!["--format", "coco"],
-            "--coco-pattern",
-        ),
+        (data("shelf_pred.pkl"), vec!["--format", "coco"], "--coco-pattern"),
     ];
     for (path, extra, expect) in cases {
         let out = detections(&path, &data("calibration_shelf.json"), &extra);

@@ -25,11 +25,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     for n in &cal.notes {
         out.note(&format!("note: {n}"));
     }
-    out.note(&format!(
-        "read {} cameras ({} format)",
-        cal.rig.len(),
-        cal.format
-    ));
+    out.note(&format!("read {} cameras ({} format)", cal.rig.len(), cal.format));
     let json = serde_json::to_string_pretty(&cal.rig.summary()).context("writing JSON")?;
     println!("{json}");
     Ok(())

@@ -57,22 +57,14 @@ impl DetectionArgs {
 }
 
 fn parse_pair(s: &str) -> Result<(String, String), String> {
-    let (a, b) = s
-        .split_once('=')
-        .ok_or_else(|| format!("'{s}' is not folder=name"))?;
+    let (a, b) = s.split_once('=').ok_or_else(|| format!("'{s}' is not folder=name"))?;
     Ok((a.trim().to_string(), b.trim().to_string()))
 }
 
 pub fn parse_range(s: &str) -> Result<std::ops::RangeInclusive<u64>, String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("'{s}' is not A..B"))?;
+    let (a, b) = s.split_once("..").ok_or_else(|| format!("'{s}' is not A..B"))?;
     let a: u64 = a.trim().parse().map_err(|_| format!("'{s}': bad start"))?;
-    let b: u64 = b
-        .trim()
-        .trim_start_matches('=')
-        .parse()
-        .map_err(|_| format!("'{s}': bad end"))?;
+    let b: u64 = b.trim().trim_start_matches('=').parse().map_err(|_| format!("'{s}': bad end"))?;
     if b < a {
         return Err(format!("'{s}': end before start"));
     }

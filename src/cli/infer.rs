@@ -48,9 +48,7 @@ pub struct Args {
 }
 
 fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("'{s}' is not A..B"))?;
+    let (a, b) = s.split_once("..").ok_or_else(|| format!("'{s}' is not A..B"))?;
     let a: f64 = a.trim().parse().map_err(|_| format!("'{s}': bad start"))?;
     let b: f64 = b.trim().parse().map_err(|_| format!("'{s}': bad end"))?;
     if !(a > 0.0 && b > a && b.is_finite()) {
@@ -65,23 +63,14 @@ fn estimate_all<R: DepthReader + Sync>(
     frames: &[Frame],
     out: Output,
 ) -> anyhow::Result<Vec<Frame3d>> {
-    for (cam, planes) in estimator
-        .rig()
-        .cameras
-        .iter()
-        .zip(estimator.person_planes())
-    {
+    for (cam, planes) in estimator.rig().cameras.iter().zip(estimator.person_planes()) {
         out.note(&format!(
             "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",
             cam.name,
             planes.first_mm,
             planes.last_mm,
             planes.count,
-            if estimator.config().depth_range_mm.is_some() {
-                ""
-            } else {
-                ", derived from the rig"
-            }
+            if estimator.config().depth_range_mm.is_some() { "" } else { ", derived from the rig" }
         ));
     }
     let bar = out.progress(frames.len() as u64, "frames");
@@ -113,10 +102,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    let mut config = SweepConfig {
-        depth_range_mm: args.depth_range,
-        ..SweepConfig::default()
-    };
+    let mut config = SweepConfig { depth_range_mm: args.depth_range, ..SweepConfig::default() };
     if let Some(t) = args.fusion_threshold {
         config.fusion.threshold_mm = t;
     }
@@ -126,11 +112,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let started = std::time::Instant::now();
     let frames = match model {
         Some(m) => estimate_all(Estimator::new(&cal.rig, config, m)?, &det.frames, out)?,
-        None => estimate_all(
-            Estimator::new(&cal.rig, config, LearningFree)?,
-            &det.frames,
-            out,
-        )?,
+        None => estimate_all(Estimator::new(&cal.rig, config, LearningFree)?, &det.frames, out)?,
     };
     let elapsed = started.elapsed().as_secs_f64();
     let file = std::fs::File::create(&args.out)
@@ -141,9 +123,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             .write_frame(f, Skeleton::Coco17)
             .with_context(|| format!("writing {}", args.out.display()))?;
     }
-    writer
-        .finish()
-        .with_context(|| format!("writing {}", args.out.display()))?;
+    writer.finish().with_context(|| format!("writing {}", args.out.display()))?;
     let people: usize = frames.iter().map(|f| f.poses.len()).sum();
     out.note(&format!(
         "wrote {} frames, {} poses to {} ({:.1} frames/s)",

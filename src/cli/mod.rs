@@ -123,9 +123,7 @@ fn parse_unit(s: &str) -> Result<f64, String> {
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("'{s}' is not WxH"))?;
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("'{s}' is not WxH"))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("'{s}': bad width"))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("'{s}': bad height"))?;
     if w == 0 || h == 0 {

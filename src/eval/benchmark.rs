@@ -33,18 +33,10 @@ impl ActorsGroundTruth {
 pub fn read_actors_gt(path: &Path) -> Result<ActorsGroundTruth, ReadError> {
     let vars = read_mat(path)?;
     let Some((_, actor3d)) = vars.iter().find(|(n, _)| n == "actor3D") else {
-        return Err(ReadError::format(
-            path,
-            "variables",
-            "no variable \"actor3D\"",
-        ));
+        return Err(ReadError::format(path, "variables", "no variable \"actor3D\""));
     };
     let MatArray::Cell { cells: persons, .. } = actor3d else {
-        return Err(ReadError::format(
-            path,
-            "variable \"actor3D\"",
-            "not a cell array",
-        ));
+        return Err(ReadError::format(path, "variable \"actor3D\"", "not a cell array"));
     };
     let mut actors = Vec::with_capacity(persons.len());
     for (a, person) in persons.iter().enumerate() {
@@ -67,11 +59,7 @@ pub fn read_actors_gt(path: &Path) -> Result<ActorsGroundTruth, ReadError> {
                     let mut pose = [[0.0; 3]; 14];
                     for (j, p) in pose.iter_mut().enumerate() {
                         // Column-major 14x3, metres -> mm.
-                        *p = [
-                            data[j] * 1000.0,
-                            data[14 + j] * 1000.0,
-                            data[28 + j] * 1000.0,
-                        ];
+                        *p = [data[j] * 1000.0, data[14 + j] * 1000.0, data[28 + j] * 1000.0];
                     }
                     poses.push(Some(pose));
                 }

@@ -53,18 +53,14 @@ pub struct ActorScore {
 impl ActorScore {
     /// PCP over all parts, in [0, 1].
     pub fn pcp(&self) -> f64 {
-        let (c, t) = self
-            .parts
-            .iter()
-            .fold((0, 0), |(c, t), p| (c + p.0, t + p.1));
+        let (c, t) = self.parts.iter().fold((0, 0), |(c, t), p| (c + p.0, t + p.1));
         if t == 0 { 0.0 } else { c as f64 / t as f64 }
     }
 
     /// PCP of a group of parts, in [0, 1].
     pub fn group_pcp(&self, parts: &[usize]) -> f64 {
-        let (c, t) = parts.iter().fold((0, 0), |(c, t), &p| {
-            (c + self.parts[p].0, t + self.parts[p].1)
-        });
+        let (c, t) =
+            parts.iter().fold((0, 0), |(c, t), &p| (c + self.parts[p].0, t + self.parts[p].1));
         if t == 0 { 0.0 } else { c as f64 / t as f64 }
     }
 }
@@ -74,11 +70,7 @@ fn dist(a: P3, b: P3) -> f64 {
 }
 
 fn mid(a: P3, b: P3) -> P3 {
-    [
-        (a[0] + b[0]) / 2.0,
-        (a[1] + b[1]) / 2.0,
-        (a[2] + b[2]) / 2.0,
-    ]
+    [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0, (a[2] + b[2]) / 2.0]
 }
 
 /// Mean per-joint error over the 14 joints.
@@ -116,10 +108,7 @@ pub fn to_tum14(pose: &Pose3d, rule: HeadRule) -> [P3; 14] {
 /// Adds one frame of one actor to its score.
 pub fn score_frame(score: &mut ActorScore, predictions: &[[P3; 14]], gt: &[P3; 14]) {
     score.frames += 1;
-    let best = predictions
-        .iter()
-        .map(|p| (mpjpe14(p, gt), p))
-        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let best = predictions.iter().map(|p| (mpjpe14(p, gt), p)).min_by(|a, b| a.0.total_cmp(&b.0));
     let correct = match best {
         Some((err, pred)) => {
             if err < 500.0 {
@@ -263,10 +252,8 @@ impl PcpReport {
 
     /// Recall at 500 mm over all (actor, frame) pairs with ground truth.
     pub fn recall_500(&self) -> f64 {
-        let (r, n) = self
-            .actors
-            .iter()
-            .fold((0, 0), |(r, n), a| (r + a.recalled_500, n + a.frames));
+        let (r, n) =
+            self.actors.iter().fold((0, 0), |(r, n), a| (r + a.recalled_500, n + a.frames));
         if n == 0 { 0.0 } else { r as f64 / n as f64 }
     }
 
@@ -283,18 +270,11 @@ impl PcpReport {
         s.push('\n');
         for (name, parts) in PART_GROUPS {
             s.push_str(&format!("| {name} | "));
-            let vals: Vec<f64> = self
-                .actors
-                .iter()
-                .map(|a| a.group_pcp(parts) * 100.0)
-                .collect();
+            let vals: Vec<f64> = self.actors.iter().map(|a| a.group_pcp(parts) * 100.0).collect();
             for v in &vals {
                 s.push_str(&format!("{v:.1} | "));
             }
-            s.push_str(&format!(
-                "{:.1} |\n",
-                vals.iter().sum::<f64>() / actors.max(1) as f64
-            ));
+            s.push_str(&format!("{:.1} |\n", vals.iter().sum::<f64>() / actors.max(1) as f64));
         }
         s.push_str("| **Total PCP** | ");
         for a in &self.actors {
@@ -344,10 +324,5 @@ pub fn evaluate(
             }
         }
     }
-    PcpReport {
-        dataset,
-        actors: scores,
-        frames: count,
-        frames_without_predictions: missing,
-    }
+    PcpReport { dataset, actors: scores, frames: count, frames_without_predictions: missing }
 }

@@ -25,10 +25,7 @@ pub enum MatArray {
     /// Real numeric data, column-major, widened to f64.
     Numeric { dims: Vec<usize>, data: Vec<f64> },
     /// A cell array, column-major.
-    Cell {
-        dims: Vec<usize>,
-        cells: Vec<MatArray>,
-    },
+    Cell { dims: Vec<usize>, cells: Vec<MatArray> },
     /// Character data as text.
     Char(String),
 }
@@ -64,11 +61,7 @@ pub fn read_mat(path: &Path) -> Result<Vec<(String, MatArray)>, ReadError> {
 /// [`read_mat`] on bytes already in memory; `path` names them in errors.
 pub fn parse_mat(path: &Path, bytes: &[u8]) -> Result<Vec<(String, MatArray)>, ReadError> {
     if bytes.len() < 128 || !bytes.starts_with(b"MATLAB 5.0 MAT-file") {
-        return Err(ReadError::format(
-            path,
-            "header",
-            "not a MATLAB 5.0 MAT-file",
-        ));
+        return Err(ReadError::format(path, "header", "not a MATLAB 5.0 MAT-file"));
     }
     match &bytes[126..128] {
         b"IM" => {}
@@ -82,12 +75,7 @@ pub fn parse_mat(path: &Path, bytes: &[u8]) -> Result<Vec<(String, MatArray)>, R
         _ => return Err(ReadError::format(path, "header", "bad endian indicator")),
     }
     let mut vars = Vec::new();
-    let mut r = Reader {
-        path,
-        bytes,
-        pos: 128,
-        base: 0,
-    };
+    let mut r = Reader { path, bytes, pos: 128, base: 0 };
     while r.pos < bytes.len() {
         if let Some(var) = r.top_element()? {
             vars.push(var);
@@ -134,10 +122,7 @@ impl<'a> Reader<'a> {
     }
 
     fn u32_at(&self, at: usize) -> Result<u32, ReadError> {
-        let b = self
-            .bytes
-            .get(at..at + 4)
-            .ok_or_else(|| self.err(at, "truncated file"))?;
+        let b = self.bytes.get(at..at + 4).ok_or_else(|| self.err(at, "truncated file"))?;
         Ok(u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
     }
 
@@ -156,34 +141,20 @@ impl<'a> Reader<'a> {
                 .get(start + 4..start + 4 + size)
                 .ok_or_else(|| self.err(start, "truncated file"))?;
             self.pos = start + 8;
-            return Ok(Element {
-                kind,
-                data,
-                offset: start,
-            });
+            return Ok(Element { kind, data, offset: start });
         }
         let size = self.u32_at(start + 4)? as usize;
         let data_start = start + 8;
-        let data = self
-            .bytes
-            .get(data_start..data_start.saturating_add(size))
-            .ok_or_else(|| {
+        let data =
+            self.bytes.get(data_start..data_start.saturating_add(size)).ok_or_else(|| {
                 self.err(
                     start,
                     format!("truncated file: element of {size} bytes runs past the end"),
                 )
             })?;
-        let padded = if first == MI_COMPRESSED {
-            size
-        } else {
-            size.div_ceil(8) * 8
-        };
+        let padded = if first == MI_COMPRESSED { size } else { size.div_ceil(8) * 8 };
         self.pos = (data_start + padded).min(self.bytes.len());
-        Ok(Element {
-            kind: first,
-            data,
-            offset: start,
-        })
+        Ok(Element { kind: first, data, offset: start })
     }
 
     fn top_element(&mut self) -> Result<Option<(String, MatArray)>, ReadError> {
@@ -191,20 +162,10 @@ impl<'a> Reader<'a> {
         match el.kind {
             MI_COMPRESSED => {
                 let mut inflated = Vec::new();
-                ZlibDecoder::new(el.data)
-                    .read_to_end(&mut inflated)
-                    .map_err(|e| {
-                        self.err(
-                            el.offset,
-                            format!("compressed element does not inflate: {e}"),
-                        )
-                    })?;
-                let mut inner = Reader {
-                    path: self.path,
-                    bytes: &inflated,
-                    pos: 0,
-                    base: 0,
-                };
+                ZlibDecoder::new(el.data).read_to_end(&mut inflated).map_err(|e| {
+                    self.err(el.offset, format!("compressed element does not inflate: {e}"))
+                })?;
+                let mut inner = Reader { path: self.path, bytes: &inflated, pos: 0, base: 0 };
                 let inner_el = inner
                     .element()
                     .map_err(|e| self.err(el.offset, format!("inside compressed element: {e}")))?;
@@ -227,20 +188,9 @@ impl<'a> Reader<'a> {
 
     fn matrix(&self, data: &'a [u8], offset: usize) -> Result<(String, MatArray), ReadError> {
         if data.is_empty() {
-            return Ok((
-                String::new(),
-                MatArray::Numeric {
-                    dims: vec![0, 0],
-                    data: Vec::new(),
-                },
-            ));
+            return Ok((String::new(), MatArray::Numeric { dims: vec![0, 0], data: Vec::new() }));
         }
-        let mut r = Reader {
-            path: self.path,
-            bytes: data,
-            pos: 0,
-            base: self.base + offset + 8,
-        };
+        let mut r = Reader { path: self.path, bytes: data, pos: 0, base: self.base + offset + 8 };
         let flags = r.element()?;
         if flags.kind != MI_UINT32 || flags.data.len() < 8 {
             return Err(r.err(flags.offset, "array flags missing"));
@@ -248,10 +198,8 @@ impl<'a> Reader<'a> {
         let class = flags.data[0];
         let complex = flags.data[1] & 0x08 != 0;
         let dims_el = r.element()?;
-        let dims: Vec<usize> = numbers(&r, &dims_el)?
-            .into_iter()
-            .map(|d| d.max(0.0) as usize)
-            .collect();
+        let dims: Vec<usize> =
+            numbers(&r, &dims_el)?.into_iter().map(|d| d.max(0.0) as usize).collect();
         let count: usize = dims.iter().product();
         let name_el = r.element()?;
         let name = String::from_utf8_lossy(name_el.data).into_owned();
@@ -326,26 +274,17 @@ mod tests {
     use super::*;
 
     fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
 
     fn actor3d(vars: &[(String, MatArray)]) -> &MatArray {
-        &vars
-            .iter()
-            .find(|(n, _)| n == "actor3D")
-            .expect("actor3D")
-            .1
+        &vars.iter().find(|(n, _)| n == "actor3D").expect("actor3D").1
     }
 
     #[test]
@@ -354,13 +293,9 @@ mod tests {
             return;
         };
         let vars = read_mat(&p).unwrap();
-        let MatArray::Cell { dims, cells } = actor3d(&vars) else {
-            panic!("not a cell")
-        };
+        let MatArray::Cell { dims, cells } = actor3d(&vars) else { panic!("not a cell") };
         assert_eq!(dims, &vec![1, 4]);
-        let MatArray::Cell { cells: frames, .. } = &cells[0] else {
-            panic!()
-        };
+        let MatArray::Cell { cells: frames, .. } = &cells[0] else { panic!() };
         assert_eq!(frames.len(), 3);
         assert_eq!(frames[0].dims(), vec![14, 3]);
         assert!(
@@ -371,24 +306,19 @@ mod tests {
 
     #[test]
     fn matlab_written_compressed_file_matches_the_json_dump() {
-        let (Some(mat), Some(json)) = (
-            shared("shelf/actorsGT.mat"),
-            shared("shelf/actorsGT.actor3D.json"),
-        ) else {
+        let (Some(mat), Some(json)) =
+            (shared("shelf/actorsGT.mat"), shared("shelf/actorsGT.actor3D.json"))
+        else {
             return;
         };
         let vars = read_mat(&mat).unwrap();
-        let MatArray::Cell { cells: persons, .. } = actor3d(&vars) else {
-            panic!()
-        };
+        let MatArray::Cell { cells: persons, .. } = actor3d(&vars) else { panic!() };
         let dump: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
         assert_eq!(persons.len(), 4);
         let mut compared = 0;
         for (p, person) in persons.iter().enumerate() {
-            let MatArray::Cell { cells: frames, .. } = person else {
-                panic!()
-            };
+            let MatArray::Cell { cells: frames, .. } = person else { panic!() };
             assert_eq!(frames.len(), 3200);
             for f in [0usize, 300, 301, 450, 600, 3199] {
                 let expect = &dump["actor3D"][p][f];
@@ -425,11 +355,6 @@ mod tests {
         let mut flipped = bytes.clone();
         flipped[126] = b'M';
         flipped[127] = b'I';
-        assert!(
-            parse_mat(name, &flipped)
-                .unwrap_err()
-                .to_string()
-                .contains("big-endian")
-        );
+        assert!(parse_mat(name, &flipped).unwrap_err().to_string().contains("big-endian"));
     }
 }

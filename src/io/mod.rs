@@ -53,11 +53,7 @@ impl<S: Into<String>> From<S> for Place {
 impl ReadError {
     /// A content error at `place` in `path`.
     pub fn format(path: &Path, place: impl Into<Place>, message: impl Into<String>) -> Self {
-        ReadError::Format {
-            path: path.to_path_buf(),
-            place: place.into(),
-            message: message.into(),
-        }
+        ReadError::Format { path: path.to_path_buf(), place: place.into(), message: message.into() }
     }
 
     /// A serde_json error, placed by its line and column.
@@ -82,20 +78,13 @@ impl ReadError {
 pub fn read_text(path: &Path) -> Result<String, ReadError> {
     let bytes = read_bytes(path)?;
     String::from_utf8(bytes).map_err(|e| {
-        ReadError::format(
-            path,
-            format!("byte {}", e.utf8_error().valid_up_to()),
-            "not UTF-8 text",
-        )
+        ReadError::format(path, format!("byte {}", e.utf8_error().valid_up_to()), "not UTF-8 text")
     })
 }
 
 /// Reads a whole file.
 pub fn read_bytes(path: &Path) -> Result<Vec<u8>, ReadError> {
-    std::fs::read(path).map_err(|source| ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    })
+    std::fs::read(path).map_err(|source| ReadError::Io { path: path.to_path_buf(), source })
 }
 
 /// Parses JSON text into `T`, placing errors by line and column.

@@ -62,14 +62,8 @@ impl JointNet {
         hidden: usize,
         device: &Device,
     ) -> Result<Self, SourceError> {
-        let input = ConvBnRelu::build(
-            src,
-            &format!("{prefix}.input"),
-            (joints, hidden),
-            1,
-            1,
-            device,
-        )?;
+        let input =
+            ConvBnRelu::build(src, &format!("{prefix}.input"), (joints, hidden), 1, 1, device)?;
         let mut res = Vec::with_capacity(UNITS);
         for u in 0..UNITS {
             let block = DILATIONS
@@ -88,32 +82,15 @@ impl JointNet {
                 .collect::<Result<Vec<_>, _>>()?;
             res.push(Branch { block });
         }
-        let output = build_conv(
-            src,
-            &format!("{prefix}.output.conv"),
-            (hidden, joints),
-            1,
-            1,
-            0,
-            device,
-        )?;
-        Ok(JointNet {
-            input,
-            res,
-            output,
-            joints,
-            hidden,
-        })
+        let output =
+            build_conv(src, &format!("{prefix}.output.conv"), (hidden, joints), 1, 1, 0, device)?;
+        Ok(JointNet { input, res, output, joints, hidden })
     }
 
     /// Conv weights plus BN γ/β (696,320 for J = 17, H = 128).
     pub fn trainable_params(&self) -> usize {
-        let branches: usize = self
-            .res
-            .iter()
-            .flat_map(|b| &b.block)
-            .map(ConvBnRelu::trainable_params)
-            .sum();
+        let branches: usize =
+            self.res.iter().flat_map(|b| &b.block).map(ConvBnRelu::trainable_params).sum();
         self.input.trainable_params() + branches + self.output.weight.shape().num_elements()
     }
 

@@ -35,21 +35,10 @@ pub(crate) enum TensorRole {
 /// Why a tensor could not be supplied. The model file adds its path.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum SourceError {
-    Missing {
-        name: String,
-    },
-    Shape {
-        name: String,
-        expected: Vec<usize>,
-        found: Vec<usize>,
-    },
-    Dtype {
-        name: String,
-        found: String,
-    },
-    NotFinite {
-        name: String,
-    },
+    Missing { name: String },
+    Shape { name: String, expected: Vec<usize>, found: Vec<usize> },
+    Dtype { name: String, found: String },
+    NotFinite { name: String },
 }
 
 /// Supplies the values of one named tensor of a given shape, row-major.
@@ -84,9 +73,7 @@ impl TensorSource for SeededInit {
             TensorRole::ConvWeight { fan_in } => {
                 let bound = 1.0 / (fan_in.max(1) as f64).sqrt();
                 let mut rng = SplitMix64::new(self.seed ^ fnv1a(name));
-                (0..n)
-                    .map(|_| (bound * (2.0 * rng.next_unit() - 1.0)) as f32)
-                    .collect()
+                (0..n).map(|_| (bound * (2.0 * rng.next_unit() - 1.0)) as f32).collect()
             }
             TensorRole::Gamma | TensorRole::RunningVar => vec![1.0; n],
             TensorRole::Beta | TensorRole::RunningMean => vec![0.0; n],
@@ -97,9 +84,8 @@ impl TensorSource for SeededInit {
 /// FNV-1a, 64 bit: a stable hash of tensor names (std's hasher is not
 /// guaranteed stable across releases).
 fn fnv1a(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    text.bytes()
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 /// SplitMix64 (Steele, Lea, Flood 2014): small, fast, good enough for
@@ -144,9 +130,7 @@ pub(crate) fn build_conv(
     let values = src.take(
         &format!("{prefix}.weight"),
         &shape,
-        TensorRole::ConvWeight {
-            fan_in: c_in * kernel,
-        },
+        TensorRole::ConvWeight { fan_in: c_in * kernel },
     )?;
     // Zeros keeps burn from drawing from its global RNG; the weight is
     // replaced right away (burn's params are lazy, so nothing is computed).
@@ -177,10 +161,7 @@ pub(crate) fn build_bn(
     let beta = take("beta", TensorRole::Beta)?;
     let mean = take("running_mean", TensorRole::RunningMean)?;
     let var = take("running_var", TensorRole::RunningVar)?;
-    let mut bn = BatchNormConfig::new(features)
-        .with_epsilon(1e-5)
-        .with_momentum(0.1)
-        .init(device);
+    let mut bn = BatchNormConfig::new(features).with_epsilon(1e-5).with_momentum(0.1).init(device);
     bn.gamma = Param::from_tensor(gamma);
     bn.beta = Param::from_tensor(beta);
     bn.running_mean = RunningState::new(mean);
@@ -239,16 +220,8 @@ impl ConvBnRelu {
         let prefix = format!("{prefix}.bn");
         export_tensor(&bn.gamma.val(), &format!("{prefix}.gamma"), out)?;
         export_tensor(&bn.beta.val(), &format!("{prefix}.beta"), out)?;
-        export_tensor(
-            &bn.running_mean.value_sync(),
-            &format!("{prefix}.running_mean"),
-            out,
-        )?;
-        export_tensor(
-            &bn.running_var.value_sync(),
-            &format!("{prefix}.running_var"),
-            out,
-        )
+        export_tensor(&bn.running_mean.value_sync(), &format!("{prefix}.running_mean"), out)?;
+        export_tensor(&bn.running_var.value_sync(), &format!("{prefix}.running_var"), out)
     }
 }
 
@@ -275,10 +248,9 @@ fn export_tensor<const D: usize>(
     // `to_data_as` converts if a backend keeps floats at another precision.
     let data = tensor.to_data_as::<f32>();
     let shape = data.shape().to_vec();
-    let values = data.try_into_vec::<f32>().map_err(|e| ExportError {
-        name: name.to_string(),
-        reason: format!("{e:?}"),
-    })?;
+    let values = data
+        .try_into_vec::<f32>()
+        .map_err(|e| ExportError { name: name.to_string(), reason: format!("{e:?}") })?;
     out.insert(name.to_string(), (shape, values));
     Ok(())
 }

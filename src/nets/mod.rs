@@ -50,12 +50,7 @@ fn check_len(
     if volumes.len() == batch * joints * planes && planes > 0 {
         Ok(())
     } else {
-        Err(InputShapeError {
-            len: volumes.len(),
-            batch,
-            joints,
-            planes,
-        })
+        Err(InputShapeError { len: volumes.len(), batch, joints, planes })
     }
 }
 
@@ -74,10 +69,7 @@ fn probabilities_on(
     let probs = burn::tensor::activation::softmax(forward(input), 2);
     // `into_data_as::<f32>` has converted already, so reading f32 back
     // cannot fail.
-    probs
-        .into_data_as::<f32>()
-        .try_into_vec::<f32>()
-        .expect("f32 tensor data reads back as f32")
+    probs.into_data_as::<f32>().try_into_vec::<f32>().expect("f32 tensor data reads back as f32")
 }
 
 /// PoseNet in evaluation mode on a batch of person-level score volumes
@@ -155,12 +147,7 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn scrambled_model(seed: u64) -> Model {
-        let mut model = Model::new(
-            seed,
-            JointSet::Coco17,
-            DEFAULT_HIDDEN,
-            SweepConfig::default(),
-        );
+        let mut model = Model::new(seed, JointSet::Coco17, DEFAULT_HIDDEN, SweepConfig::default());
         let device = Device::flex();
         let mut src = Scrambled { seed };
         model.posenet = PoseNet::build(&mut src, "posenet", 17, DEFAULT_HIDDEN, &device)
@@ -191,11 +178,7 @@ pub(crate) mod tests {
 
     fn assert_pinned(values: &[f32], pinned: &[(usize, f32)]) {
         for &(i, want) in pinned {
-            assert!(
-                (values[i] - want).abs() < 1e-4,
-                "value[{i}] = {}, pinned {want}",
-                values[i]
-            );
+            assert!((values[i] - want).abs() < 1e-4, "value[{i}] = {}, pinned {want}", values[i]);
         }
         let first = pinned[0].1;
         assert!(pinned.iter().any(|&(_, v)| (v - first).abs() > 1e-3));
@@ -208,10 +191,7 @@ pub(crate) mod tests {
         let coco = Model::new(0, JointSet::Coco17, 128, config.clone());
         assert_eq!(coco.posenet.trainable_params(), 101_376);
         assert_eq!(coco.jointnet.trainable_params(), 696_320);
-        assert_eq!(
-            coco.posenet.trainable_params() + coco.jointnet.trainable_params(),
-            797_696
-        );
+        assert_eq!(coco.posenet.trainable_params() + coco.jointnet.trainable_params(), 797_696);
         let panoptic = Model::new(0, JointSet::Unified13, 128, config);
         assert_eq!(panoptic.posenet.trainable_params(), 100_864);
         assert_eq!(panoptic.jointnet.trainable_params(), 695_296);
@@ -257,10 +237,7 @@ pub(crate) mod tests {
         shape: [usize; 3],
     ) -> Vec<f32> {
         let x = Tensor::<3>::from_data(TensorData::new(input.to_vec(), shape), &Device::flex());
-        forward(x)
-            .into_data()
-            .try_into_vec::<f32>()
-            .expect("f32 logits")
+        forward(x).into_data().try_into_vec::<f32>().expect("f32 logits")
     }
 
     /// The helpers' probabilities are the softmax of `forward`'s logits.
@@ -365,9 +342,6 @@ pub(crate) mod tests {
         assert_eq!(err.len, 100);
         assert!(err.to_string().contains("1088"), "{err}");
         assert!(jointnet_probabilities(&model.jointnet, &[], 1, 64).is_err());
-        assert_eq!(
-            jointnet_probabilities(&model.jointnet, &[], 0, 64),
-            Ok(Vec::new())
-        );
+        assert_eq!(jointnet_probabilities(&model.jointnet, &[], 0, 64), Ok(Vec::new()));
     }
 }

@@ -87,9 +87,7 @@ impl JointSet {
     }
 
     pub fn from_name(name: &str) -> Option<Self> {
-        [JointSet::Coco17, JointSet::Unified13]
-            .into_iter()
-            .find(|s| s.name() == name)
+        [JointSet::Coco17, JointSet::Unified13].into_iter().find(|s| s.name() == name)
     }
 }
 
@@ -97,21 +95,13 @@ impl JointSet {
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
+    Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a valid safetensors file: {reason}")]
     Safetensors { path: PathBuf, reason: String },
     #[error("{path}: metadata key `{key}` is missing")]
     MissingMetadata { path: PathBuf, key: &'static str },
     #[error("{path}: metadata `{key}` = {value:?}: {reason}")]
-    BadMetadata {
-        path: PathBuf,
-        key: &'static str,
-        value: String,
-        reason: String,
-    },
+    BadMetadata { path: PathBuf, key: &'static str, value: String, reason: String },
     #[error(
         "{path}: format version {found:?} is not supported (this code reads version {FORMAT_VERSION})"
     )]
@@ -119,35 +109,17 @@ pub enum ModelError {
     #[error("{path}: tensor `{name}` is missing")]
     MissingTensor { path: PathBuf, name: String },
     #[error("{path}: tensor `{name}` has shape {found:?}, expected {expected:?}")]
-    TensorShape {
-        path: PathBuf,
-        name: String,
-        expected: Vec<usize>,
-        found: Vec<usize>,
-    },
+    TensorShape { path: PathBuf, name: String, expected: Vec<usize>, found: Vec<usize> },
     #[error("{path}: tensor `{name}` is {found}, expected F32")]
-    TensorDtype {
-        path: PathBuf,
-        name: String,
-        found: String,
-    },
+    TensorDtype { path: PathBuf, name: String, found: String },
     #[error("{path}: tensor `{name}` holds NaN or infinite values")]
     NotFinite { path: PathBuf, name: String },
     #[error("{path}: unexpected tensor `{name}` (not part of this model)")]
     UnexpectedTensor { path: PathBuf, name: String },
     #[error("{path}: {what} is {in_file} in the file, but {expected} is needed here")]
-    Mismatch {
-        path: PathBuf,
-        what: &'static str,
-        in_file: String,
-        expected: String,
-    },
+    Mismatch { path: PathBuf, what: &'static str, in_file: String, expected: String },
     #[error("{path}: tensor `{name}` could not be read back: {reason}")]
-    Export {
-        path: PathBuf,
-        name: String,
-        reason: String,
-    },
+    Export { path: PathBuf, name: String, reason: String },
 }
 
 /// Both networks, with the settings whose score volumes they read.
@@ -181,13 +153,7 @@ impl Model {
             .expect("seeded initialiser supplies every tensor");
         let jointnet = JointNet::build(&mut src, "jointnet", joints, hidden, &device)
             .expect("seeded initialiser supplies every tensor");
-        Model {
-            config,
-            joint_set,
-            training_command: String::new(),
-            posenet,
-            jointnet,
-        }
+        Model { config, joint_set, training_command: String::new(), posenet, jointnet }
     }
 
     /// Hidden width H.
@@ -204,12 +170,8 @@ impl Model {
             reason: e.reason,
         };
         let mut tensors = NamedTensors::new();
-        self.posenet
-            .export("posenet", &mut tensors)
-            .map_err(export_err)?;
-        self.jointnet
-            .export("jointnet", &mut tensors)
-            .map_err(export_err)?;
+        self.posenet.export("posenet", &mut tensors).map_err(export_err)?;
+        self.jointnet.export("jointnet", &mut tensors).map_err(export_err)?;
 
         let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
             .into_iter()
@@ -231,10 +193,8 @@ impl Model {
             .map_err(safetensors_err)?;
         let buffer =
             safetensors::serialize(views, Some(self.metadata(path)?)).map_err(safetensors_err)?;
-        std::fs::write(path, buffer).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+        std::fs::write(path, buffer)
+            .map_err(|source| ModelError::Io { path: path.to_path_buf(), source })
     }
 
     fn metadata(&self, path: &Path) -> Result<HashMap<String, String>, ModelError> {
@@ -252,10 +212,7 @@ impl Model {
             ("joints".into(), self.joint_set.joints().to_string()),
             ("hidden".into(), self.hidden().to_string()),
             ("depth_planes".into(), self.config.depth_planes.to_string()),
-            (
-                "relative_planes".into(),
-                self.config.relative_planes.to_string(),
-            ),
+            ("relative_planes".into(), self.config.relative_planes.to_string()),
             ("sweep_config".into(), config_json),
             ("training_command".into(), self.training_command.clone()),
         ]))
@@ -265,20 +222,15 @@ impl Model {
     /// format above.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let buffer = std::fs::read(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let buffer = std::fs::read(path)
+            .map_err(|source| ModelError::Io { path: path.to_path_buf(), source })?;
         let safetensors_err = |e: safetensors::SafeTensorError| ModelError::Safetensors {
             path: path.to_path_buf(),
             reason: e.to_string(),
         };
         let (_, header) = SafeTensors::read_metadata(&buffer).map_err(safetensors_err)?;
         let empty = HashMap::new();
-        let meta = Meta {
-            path,
-            map: header.metadata().as_ref().unwrap_or(&empty),
-        };
+        let meta = Meta { path, map: header.metadata().as_ref().unwrap_or(&empty) };
 
         let format = meta.get("format")?;
         if format != FORMAT_NAME {
@@ -299,11 +251,7 @@ impl Model {
             return Err(meta.bad(
                 "joints",
                 &joints.to_string(),
-                format!(
-                    "joint set {} has {} joints",
-                    joint_set.name(),
-                    joint_set.joints()
-                ),
+                format!("joint set {} has {} joints", joint_set.name(), joint_set.joints()),
             ));
         }
         let hidden = meta.count("hidden")?;
@@ -326,17 +274,10 @@ impl Model {
                 format!("sweep_config says {}", config.relative_planes),
             ));
         }
-        let training_command = meta
-            .map
-            .get("training_command")
-            .cloned()
-            .unwrap_or_default();
+        let training_command = meta.map.get("training_command").cloned().unwrap_or_default();
 
         let tensors = SafeTensors::deserialize(&buffer).map_err(safetensors_err)?;
-        let mut src = FileSource {
-            tensors: &tensors,
-            used: BTreeSet::new(),
-        };
+        let mut src = FileSource { tensors: &tensors, used: BTreeSet::new() };
         let device = Device::flex();
         let source_err = |e: SourceError| source_error(path, e);
         let posenet =
@@ -349,13 +290,7 @@ impl Model {
                 name: extra.to_string(),
             });
         }
-        Ok(Model {
-            config,
-            joint_set,
-            training_command,
-            posenet,
-            jointnet,
-        })
+        Ok(Model { config, joint_set, training_command, posenet, jointnet })
     }
 
     /// [`Model::load`], then checks that the file fits score volumes made with
@@ -409,10 +344,7 @@ impl Meta<'_> {
         self.map
             .get(key)
             .map(String::as_str)
-            .ok_or_else(|| ModelError::MissingMetadata {
-                path: self.path.to_path_buf(),
-                key,
-            })
+            .ok_or_else(|| ModelError::MissingMetadata { path: self.path.to_path_buf(), key })
     }
 
     /// A positive decimal count.
@@ -451,9 +383,7 @@ impl TensorSource for FileSource<'_, '_> {
         let view = self
             .tensors
             .tensor(name)
-            .map_err(|_| SourceError::Missing {
-                name: name.to_string(),
-            })?;
+            .map_err(|_| SourceError::Missing { name: name.to_string() })?;
         if view.dtype() != Dtype::F32 {
             return Err(SourceError::Dtype {
                 name: name.to_string(),
@@ -474,9 +404,7 @@ impl TensorSource for FileSource<'_, '_> {
             .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
             .collect();
         if values.iter().any(|v| !v.is_finite()) {
-            return Err(SourceError::NotFinite {
-                name: name.to_string(),
-            });
+            return Err(SourceError::NotFinite { name: name.to_string() });
         }
         self.used.insert(name.to_string());
         Ok(values)
@@ -487,16 +415,9 @@ fn source_error(path: &Path, e: SourceError) -> ModelError {
     let path = path.to_path_buf();
     match e {
         SourceError::Missing { name } => ModelError::MissingTensor { path, name },
-        SourceError::Shape {
-            name,
-            expected,
-            found,
-        } => ModelError::TensorShape {
-            path,
-            name,
-            expected,
-            found,
-        },
+        SourceError::Shape { name, expected, found } => {
+            ModelError::TensorShape { path, name, expected, found }
+        }
         SourceError::Dtype { name, found } => ModelError::TensorDtype { path, name, found },
         SourceError::NotFinite { name } => ModelError::NotFinite { path, name },
     }
@@ -521,21 +442,13 @@ mod tests {
         let tensors = SafeTensors::deserialize(&buffer).expect("valid file");
         let mut raw: Raw = tensors
             .iter()
-            .map(|(n, v)| {
-                (
-                    n.to_string(),
-                    (v.dtype(), v.shape().to_vec(), v.data().to_vec()),
-                )
-            })
+            .map(|(n, v)| (n.to_string(), (v.dtype(), v.shape().to_vec(), v.data().to_vec())))
             .collect();
         edit(&mut meta, &mut raw);
         let views: Vec<(String, TensorView<'_>)> = raw
             .iter()
             .map(|(n, (d, s, b))| {
-                (
-                    n.clone(),
-                    TensorView::new(*d, s.clone(), b).expect("consistent view"),
-                )
+                (n.clone(), TensorView::new(*d, s.clone(), b).expect("consistent view"))
             })
             .collect();
         let out = safetensors::serialize(views, Some(meta)).expect("serialisable");
@@ -544,9 +457,7 @@ mod tests {
 
     fn small_model_file(dir: &Path) -> PathBuf {
         let path = dir.join("small.safetensors");
-        Model::new(11, JointSet::Coco17, 8, SweepConfig::default())
-            .save(&path)
-            .expect("save");
+        Model::new(11, JointSet::Coco17, 8, SweepConfig::default()).save(&path).expect("save");
         path
     }
 
@@ -595,10 +506,7 @@ mod tests {
             3,
             64,
         );
-        assert_ne!(
-            posenet_probabilities(&back.posenet, &input, 3, 64),
-            default_stats
-        );
+        assert_ne!(posenet_probabilities(&back.posenet, &input, 3, 64), default_stats);
     }
 
     #[test]
@@ -650,17 +558,11 @@ mod tests {
         let (_, err, _d) = load_edited(|m, _| {
             m.remove("format");
         });
-        assert!(
-            matches!(err, ModelError::MissingMetadata { key: "format", .. }),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::MissingMetadata { key: "format", .. }), "{err}");
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("format".into(), "onnx".into());
         });
-        assert!(
-            matches!(err, ModelError::BadMetadata { key: "format", .. }),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::BadMetadata { key: "format", .. }), "{err}");
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("format_version".into(), "2".into());
         });
@@ -671,56 +573,23 @@ mod tests {
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("joint_set".into(), "body25".into());
         });
-        assert!(
-            matches!(
-                err,
-                ModelError::BadMetadata {
-                    key: "joint_set",
-                    ..
-                }
-            ),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::BadMetadata { key: "joint_set", .. }), "{err}");
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("joints".into(), "13".into());
         });
-        assert!(
-            matches!(err, ModelError::BadMetadata { key: "joints", .. }),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::BadMetadata { key: "joints", .. }), "{err}");
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("hidden".into(), "eight".into());
         });
-        assert!(
-            matches!(err, ModelError::BadMetadata { key: "hidden", .. }),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::BadMetadata { key: "hidden", .. }), "{err}");
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("depth_planes".into(), "32".into());
         });
-        assert!(
-            matches!(
-                err,
-                ModelError::BadMetadata {
-                    key: "depth_planes",
-                    ..
-                }
-            ),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::BadMetadata { key: "depth_planes", .. }), "{err}");
         let (_, err, _d) = load_edited(|m, _| {
             m.insert("sweep_config".into(), "{\"depth_planes\": 64".into());
         });
-        assert!(
-            matches!(
-                err,
-                ModelError::BadMetadata {
-                    key: "sweep_config",
-                    ..
-                }
-            ),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::BadMetadata { key: "sweep_config", .. }), "{err}");
     }
 
     #[test]
@@ -730,12 +599,7 @@ mod tests {
             m.insert("hidden".into(), "16".into());
         });
         match &err {
-            ModelError::TensorShape {
-                name,
-                expected,
-                found,
-                ..
-            } => {
+            ModelError::TensorShape { name, expected, found, .. } => {
                 assert_eq!(name, "posenet.input.conv.weight");
                 assert_eq!(
                     (expected.as_slice(), found.as_slice()),
@@ -748,25 +612,16 @@ mod tests {
         let (_, err, _d) = load_edited(|_, t| {
             t.remove(gone);
         });
-        assert!(
-            matches!(err, ModelError::MissingTensor { ref name, .. } if name == gone),
-            "{err}"
-        );
+        assert!(matches!(err, ModelError::MissingTensor { ref name, .. } if name == gone), "{err}");
         let (_, err, _d) = load_edited(|_, t| {
-            t.insert(
-                "posenet.output.conv.bias".into(),
-                (Dtype::F32, vec![1], vec![0; 4]),
-            );
+            t.insert("posenet.output.conv.bias".into(), (Dtype::F32, vec![1], vec![0; 4]));
         });
         assert!(
             matches!(err, ModelError::UnexpectedTensor { ref name, .. } if name == "posenet.output.conv.bias"),
             "{err}"
         );
         let (_, err, _d) = load_edited(|_, t| {
-            t.insert(
-                "posenet.input.bn.gamma".into(),
-                (Dtype::F16, vec![8], vec![0; 16]),
-            );
+            t.insert("posenet.input.bn.gamma".into(), (Dtype::F16, vec![8], vec![0; 16]));
         });
         assert!(matches!(err, ModelError::TensorDtype { .. }), "{err}");
         let (_, err, _d) = load_edited(|_, t| {
@@ -784,20 +639,8 @@ mod tests {
         let config = SweepConfig::default();
         assert!(Model::load_for(&path, JointSet::Coco17, &config).is_ok());
         let err = Model::load_for(&path, JointSet::Unified13, &config).expect_err("J");
-        assert!(
-            matches!(
-                err,
-                ModelError::Mismatch {
-                    what: "joint set",
-                    ..
-                }
-            ),
-            "{err}"
-        );
-        let fewer = SweepConfig {
-            relative_planes: 32,
-            ..config
-        };
+        assert!(matches!(err, ModelError::Mismatch { what: "joint set", .. }), "{err}");
+        let fewer = SweepConfig { relative_planes: 32, ..config };
         let err = Model::load_for(&path, JointSet::Coco17, &fewer).expect_err("D_rel");
         assert!(matches!(err, ModelError::Mismatch { .. }), "{err}");
         assert!(err.to_string().contains("32"), "{err}");

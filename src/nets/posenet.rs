@@ -43,52 +43,22 @@ impl PoseNet {
         hidden: usize,
         device: &Device,
     ) -> Result<Self, SourceError> {
-        let input = ConvBnRelu::build(
-            src,
-            &format!("{prefix}.input"),
-            (joints, hidden),
-            1,
-            1,
-            device,
-        )?;
+        let input =
+            ConvBnRelu::build(src, &format!("{prefix}.input"), (joints, hidden), 1, 1, device)?;
         let res = (0..UNITS)
             .map(|u| {
-                ConvBnRelu::build(
-                    src,
-                    &format!("{prefix}.res.{u}"),
-                    (hidden, hidden),
-                    3,
-                    1,
-                    device,
-                )
+                ConvBnRelu::build(src, &format!("{prefix}.res.{u}"), (hidden, hidden), 3, 1, device)
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let output = build_conv(
-            src,
-            &format!("{prefix}.output.conv"),
-            (hidden, 1),
-            1,
-            1,
-            0,
-            device,
-        )?;
-        Ok(PoseNet {
-            input,
-            res,
-            output,
-            joints,
-            hidden,
-        })
+        let output =
+            build_conv(src, &format!("{prefix}.output.conv"), (hidden, 1), 1, 1, 0, device)?;
+        Ok(PoseNet { input, res, output, joints, hidden })
     }
 
     /// Conv weights plus BN γ/β (101,376 for J = 17, H = 128).
     pub fn trainable_params(&self) -> usize {
         self.input.trainable_params()
-            + self
-                .res
-                .iter()
-                .map(ConvBnRelu::trainable_params)
-                .sum::<usize>()
+            + self.res.iter().map(ConvBnRelu::trainable_params).sum::<usize>()
             + self.output.weight.shape().num_elements()
     }
 

@@ -21,10 +21,11 @@ impl DepthReader for Model {
         let probs = posenet_probabilities(&self.posenet, volumes, batch, planes)
             .expect("estimator volumes match the model's shape");
         let mode = self.config.person_softargmax;
-        out.extend(probs.chunks_exact(planes).map(|p| DepthReading {
-            index: read_index(p, mode),
-            peak: peak(p),
-        }));
+        out.extend(
+            probs
+                .chunks_exact(planes)
+                .map(|p| DepthReading { index: read_index(p, mode), peak: peak(p) }),
+        );
     }
 
     fn relative_depths(
@@ -39,9 +40,10 @@ impl DepthReader for Model {
         let probs = jointnet_probabilities(&self.jointnet, volumes, batch, planes)
             .expect("estimator volumes match the model's shape");
         let mode = self.config.joint_softargmax;
-        out.extend(probs.chunks_exact(planes).map(|p| DepthReading {
-            index: read_index(p, mode),
-            peak: peak(p),
-        }));
+        out.extend(
+            probs
+                .chunks_exact(planes)
+                .map(|p| DepthReading { index: read_index(p, mode), peak: peak(p) }),
+        );
     }
 }

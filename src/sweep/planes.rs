@@ -25,20 +25,12 @@ pub struct Planes {
 impl Planes {
     /// `count` planes from `first_mm` to `last_mm`.
     pub fn new(first_mm: f64, last_mm: f64, count: usize) -> Self {
-        Planes {
-            first_mm,
-            last_mm,
-            count,
-        }
+        Planes { first_mm, last_mm, count }
     }
 
     /// Plane spacing, mm (0 for a single plane).
     pub fn step_mm(&self) -> f64 {
-        if self.count > 1 {
-            (self.last_mm - self.first_mm) / (self.count - 1) as f64
-        } else {
-            0.0
-        }
+        if self.count > 1 { (self.last_mm - self.first_mm) / (self.count - 1) as f64 } else { 0.0 }
     }
 
     /// Depth of plane `i` (fractional indices interpolate linearly).
@@ -50,11 +42,7 @@ impl Planes {
     /// The plane index of a depth (fractional, not clamped).
     pub fn index_of(&self, depth_mm: f64) -> f64 {
         let step = self.step_mm();
-        if step == 0.0 {
-            0.0
-        } else {
-            (depth_mm - self.first_mm) / step
-        }
+        if step == 0.0 { 0.0 } else { (depth_mm - self.first_mm) / step }
     }
 
     /// All depths in order, written into `out` (cleared first).
@@ -65,11 +53,7 @@ impl Planes {
 
     /// Joint-level planes around a person depth.
     pub fn relative(person_depth_mm: f64, half_range_mm: f64, count: usize) -> Self {
-        Planes::new(
-            person_depth_mm - half_range_mm,
-            person_depth_mm + half_range_mm,
-            count,
-        )
+        Planes::new(person_depth_mm - half_range_mm, person_depth_mm + half_range_mm, count)
     }
 }
 
@@ -90,17 +74,9 @@ const NEAREST_MM: f64 = 300.0;
 /// when no other camera sees anything the target sees.
 pub fn derive_depth_range(rig: &Rig, target: usize) -> Option<DerivedRange> {
     let cam = &rig.cameras[target];
-    let others: Vec<&Camera> = rig
-        .cameras
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| *i != target)
-        .map(|(_, c)| c)
-        .collect();
-    let farthest = others
-        .iter()
-        .map(|o| (o.center - cam.center).norm())
-        .fold(0.0, f64::max);
+    let others: Vec<&Camera> =
+        rig.cameras.iter().enumerate().filter(|(i, _)| *i != target).map(|(_, c)| c).collect();
+    let farthest = others.iter().map(|o| (o.center - cam.center).norm()).fold(0.0, f64::max);
     if others.is_empty() || farthest <= 0.0 {
         return None;
     }
@@ -128,14 +104,7 @@ pub fn derive_depth_range(rig: &Rig, target: usize) -> Option<DerivedRange> {
             }
         }
     }
-    if lo.is_finite() {
-        Some(DerivedRange {
-            min_mm: lo,
-            max_mm: hi,
-        })
-    } else {
-        None
-    }
+    if lo.is_finite() { Some(DerivedRange { min_mm: lo, max_mm: hi }) } else { None }
 }
 
 #[cfg(test)]

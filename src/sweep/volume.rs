@@ -13,7 +13,7 @@
 //! mirrored); a reference pose with no usable joint is never matched.
 
 use crate::camera::{Camera, Undistortion};
-use crate::config::{Matching, ScoreFunction};
+use crate::config::{Matching, ScoreFunction, SigmaUnit};
 use crate::pose::Pose2d;
 use nalgebra::{Point2, Vector3};
 
@@ -35,7 +35,9 @@ pub struct ReferenceView<'a> {
 /// How agreement is scored at one level.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepParams {
+    /// In `sigma_unit`s (pixels by default).
     pub sigma_px: f64,
+    pub sigma_unit: SigmaUnit,
     pub score_function: ScoreFunction,
     pub matching: Matching,
     pub undistortion: Undistortion,
@@ -57,6 +59,8 @@ impl SweepParams {
 #[derive(Debug, Clone, Copy, Default)]
 struct Projected {
     pixel: Point2<f64>,
+    /// Millimetres per pixel at the point's depth in the reference camera.
+    mm_per_px: f64,
     /// In front of the reference camera and inside its image.
     visible: bool,
 }
@@ -93,18 +97,13 @@ impl Sweeper {
     ) {
         let joints = target_pose.keypoints.len();
         let planes = depths_mm.len();
-        assert_eq!(
-            out.len(),
-            joints * planes,
-            "score volume buffer has the wrong size"
-        );
+        assert_eq!(out.len(), joints * planes, "score volume buffer has the wrong size");
         out.fill(0.0);
         self.rays.clear();
         self.present.clear();
         for k in &target_pose.keypoints {
             let n = target.normalised_from_pixel(&Point2::new(k.x, k.y), params.undistortion);
-            self.rays
-                .push(target.rotation.transpose() * Vector3::new(n.x, n.y, 1.0));
+            self.rays.push(target.rotation.transpose() * Vector3::new(n.x, n.y, 1.0));
             self.present.push(k.is_present());
         }
         self.projected.resize(joints, Projected::default());
@@ -122,10 +121,12 @@ impl Sweeper {
                 let a = cam.rotation * (target.center - cam.center);
                 self.b.clear();
                 self.b.extend(self.rays.iter().map(|r| cam.rotation * r));
+                let focal = (cam.fx + cam.fy) / 2.0;
                 for j in 0..joints {
                     let p = cam.project_from_camera(&(a + self.b[j] * depth));
                     self.projected[j] = Projected {
                         pixel: p.pixel,
+                        mm_per_px: p.depth / focal,
                         visible: p.in_front && cam.contains(&p.pixel),
                     };
                 }
@@ -139,7 +140,10 @@ impl Sweeper {
                     if !(self.present[j] && q.visible && m.is_present()) {
                         continue;
                     }
-                    let d2 = (q.pixel.x - m.x).powi(2) + (q.pixel.y - m.y).powi(2);
+                    let mut d2 = (q.pixel.x - m.x).powi(2) + (q.pixel.y - m.y).powi(2);
+                    if params.sigma_unit == SigmaUnit::Millimetres {
+                        d2 *= q.mm_per_px * q.mm_per_px;
+                    }
                     self.numerator[j] += m.confidence * params.score(d2);
                     self.denominator[j] += m.confidence;
                 }

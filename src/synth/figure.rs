@@ -26,15 +26,7 @@ pub struct Figure {
 impl Figure {
     /// A person standing at `(x, y)` facing `yaw`.
     pub fn standing(x_mm: f64, y_mm: f64, yaw: f64) -> Self {
-        Figure {
-            x_mm,
-            y_mm,
-            yaw,
-            height_mm: 1750.0,
-            arm_raise: 0.3,
-            elbow_bend: 0.4,
-            stride: 0.15,
-        }
+        Figure { x_mm, y_mm, yaw, height_mm: 1750.0, arm_raise: 0.3, elbow_bend: 0.4, stride: 0.15 }
     }
 
     /// The 17 COCO joints.
@@ -64,10 +56,9 @@ impl Figure {
             local[el] = elbow;
             local[wr] = elbow + fore * forearm;
         }
-        for (side, swing, (hp, kn, an)) in [
-            (-1.0, self.stride, (11, 13, 15)),
-            (1.0, -self.stride, (12, 14, 16)),
-        ] {
+        for (side, swing, (hp, kn, an)) in
+            [(-1.0, self.stride, (11, 13, 15)), (1.0, -self.stride, (12, 14, 16))]
+        {
             let hip = Vector3::new(side * hip_w, 0.0, 0.53 * h);
             let dir = Vector3::new(0.0, swing.sin(), -swing.cos());
             let knee = hip + dir * thigh;
@@ -80,11 +71,7 @@ impl Figure {
         let mut out = [Point3::origin(); 17];
         for (o, l) in out.iter_mut().zip(local.iter()) {
             // Facing +y at yaw 0; rotate about z.
-            *o = Point3::new(
-                self.x_mm + c * l.x - s * l.y,
-                self.y_mm + s * l.x + c * l.y,
-                l.z,
-            );
+            *o = Point3::new(self.x_mm + c * l.x - s * l.y, self.y_mm + s * l.x + c * l.y, l.z);
         }
         out
     }
@@ -100,10 +87,6 @@ mod tests {
         assert!(j[0].z > j[5].z && j[5].z > j[11].z && j[11].z > j[15].z);
         // Facing +y with z up, the person's left is -x.
         assert!(j[5].x < 0.0 && j[6].x > 0.0 && j[1].x < 0.0);
-        assert!(
-            j[15].z > -1.0 && j[15].z < 100.0,
-            "ankle near the floor: {}",
-            j[15].z
-        );
+        assert!(j[15].z > -1.0 && j[15].z < 100.0, "ankle near the floor: {}", j[15].z);
     }
 }

@@ -8,6 +8,7 @@
 //! [`scene`] draws whole scenes for training and adds detector failures.
 
 pub mod figure;
+pub mod rigs;
 pub mod scene;
 
 use crate::pose::Frame;
@@ -43,11 +44,7 @@ pub fn observe<R: Rng>(
     };
     let scene = scene::observe_scene(rig, people, &config, frame_number, rng);
     // Without false positives every detection is somebody.
-    let who = scene
-        .who
-        .iter()
-        .map(|w| w.iter().flatten().copied().collect())
-        .collect();
+    let who = scene.who.iter().map(|w| w.iter().flatten().copied().collect()).collect();
     (scene.frame, who)
 }
 

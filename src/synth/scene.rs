@@ -101,12 +101,8 @@ pub fn cameras_seeing(rig: &Rig, p: &Point3<f64>, margin_px: f64) -> usize {
 pub fn derive_ground_region(rig: &Rig) -> Option<GroundRegion> {
     let xs = rig.cameras.iter().map(|c| c.center.x);
     let ys = rig.cameras.iter().map(|c| c.center.y);
-    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
-    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-        (a.min(v), b.max(v))
-    });
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     let pad = ((x1 - x0).max(y1 - y0) * 0.25).max(2000.0);
     let n = 60;
     let mut region: Option<GroundRegion> = None;
@@ -115,10 +111,7 @@ pub fn derive_ground_region(rig: &Rig) -> Option<GroundRegion> {
             let x = x0 - pad + (x1 - x0 + 2.0 * pad) * i as f64 / n as f64;
             let y = y0 - pad + (y1 - y0 + 2.0 * pad) * j as f64 / n as f64;
             if cameras_seeing(rig, &Point3::new(x, y, 1000.0), MARGIN_PX) >= 2 {
-                let r = region.get_or_insert(GroundRegion {
-                    x: [x, x],
-                    y: [y, y],
-                });
+                let r = region.get_or_insert(GroundRegion { x: [x, x], y: [y, y] });
                 r.x = [r.x[0].min(x), r.x[1].max(x)];
                 r.y = [r.y[0].min(y), r.y[1].max(y)];
             }
@@ -145,12 +138,7 @@ pub fn place(pose: &Joints, yaw: f64, x: f64, y: f64) -> Joints {
 }
 
 fn floor_box(j: &Joints) -> [f64; 4] {
-    let mut b = [
-        f64::INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::NEG_INFINITY,
-    ];
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
     for p in j {
         b = [b[0].min(p.x), b[1].min(p.y), b[2].max(p.x), b[3].max(p.y)];
     }
@@ -231,16 +219,7 @@ fn confidence<R: Rng>(joint: usize, delta2: f64, sigma: f64, rng: &mut R) -> f64
 
 /// Left and right swapped, as a detector confuses them (COCO pairs).
 fn swap_sides(keypoints: &mut [Keypoint2d]) {
-    for (l, r) in [
-        (1, 2),
-        (3, 4),
-        (5, 6),
-        (7, 8),
-        (9, 10),
-        (11, 12),
-        (13, 14),
-        (15, 16),
-    ] {
+    for (l, r) in [(1, 2), (3, 4), (5, 6), (7, 8), (9, 10), (11, 12), (13, 14), (15, 16)] {
         keypoints.swap(l, r);
     }
 }
@@ -324,11 +303,7 @@ pub fn observe_scene<R: Rng>(
             }
         }
     }
-    Scene {
-        people: people.to_vec(),
-        frame,
-        who,
-    }
+    Scene { people: people.to_vec(), frame, who }
 }
 
 #[cfg(test)]
@@ -350,17 +325,10 @@ mod tests {
     #[test]
     fn scenes_are_seen_and_do_not_overlap() {
         let rig = shelf_rig();
-        let pool: Vec<Joints> = (0..5)
-            .map(|i| Figure::standing(0.0, 0.0, i as f64).joints())
-            .collect();
-        let region = GroundRegion {
-            x: [-1000.0, 2000.0],
-            y: [-1600.0, 1600.0],
-        };
-        let config = SceneConfig {
-            persons: [3, 5],
-            ..Default::default()
-        };
+        let pool: Vec<Joints> =
+            (0..5).map(|i| Figure::standing(0.0, 0.0, i as f64).joints()).collect();
+        let region = GroundRegion { x: [-1000.0, 2000.0], y: [-1600.0, 1600.0] };
+        let config = SceneConfig { persons: [3, 5], ..Default::default() };
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
         for n in 0..20 {
             let people = sample_people(&rig, &pool, &region, &config, &mut rng);

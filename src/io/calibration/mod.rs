@@ -93,10 +93,7 @@ impl Default for CalibrationOptions {
     fn default() -> Self {
         CalibrationOptions {
             format: CalibrationFormat::Auto,
-            panoptic_cameras: PANOPTIC_DEFAULT_CAMERAS
-                .iter()
-                .map(|s| s.to_string())
-                .collect(),
+            panoptic_cameras: PANOPTIC_DEFAULT_CAMERAS.iter().map(|s| s.to_string()).collect(),
             panoptic_z_up: true,
             yaml_mm_per_unit: 1000.0,
             image_size: None,
@@ -213,11 +210,8 @@ pub fn detect_format(path: &Path) -> Result<CalibrationFormat, ReadError> {
         ));
     }
     // TOML files may open with `#` comments (hand-edited or Anipose-written ones).
-    let first_toml_line = text
-        .lines()
-        .map(str::trim)
-        .find(|l| !l.is_empty() && !l.starts_with('#'))
-        .unwrap_or("");
+    let first_toml_line =
+        text.lines().map(str::trim).find(|l| !l.is_empty() && !l.starts_with('#')).unwrap_or("");
     if first_toml_line.starts_with('[') && text.contains("matrix") {
         return Ok(CalibrationFormat::Pose2SimToml);
     }
@@ -240,18 +234,10 @@ fn check_rig(path: &Path, rig: &Rig) -> Result<(), ReadError> {
             return Err(ReadError::format(path, place, "camera name appears twice"));
         }
         if !(cam.fx > 0.0 && cam.fy > 0.0) {
-            return Err(ReadError::format(
-                path,
-                place,
-                "focal lengths must be positive",
-            ));
+            return Err(ReadError::format(path, place, "focal lengths must be positive"));
         }
         if cam.width == 0 || cam.height == 0 {
-            return Err(ReadError::format(
-                path,
-                place,
-                "image size must be positive",
-            ));
+            return Err(ReadError::format(path, place, "image size must be positive"));
         }
         let r = cam.rotation;
         let err = (r * r.transpose() - Matrix3::identity()).abs().max();
@@ -265,16 +251,8 @@ fn check_rig(path: &Path, rig: &Rig) -> Result<(), ReadError> {
                 ),
             ));
         }
-        let all = [
-            cam.fx,
-            cam.fy,
-            cam.cx,
-            cam.cy,
-            cam.skew,
-            cam.center.x,
-            cam.center.y,
-            cam.center.z,
-        ];
+        let all =
+            [cam.fx, cam.fy, cam.cx, cam.cy, cam.skew, cam.center.x, cam.center.y, cam.center.z];
         if all.iter().any(|v| !v.is_finite())
             || cam.distortion.coefficients().iter().any(|v| !v.is_finite())
         {
@@ -337,19 +315,10 @@ pub(crate) fn intrinsics_from_k(
         return Err(ReadError::format(
             path,
             here,
-            format!(
-                "focal lengths must be positive, got fx = {}, fy = {}",
-                k[0], k[4]
-            ),
+            format!("focal lengths must be positive, got fx = {}, fy = {}", k[0], k[4]),
         ));
     }
-    Ok(Intrinsics {
-        fx: k[0],
-        fy: k[4],
-        cx: k[2],
-        cy: k[5],
-        skew: k[1],
-    })
+    Ok(Intrinsics { fx: k[0], fy: k[4], cx: k[2], cy: k[5], skew: k[1] })
 }
 
 /// Checks that `r` is a proper rotation, naming the field when it is not.

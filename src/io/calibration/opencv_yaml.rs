@@ -373,9 +373,7 @@ impl<'a> Parser<'a> {
                 let mut items = Vec::new();
                 while let Some((i, text)) = self.peek_indented() {
                     let t = text.trim();
-                    let item = t
-                        .strip_prefix('-')
-                        .filter(|r| r.is_empty() || r.starts_with(' '));
+                    let item = t.strip_prefix('-').filter(|r| r.is_empty() || r.starts_with(' '));
                     let Some(item) = item else {
                         return Err(self.err(
                             i + 1,
@@ -397,11 +395,7 @@ impl<'a> Parser<'a> {
 }
 
 fn parse_document<'a>(path: &'a Path, text: &str) -> Result<Document<'a>, ReadError> {
-    let mut p = Parser {
-        path,
-        lines: text.lines().collect(),
-        next: 0,
-    };
+    let mut p = Parser { path, lines: text.lines().collect(), next: 0 };
     let mut entries: Vec<Entry> = Vec::new();
     while let Some(&raw) = p.lines.get(p.next) {
         p.next += 1;
@@ -427,11 +421,7 @@ fn parse_document<'a>(path: &'a Path, text: &str) -> Result<Document<'a>, ReadEr
         entries.push(Entry { key, line, node });
     }
     if entries.is_empty() {
-        return Err(ReadError::format(
-            path,
-            "whole file",
-            "no entries (empty or truncated file)",
-        ));
+        return Err(ReadError::format(path, "whole file", "no entries (empty or truncated file)"));
     }
     Ok(Document { path, entries })
 }
@@ -469,12 +459,7 @@ impl Document<'_> {
             Node::Matrix { rows, cols, data } => {
                 let place = self.place(camera, key, Some(e.line));
                 check_finite(self.path, &place, "data", data)?;
-                Ok(Some(Mat {
-                    rows: *rows,
-                    cols: *cols,
-                    data,
-                    line: e.line,
-                }))
+                Ok(Some(Mat { rows: *rows, cols: *cols, data, line: e.line }))
             }
             _ => Err(ReadError::format(
                 self.path,
@@ -504,12 +489,7 @@ impl Document<'_> {
         Err(ReadError::format(
             self.path,
             self.place(camera, key, Some(m.line)),
-            format!(
-                "expected {}, got {}x{}",
-                wanted.join(" or "),
-                m.rows,
-                m.cols
-            ),
+            format!("expected {}, got {}x{}", wanted.join(" or "), m.rows, m.cols),
         ))
     }
 
@@ -543,12 +523,8 @@ impl Document<'_> {
         }
         .ok_or_else(|| ReadError::format(self.path, place.clone(), "expected a number"))?;
         // `image_side` adds its own field name; the key is the field here.
-        let side = image_side(
-            self.path,
-            &format!("camera \"{camera}\" (line {})", e.line),
-            key,
-            value,
-        )?;
+        let side =
+            image_side(self.path, &format!("camera \"{camera}\" (line {})", e.line), key, value)?;
         Ok(Some(side))
     }
 
@@ -578,27 +554,17 @@ fn locate(path: &Path) -> Result<(PathBuf, PathBuf), ReadError> {
         let pick = |stem: &str| {
             let yml = path.join(format!("{stem}.yml"));
             let yaml = path.join(format!("{stem}.yaml"));
-            if !yml.exists() && yaml.exists() {
-                yaml
-            } else {
-                yml
-            }
+            if !yml.exists() && yaml.exists() { yaml } else { yml }
         };
         return Ok((pick("intri"), pick("extri")));
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
     if name.contains("intri") {
-        return Ok((
-            path.to_path_buf(),
-            dir.join(name.replacen("intri", "extri", 1)),
-        ));
+        return Ok((path.to_path_buf(), dir.join(name.replacen("intri", "extri", 1))));
     }
     if name.contains("extri") {
-        return Ok((
-            dir.join(name.replacen("extri", "intri", 1)),
-            path.to_path_buf(),
-        ));
+        return Ok((dir.join(name.replacen("extri", "intri", 1)), path.to_path_buf()));
     }
     // A renamed file: tell the two apart by content (intrinsics have K_ keys).
     let text = read_text(path)?;
@@ -643,12 +609,7 @@ fn read_camera(
     let from_matrix = match extri.matrix(name, &rot_key)? {
         Some(m) => {
             let r = Matrix3::from_row_slice(extri.shaped(name, &rot_key, &m, 3, 3)?);
-            check_rotation(
-                extri.path,
-                &extri.place(name, &rot_key, Some(m.line)),
-                "data",
-                &r,
-            )?;
+            check_rotation(extri.path, &extri.place(name, &rot_key, Some(m.line)), "data", &r)?;
             Some(r)
         }
         None => None,
@@ -656,10 +617,7 @@ fn read_camera(
     let from_rodrigues = match extri.matrix(name, &rvec_key)? {
         Some(m) => {
             let v = extri.vector(name, &rvec_key, &m, &[3])?;
-            Some((
-                rotation_from_rodrigues(&Vector3::new(v[0], v[1], v[2])),
-                m.line,
-            ))
+            Some((rotation_from_rodrigues(&Vector3::new(v[0], v[1], v[2])), m.line))
         }
         None => None,
     };
@@ -748,11 +706,7 @@ pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, Re
     for name in &names {
         cameras.push(read_camera(&intri, &extri, name, options, &mut notes)?);
     }
-    Ok(Calibration {
-        rig: Rig::new(cameras),
-        format: CalibrationFormat::OpencvYaml,
-        notes,
-    })
+    Ok(Calibration { rig: Rig::new(cameras), format: CalibrationFormat::OpencvYaml, notes })
 }
 
 #[cfg(test)]
@@ -762,16 +716,11 @@ mod tests {
     use nalgebra::Point3;
 
     fn shared(rel: &str) -> Option<PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
@@ -820,11 +769,8 @@ mod tests {
         // Rot_2 row 0 and T_2 from extri.yml: x_cam = Rot X + T (m).
         assert_eq!(c2.rotation[(0, 1)], 3.0023724952507469e-01);
         let t = c2.translation();
-        let expect = Vector3::new(
-            1.3811055048575024e-01,
-            1.3941702782968118e-01,
-            5.8653820170920312,
-        );
+        let expect =
+            Vector3::new(1.3811055048575024e-01, 1.3941702782968118e-01, 5.8653820170920312);
         assert!((t - expect * 1000.0).norm() < 1e-9, "{t}");
         // The world origin is in front of camera "2", about 5.9 m away.
         let p = c2.project(&Point3::origin());
@@ -840,10 +786,7 @@ mod tests {
         };
         let cal = read(&fixture(), &opts).unwrap();
         assert!(cal.notes.is_empty());
-        assert_eq!(
-            (cal.rig.cameras[0].width, cal.rig.cameras[0].height),
-            (1000, 500)
-        );
+        assert_eq!((cal.rig.cameras[0].width, cal.rig.cameras[0].height), (1000, 500));
         let metres = read(&fixture(), &CalibrationOptions::default()).unwrap();
         let a = cal.rig.cameras[1].center.coords * 100.0;
         assert!((a - metres.rig.cameras[1].center.coords).norm() < 1e-9);
@@ -875,10 +818,7 @@ T_b: !!opencv-matrix\n   rows: 1\n   cols: 3\n   dt: d\n   data: [ 0., 0., 3. ]\
         assert_eq!(cal.rig.names(), ["a", "b"]);
         let a = &cal.rig.cameras[0];
         assert_eq!((a.width, a.height), (1280, 720));
-        assert_eq!(
-            a.distortion.coefficients(),
-            vec![-0.1, 0.01, 0.0, 0.001, -0.002]
-        );
+        assert_eq!(a.distortion.coefficients(), vec![-0.1, 0.01, 0.0, 0.001, -0.002]);
         let r = rotation_from_rodrigues(&Vector3::new(0.1, 0.2, 0.3));
         assert!((a.rotation - r).norm() < 1e-15);
         assert!((a.translation() - Vector3::new(500.0, -250.0, 4000.0)).norm() < 1e-9);
@@ -894,31 +834,15 @@ T_b: !!opencv-matrix\n   rows: 1\n   cols: 3\n   dt: d\n   data: [ 0., 0., 3. ]\
         let text = "%YAML:1.0\n---\n# a comment\nnames: [ \"1\", \"2\",\n   \"3\" ]\n\
 nested:\n   a: 1\n   b: 2\nscalar: 'it''s'  # trailing\nempty:\nm: !!opencv-matrix\n  rows: 1\n  cols: 2\n  dt: f\n  data: [ .5, -.Inf ]\n";
         let doc = parse_document(Path::new("x.yml"), text).unwrap();
-        let nodes: Vec<(&str, &Node)> = doc
-            .entries
-            .iter()
-            .map(|e| (e.key.as_str(), &e.node))
-            .collect();
-        assert_eq!(
-            nodes[0],
-            (
-                "names",
-                &Node::List(vec!["1".into(), "2".into(), "3".into()])
-            )
-        );
+        let nodes: Vec<(&str, &Node)> =
+            doc.entries.iter().map(|e| (e.key.as_str(), &e.node)).collect();
+        assert_eq!(nodes[0], ("names", &Node::List(vec!["1".into(), "2".into(), "3".into()])));
         assert_eq!(nodes[1], ("nested", &Node::Other));
         assert_eq!(nodes[2], ("scalar", &Node::Scalar("it's".into())));
         assert_eq!(nodes[3], ("empty", &Node::Scalar(String::new())));
         assert_eq!(
             nodes[4],
-            (
-                "m",
-                &Node::Matrix {
-                    rows: 1,
-                    cols: 2,
-                    data: vec![0.5, f64::NEG_INFINITY]
-                }
-            )
+            ("m", &Node::Matrix { rows: 1, cols: 2, data: vec![0.5, f64::NEG_INFINITY] })
         );
         assert_eq!(doc.entries[4].line, 11);
     }
@@ -967,9 +891,7 @@ R_b: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0., 0., 0.001
                 "camera \"a\", key \"K_a\" (line 4): field \"data\" has a non-finite",
             ),
             (
-                INTRI
-                    .replace("0.0 ]", "0.0, 0.3 ]")
-                    .replace("rows: 5", "rows: 6"),
+                INTRI.replace("0.0 ]", "0.0, 0.3 ]").replace("rows: 5", "rows: 6"),
                 EXTRI.into(),
                 "intri.yml",
                 "camera \"a\", key \"dist_a\" (line 10): expected 1x4 or 4x1 or 1x5 or 5x1, got 6x1",
@@ -1030,12 +952,10 @@ R_b: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0., 0., 0.001
             ),
             (
                 INTRI.into(),
-                EXTRI
-                    .replace("data: [ 0., 0., 3. ]", "data: [ 0., 0. ]")
-                    .replace(
-                        "cols: 3\n   dt: d\n   data: [ 0., 0. ]",
-                        "cols: 2\n   dt: d\n   data: [ 0., 0. ]",
-                    ),
+                EXTRI.replace("data: [ 0., 0., 3. ]", "data: [ 0., 0. ]").replace(
+                    "cols: 3\n   dt: d\n   data: [ 0., 0. ]",
+                    "cols: 2\n   dt: d\n   data: [ 0., 0. ]",
+                ),
                 "extri.yml",
                 "key \"T_b\" (line 21): expected 1x3 or 3x1, got 1x2",
             ),
@@ -1051,18 +971,10 @@ R_b: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0., 0., 0.001
                 "extri.yml",
                 "key \"R_b\" (line 21): disagrees with \"Rot_b\"",
             ),
+            (INTRI.into(), EXTRI.replace("R_a", "Q_a"), "extri.yml", "camera \"a\": missing both"),
             (
                 INTRI.into(),
-                EXTRI.replace("R_a", "Q_a"),
-                "extri.yml",
-                "camera \"a\": missing both",
-            ),
-            (
-                INTRI.into(),
-                EXTRI.replace(
-                    "T_a: !!opencv-matrix",
-                    "T_a: [1, 2, 3]\nT_z: !!opencv-matrix",
-                ),
+                EXTRI.replace("T_a: !!opencv-matrix", "T_a: [1, 2, 3]\nT_z: !!opencv-matrix"),
                 "extri.yml",
                 "key \"T_a\" (line 11): expected an !!opencv-matrix",
             ),
@@ -1084,12 +996,7 @@ R_b: !!opencv-matrix\n   rows: 3\n   cols: 1\n   dt: d\n   data: [ 0., 0., 0.001
         let dir = tempfile::tempdir().unwrap();
         let intri = dir.path().join("intri.yml");
         std::fs::write(&intri, INTRI).unwrap();
-        let err = read_calibration(&intri, &CalibrationOptions::default())
-            .unwrap_err()
-            .to_string();
-        assert!(
-            err.contains(&dir.path().join("extri.yml").display().to_string()),
-            "{err}"
-        );
+        let err = read_calibration(&intri, &CalibrationOptions::default()).unwrap_err().to_string();
+        assert!(err.contains(&dir.path().join("extri.yml").display().to_string()), "{err}");
     }
 }

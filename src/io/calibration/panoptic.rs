@@ -40,11 +40,8 @@ fn axes() -> Matrix3<f64> {
 /// A Panoptic point in cm (native axes) in the world of a rig read with
 /// `options`: mm, and z up unless `panoptic_z_up` is off.
 pub fn panoptic_to_world(point_cm: &Point3<f64>, options: &CalibrationOptions) -> Point3<f64> {
-    let p = if options.panoptic_z_up {
-        axes().transpose() * point_cm.coords
-    } else {
-        point_cm.coords
-    };
+    let p =
+        if options.panoptic_z_up { axes().transpose() * point_cm.coords } else { point_cm.coords };
     Point3::from(p * 10.0)
 }
 
@@ -75,11 +72,7 @@ fn numbers(
         })
     };
     let list = value.as_array().ok_or_else(|| {
-        ReadError::format(
-            path,
-            here.clone(),
-            format!("expected {described}, got {value}"),
-        )
+        ReadError::format(path, here.clone(), format!("expected {described}, got {value}"))
     })?;
     let mut out = Vec::new();
     match *shape {
@@ -160,13 +153,7 @@ fn read_camera(
         cx: intr.cx,
         cy: intr.cy,
         skew: intr.skew,
-        distortion: Distortion::BrownConrady {
-            k1: d[0],
-            k2: d[1],
-            p1: d[2],
-            p2: d[3],
-            k3: d[4],
-        },
+        distortion: Distortion::BrownConrady { k1: d[0], k2: d[1], p1: d[2], p2: d[3], k3: d[4] },
         rotation,
         center: Camera::center_from_opencv(&rotation, &(t_cm * 10.0)),
     })
@@ -194,11 +181,7 @@ pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, Re
         names.push(name);
     }
     if options.panoptic_cameras.is_empty() {
-        return Err(ReadError::format(
-            path,
-            "whole file",
-            "no Panoptic cameras were requested",
-        ));
+        return Err(ReadError::format(path, "whole file", "no Panoptic cameras were requested"));
     }
     let mut rig = Vec::with_capacity(options.panoptic_cameras.len());
     for wanted in &options.panoptic_cameras {
@@ -221,11 +204,7 @@ pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, Re
         })?;
         rig.push(read_camera(path, wanted, &cameras[i], options)?);
     }
-    Ok(Calibration {
-        rig: Rig::new(rig),
-        format: CalibrationFormat::Panoptic,
-        notes: Vec::new(),
-    })
+    Ok(Calibration { rig: Rig::new(rig), format: CalibrationFormat::Panoptic, notes: Vec::new() })
 }
 
 #[cfg(test)]
@@ -237,16 +216,11 @@ mod tests {
     use std::io::Write;
 
     fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
@@ -280,22 +254,14 @@ mod tests {
     }
 
     fn raw_camera<'a>(root: &'a Value, name: &str) -> &'a Value {
-        root["cameras"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|c| c["name"] == name)
-            .unwrap()
+        root["cameras"].as_array().unwrap().iter().find(|c| c["name"] == name).unwrap()
     }
 
     /// Projects `joints` (cm, native axes) both ways and compares, for both axis choices.
     fn assert_same_pixels(calib: &Path, joints: &[Vector3<f64>]) {
         let root: Value = serde_json::from_str(&std::fs::read_to_string(calib).unwrap()).unwrap();
         for z_up in [true, false] {
-            let opts = CalibrationOptions {
-                panoptic_z_up: z_up,
-                ..Default::default()
-            };
+            let opts = CalibrationOptions { panoptic_z_up: z_up, ..Default::default() };
             let cal = read_calibration(calib, &opts).unwrap();
             for cam in &cal.rig.cameras {
                 let raw = raw_camera(&root, &cam.name);
@@ -326,12 +292,8 @@ mod tests {
         let frame: Value = serde_json::from_str(&std::fs::read_to_string(frame).unwrap()).unwrap();
         let mut joints = Vec::new();
         for body in frame["bodies"].as_array().unwrap() {
-            let j: Vec<f64> = body["joints19"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|v| v.as_f64().unwrap())
-                .collect();
+            let j: Vec<f64> =
+                body["joints19"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
             for q in j.chunks(4).filter(|q| q[3] >= 0.0) {
                 joints.push(Vector3::new(q[0], q[1], q[2]));
             }
@@ -348,29 +310,17 @@ mod tests {
 
     #[test]
     fn known_centres_and_axis_swap() {
-        let native = CalibrationOptions {
-            panoptic_z_up: false,
-            ..Default::default()
-        };
+        let native = CalibrationOptions { panoptic_z_up: false, ..Default::default() };
         let keep = read(&fixture(), &native).unwrap();
         let swap = read(&fixture(), &CalibrationOptions::default()).unwrap();
         assert_eq!(keep.rig.names(), PANOPTIC_DEFAULT_CAMERAS);
         let c03 = keep.rig.cameras[0].center;
         let c13 = keep.rig.cameras[3].center;
-        assert!(
-            (c03 - Point3::new(2085.0, -1511.0, 1786.0)).norm() < 1.0,
-            "{c03}"
-        );
-        assert!(
-            (c13 - Point3::new(-1834.0, -3396.0, 123.0)).norm() < 1.0,
-            "{c13}"
-        );
+        assert!((c03 - Point3::new(2085.0, -1511.0, 1786.0)).norm() < 1.0, "{c03}");
+        assert!((c13 - Point3::new(-1834.0, -3396.0, 123.0)).norm() < 1.0, "{c13}");
         // z up: y' = z, z' = -y, so the cameras (above the floor, y < 0) get z' > 0.
         let s03 = swap.rig.cameras[0].center;
-        assert!(
-            (s03 - Point3::new(2085.0, 1786.0, 1511.0)).norm() < 1.0,
-            "{s03}"
-        );
+        assert!((s03 - Point3::new(2085.0, 1786.0, 1511.0)).norm() < 1.0, "{s03}");
         let cam = &swap.rig.cameras[0];
         assert_eq!((cam.width, cam.height), (1920, 1080));
         assert_eq!(cam.distortion.coefficients()[2], -0.0371786);
@@ -459,48 +409,25 @@ mod tests {
                 GOOD.replace("[1920, 1080]", "[1920, \"1080\"]"),
                 "camera \"00_03\", field \"resolution\"",
             ),
-            (
-                GOOD.replace("-0.03]", "-0.03, 0.1]"),
-                "camera \"00_03\", field \"distCoef\"",
-            ),
+            (GOOD.replace("-0.03]", "-0.03, 0.1]"), "camera \"00_03\", field \"distCoef\""),
             (
                 GOOD.replace("[1, 0, 0], [0, 1, 0]", "[1, 0, 0], [0, 2, 0]"),
                 "camera \"00_03\", field \"R\": not a rotation",
             ),
             (
-                GOOD.replace(
-                    "[0, 0, 1]],\n         \"distCoef\"",
-                    "[0, 1, 1]],\"distCoef\"",
-                ),
+                GOOD.replace("[0, 0, 1]],\n         \"distCoef\"", "[0, 1, 1]],\"distCoef\""),
                 "camera \"00_03\", field \"K\": not a camera matrix",
             ),
-            (
-                GOOD.replace("\"00_03\"", "\"00_04\""),
-                "camera \"00_03\": no camera",
-            ),
-            (
-                GOOD.replace("\"cameras\"", "\"cams\""),
-                "missing field \"cameras\"",
-            ),
-            (
-                GOOD.replace("\"name\": \"00_03\"", "\"name\": 3"),
-                "cameras[0]",
-            ),
+            (GOOD.replace("\"00_03\"", "\"00_04\""), "camera \"00_03\": no camera"),
+            (GOOD.replace("\"cameras\"", "\"cams\""), "missing field \"cameras\""),
+            (GOOD.replace("\"name\": \"00_03\"", "\"name\": 3"), "cameras[0]"),
             (GOOD[..200].to_string(), "line"),
-            (
-                GOOD.replace("[[1], [2], [300]]", "[[1], [2], [NaN]]"),
-                "line",
-            ),
-            (
-                GOOD.replace("[[1], [2], [300]]", "[[1], [2], [1e999]]"),
-                "line",
-            ),
+            (GOOD.replace("[[1], [2], [300]]", "[[1], [2], [NaN]]"), "line"),
+            (GOOD.replace("[[1], [2], [300]]", "[[1], [2], [1e999]]"), "line"),
         ];
         for (text, expect) in cases {
             let f = write_tmp(&text);
-            let err = read_calibration(f.path(), &opts_for_one())
-                .unwrap_err()
-                .to_string();
+            let err = read_calibration(f.path(), &opts_for_one()).unwrap_err().to_string();
             assert!(err.contains(&f.path().display().to_string()), "{err}");
             assert!(err.contains(expect), "expected '{expect}' in: {err}");
         }

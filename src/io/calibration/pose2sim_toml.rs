@@ -71,22 +71,13 @@ fn list(
     lengths: &[usize],
 ) -> Result<Vec<f64>, ReadError> {
     let here = field_place(place, field);
-    let wanted = lengths
-        .iter()
-        .map(|n| n.to_string())
-        .collect::<Vec<_>>()
-        .join(" or ");
-    let value = table
-        .get(field)
-        .ok_or_else(|| ReadError::format(path, here.clone(), "missing"))?;
+    let wanted = lengths.iter().map(|n| n.to_string()).collect::<Vec<_>>().join(" or ");
+    let value = table.get(field).ok_or_else(|| ReadError::format(path, here.clone(), "missing"))?;
     let Value::Array(items) = value else {
         return Err(ReadError::format(
             path,
             here,
-            format!(
-                "expected a list of {wanted} numbers, got {}",
-                type_name(value)
-            ),
+            format!("expected a list of {wanted} numbers, got {}", type_name(value)),
         ));
     };
     let mut out = Vec::with_capacity(items.len());
@@ -113,9 +104,7 @@ fn list(
 /// A 3x3 matrix given as three lists of three numbers, row-major.
 fn matrix3(path: &Path, place: &str, table: &Table, field: &str) -> Result<Vec<f64>, ReadError> {
     let here = field_place(place, field);
-    let value = table
-        .get(field)
-        .ok_or_else(|| ReadError::format(path, here.clone(), "missing"))?;
+    let value = table.get(field).ok_or_else(|| ReadError::format(path, here.clone(), "missing"))?;
     let rows = match value {
         Value::Array(rows) => rows,
         other => {
@@ -194,12 +183,7 @@ fn read_camera(path: &Path, key: &str, table: &Table) -> Result<Camera, ReadErro
     let intr = intrinsics_from_k(path, &place, "matrix", &k)?;
     let distortion = if fisheye {
         let d = list(path, &place, table, "distortions", &[4])?;
-        Distortion::Fisheye {
-            k1: d[0],
-            k2: d[1],
-            k3: d[2],
-            k4: d[3],
-        }
+        Distortion::Fisheye { k1: d[0], k2: d[1], k3: d[2], k4: d[3] }
     } else {
         let d = list(path, &place, table, "distortions", &[4, 5])?;
         Distortion::BrownConrady {
@@ -263,16 +247,11 @@ mod tests {
     use std::io::Write;
 
     fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
@@ -293,12 +272,7 @@ mod tests {
             assert!((1900.0..4200.0).contains(&dist), "{}: {c}", cam.name);
             // The origin (on the floor of the capture area) is in view.
             let p = cam.project(&Point3::origin());
-            assert!(
-                p.in_front && cam.contains(&p.pixel),
-                "{}: {:?}",
-                cam.name,
-                p
-            );
+            assert!(p.in_front && cam.contains(&p.pixel), "{}: {:?}", cam.name, p);
         }
     }
 
@@ -331,12 +305,7 @@ mod tests {
         let q = read_calibration(&q, &CalibrationOptions::default()).unwrap();
         check_qualisys_like(&q, &["cam_01", "cam_02", "cam_03", "cam_04"]);
         let s = read_calibration(&s, &CalibrationOptions::default()).unwrap();
-        let names = [
-            "int_cam01_img",
-            "int_cam02_img",
-            "int_cam03_img",
-            "int_cam04_img",
-        ];
+        let names = ["int_cam01_img", "int_cam02_img", "int_cam03_img", "int_cam04_img"];
         check_qualisys_like(&s, &names);
         // Same cameras, independent calibrations: centres within 5–14 cm.
         for (a, b) in q.rig.cameras.iter().zip(&s.rig.cameras) {
@@ -369,12 +338,7 @@ translation = [ -0.5, 0.0, 3.5]\nfisheye = true\n\n\
         let right = &cal.rig.cameras[1];
         assert_eq!(
             right.distortion,
-            Distortion::Fisheye {
-                k1: 0.01,
-                k2: -0.002,
-                k3: 0.0003,
-                k4: 0.00001
-            }
+            Distortion::Fisheye { k1: 0.01, k2: -0.002, k3: 0.0003, k4: 0.00001 }
         );
         let p = Point2::new(10.0, 700.0);
         let x = right.back_project(&p, 2000.0, Undistortion::Exact);
@@ -418,42 +382,27 @@ translation = [ -0.5, 0.0, 3.5]\nfisheye = true\n\n\
                 "table [right], field \"distortions\": expected 4 numbers, got 5",
             ),
             (
-                GOOD.replace(
-                    "rotation = [ 0.1, -0.2, 0.05]",
-                    "rotation = [ 0.1, nan, 0.05]",
-                ),
+                GOOD.replace("rotation = [ 0.1, -0.2, 0.05]", "rotation = [ 0.1, nan, 0.05]"),
                 "table [left]: field \"rotation\" has a non-finite value at index 1",
             ),
             (
-                GOOD.replace(
-                    "translation = [ 0.2, 0.1, 3.0]",
-                    "translation = [ 0.2, 0.1, inf]",
-                ),
+                GOOD.replace("translation = [ 0.2, 0.1, 3.0]", "translation = [ 0.2, 0.1, inf]"),
                 "table [left]: field \"translation\" has a non-finite",
             ),
             (
-                GOOD.replace(
-                    "translation = [ 0.2, 0.1, 3.0]",
-                    "translation = [ 0.2, 0.1]",
-                ),
+                GOOD.replace("translation = [ 0.2, 0.1, 3.0]", "translation = [ 0.2, 0.1]"),
                 "table [left], field \"translation\": expected 3 numbers, got 2",
             ),
             (
                 GOOD.replace("fisheye = true", "fisheye = \"yes\""),
                 "table [right], field \"fisheye\": expected true or false",
             ),
-            (
-                GOOD.replace("name = \"R\"", "name = 7"),
-                "table [right], field \"name\"",
-            ),
+            (GOOD.replace("name = \"R\"", "name = 7"), "table [right], field \"name\""),
             (
                 GOOD.replace("name = \"R\"", "name = \"left\""),
                 "camera \"left\": camera name appears twice",
             ),
-            (
-                GOOD.replace("matrix = [", "matrix_ = ["),
-                "whole file: no camera tables",
-            ),
+            (GOOD.replace("matrix = [", "matrix_ = ["), "whole file: no camera tables"),
             (GOOD.replace("[right]", "[left]"), "line 10, column"),
         ];
         for (text, expect) in cases {

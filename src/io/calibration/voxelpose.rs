@@ -35,10 +35,8 @@ struct FileCamera {
 }
 
 /// Image sizes of the benchmark calibrations, known by file name.
-const KNOWN_SIZES: [(&str, (u32, u32)); 2] = [
-    ("calibration_shelf.json", (1032, 776)),
-    ("calibration_campus.json", (360, 288)),
-];
+const KNOWN_SIZES: [(&str, (u32, u32)); 2] =
+    [("calibration_shelf.json", (1032, 776)), ("calibration_campus.json", (360, 288))];
 
 /// Flattens a nested list (`[[a], [b]]` or `[a, b]`) and checks its length.
 fn flat(
@@ -53,10 +51,7 @@ fn flat(
         return Err(ReadError::format(
             path,
             place.to_string(),
-            format!(
-                "field \"{field}\" has {} numbers, expected {len}",
-                out.len()
-            ),
+            format!("field \"{field}\" has {} numbers, expected {len}", out.len()),
         ));
     }
     check_finite(path, place, field, &out)?;
@@ -69,12 +64,9 @@ pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, Re
     let entries: serde_json::Map<String, serde_json::Value> = parse_json(path, &text)?;
     let mut notes = Vec::new();
     let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    let size = options.image_size.or_else(|| {
-        KNOWN_SIZES
-            .iter()
-            .find(|(n, _)| *n == file_name)
-            .map(|(_, s)| *s)
-    });
+    let size = options
+        .image_size
+        .or_else(|| KNOWN_SIZES.iter().find(|(n, _)| *n == file_name).map(|(_, s)| *s));
     let mut cameras = Vec::with_capacity(entries.len());
     for (name, value) in &entries {
         let place = format!("camera \"{name}\"");
@@ -90,19 +82,12 @@ pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, Re
             Some(p) => flat(path, &place, "p", p, 2)?,
             None => vec![0.0; 2],
         };
-        check_finite(
-            path,
-            &place,
-            "fx, fy, cx, cy",
-            &[fc.fx, fc.fy, fc.cx, fc.cy],
-        )?;
+        check_finite(path, &place, "fx, fy, cx, cy", &[fc.fx, fc.fy, fc.cx, fc.cy])?;
         let (width, height) = match size {
             Some(s) => s,
             None => {
-                let s = (
-                    (2.0 * fc.cx).ceil().max(1.0) as u32,
-                    (2.0 * fc.cy).ceil().max(1.0) as u32,
-                );
+                let s =
+                    ((2.0 * fc.cx).ceil().max(1.0) as u32, (2.0 * fc.cy).ceil().max(1.0) as u32);
                 notes.push(format!(
                     "camera \"{name}\": the file has no image size; assumed {}x{} from the \
                      principal point (give --image-size WxH to set it)",
@@ -131,11 +116,7 @@ pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, Re
             center: Point3::new(t[0], t[1], t[2]),
         });
     }
-    Ok(Calibration {
-        rig: Rig::new(cameras),
-        format: CalibrationFormat::VoxelPose,
-        notes,
-    })
+    Ok(Calibration { rig: Rig::new(cameras), format: CalibrationFormat::VoxelPose, notes })
 }
 
 #[cfg(test)]
@@ -145,16 +126,11 @@ mod tests {
     use std::io::Write;
 
     fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
@@ -187,10 +163,7 @@ mod tests {
     fn unknown_size_is_estimated_with_a_note() {
         let f = write_tmp(GOOD);
         let cal = read(f.path(), &CalibrationOptions::default()).unwrap();
-        assert_eq!(
-            (cal.rig.cameras[0].width, cal.rig.cameras[0].height),
-            (1000, 800)
-        );
+        assert_eq!((cal.rig.cameras[0].width, cal.rig.cameras[0].height), (1000, 800));
         assert_eq!(cal.notes.len(), 1);
     }
 
@@ -199,20 +172,15 @@ mod tests {
         let cases = [
             (GOOD.replace("\"fx\": 1000,", ""), "camera \"a\""),
             (GOOD.replace("[[0],[0],[-3000]]", "[[0],[0]]"), "\"T\""),
-            (
-                GOOD.replace("\"fy\": 1000", "\"fy\": \"x\""),
-                "camera \"a\"",
-            ),
+            (GOOD.replace("\"fy\": 1000", "\"fy\": \"x\""), "camera \"a\""),
             (GOOD[..60].to_string(), "line"),
             (GOOD.replace("[0,0,1]]", "[0,0,NaN]]"), "line"),
             (GOOD.replace("[0,1,0]", "[0,2,0]"), "rotation"),
         ];
         for (text, expect) in cases {
             let f = write_tmp(&text);
-            let opts = CalibrationOptions {
-                format: CalibrationFormat::VoxelPose,
-                ..Default::default()
-            };
+            let opts =
+                CalibrationOptions { format: CalibrationFormat::VoxelPose, ..Default::default() };
             let err = read_calibration(f.path(), &opts).unwrap_err().to_string();
             assert!(err.contains(&f.path().display().to_string()), "{err}");
             assert!(err.contains(expect), "expected '{expect}' in: {err}");

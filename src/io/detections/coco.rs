@@ -114,9 +114,9 @@ impl Pattern {
             return name.is_empty();
         };
         match first {
-            Segment::Literal(l) => name
-                .strip_prefix(l.as_str())
-                .is_some_and(|n| Self::walk(rest, n, camera, frame)),
+            Segment::Literal(l) => {
+                name.strip_prefix(l.as_str()).is_some_and(|n| Self::walk(rest, n, camera, frame))
+            }
             Segment::Camera => {
                 let limit = name.find('/').unwrap_or(name.len());
                 for (i, ch) in name[..limit].char_indices() {
@@ -222,10 +222,7 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
     camera_map.sort_by_key(|(_, to)| rig.camera_index(to));
     Ok(Detections {
         frames: frames_from_map(rig, by_frame),
-        source_skeleton: source
-            .map(|(s, _)| s)
-            .or(options.skeleton)
-            .unwrap_or(Skeleton::Coco17),
+        source_skeleton: source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
         camera_map,
     })
 }
@@ -237,10 +234,7 @@ mod tests {
     use crate::skeleton::coco;
 
     fn with_pattern(p: &str) -> DetectionOptions {
-        DetectionOptions {
-            coco_pattern: Some(p.to_string()),
-            ..Default::default()
-        }
+        DetectionOptions { coco_pattern: Some(p.to_string()), ..Default::default() }
     }
 
     fn kps(n: usize, x: f64) -> Vec<f64> {
@@ -276,10 +270,7 @@ mod tests {
         .to_string();
         let (_d, p) = write_tmp("res.json", text.as_bytes());
         let det = read(&p, &r, &with_pattern("cam{camera}_{frame}.jpg")).unwrap();
-        assert_eq!(
-            det.frames.iter().map(|f| f.number).collect::<Vec<_>>(),
-            [3, 7]
-        );
+        assert_eq!(det.frames.iter().map(|f| f.number).collect::<Vec<_>>(), [3, 7]);
         assert_eq!(det.frames[1].views[1].len(), 2);
         assert_eq!(det.frames[1].views[1][1].keypoints[0].x, 30.0);
         let text = serde_json::json!([
@@ -296,14 +287,8 @@ mod tests {
         let det = read(&p, &r, &with_pattern("{camera}_{frame}")).unwrap();
         assert_eq!(det.source_skeleton, Skeleton::OpenPoseCoco18);
         // COCO-18 puts the left shoulder at index 5 too, and the neck at 1.
-        assert_eq!(
-            det.frames[0].views[1][0].keypoints[coco::LEFT_SHOULDER].x,
-            5.0
-        );
-        assert_eq!(
-            det.frames[0].views[1][0].keypoints[coco::RIGHT_SHOULDER].x,
-            2.0
-        );
+        assert_eq!(det.frames[0].views[1][0].keypoints[coco::LEFT_SHOULDER].x, 5.0);
+        assert_eq!(det.frames[0].views[1][0].keypoints[coco::RIGHT_SHOULDER].x, 2.0);
     }
 
     #[test]

@@ -165,10 +165,7 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
     }
     Ok(Detections {
         frames: frames_from_map(rig, by_frame),
-        source_skeleton: source
-            .map(|(s, _)| s)
-            .or(options.skeleton)
-            .unwrap_or(Skeleton::Coco17),
+        source_skeleton: source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
         camera_map,
     })
 }
@@ -197,17 +194,11 @@ pub fn write<W: std::io::Write>(out: &mut W, rig: &Rig, frames: &[Frame]) -> std
             })?;
             let poses: Vec<OutPose> = poses
                 .iter()
-                .map(|p| OutPose {
-                    keypoints: p.keypoints.iter().map(keypoint).collect(),
-                })
+                .map(|p| OutPose { keypoints: p.keypoints.iter().map(keypoint).collect() })
                 .collect();
             views.insert(camera.name.clone(), serde_json::to_value(poses)?);
         }
-        let line = OutLine {
-            frame: frame.number,
-            skeleton: Skeleton::Coco17.name(),
-            views,
-        };
+        let line = OutLine { frame: frame.number, skeleton: Skeleton::Coco17.name(), views };
         serde_json::to_writer(&mut *out, &line)?;
         out.write_all(b"\n")?;
     }
@@ -270,10 +261,7 @@ mod tests {
         let (_d, p) = write_tmp("d.jsonl", text.as_bytes());
         let r = rig(&["a", "b"]);
         let det = read(&p, &r, &opts()).unwrap();
-        assert_eq!(
-            det.frames.iter().map(|f| f.number).collect::<Vec<_>>(),
-            [2, 5]
-        );
+        assert_eq!(det.frames.iter().map(|f| f.number).collect::<Vec<_>>(), [2, 5]);
         assert_eq!(det.source_skeleton, Skeleton::Body25B);
         let p5 = &det.frames[1].views[1][0];
         assert_eq!(p5.keypoints.len(), 17);
@@ -282,9 +270,8 @@ mod tests {
 
     #[test]
     fn null_and_nonpositive_confidence_are_missing() {
-        let mut kps: Vec<serde_json::Value> = (0..17)
-            .map(|j| serde_json::json!([j as f64, 1.0, 0.8]))
-            .collect();
+        let mut kps: Vec<serde_json::Value> =
+            (0..17).map(|j| serde_json::json!([j as f64, 1.0, 0.8])).collect();
         kps[0] = serde_json::json!([null, 1.0, 0.8]);
         kps[1] = serde_json::json!([1.0, 1.0, -0.5]);
         let line = serde_json::json!({"frame": 1, "views": {"a": [{"keypoints": kps}]}});
@@ -302,21 +289,12 @@ mod tests {
         let kp25 = serde_json::to_string(&vec![[1.0, 2.0, 0.5]; 25]).unwrap();
         let good = format!("{{\"frame\": 0, \"views\": {{\"a\": [{{\"keypoints\": {kp17}}}]}}}}");
         let cases: Vec<(String, Vec<&str>)> = vec![
+            (format!("{good}\n{{\"frame\": 1, \"views\": "), vec!["line 2, column", "EOF"]),
             (
-                format!("{good}\n{{\"frame\": 1, \"views\": "),
-                vec!["line 2, column", "EOF"],
-            ),
-            (
-                format!(
-                    "{good}\n\n{}",
-                    good.replace("\"frame\": 0", "\"frame\": \"x\"")
-                ),
+                format!("{good}\n\n{}", good.replace("\"frame\": 0", "\"frame\": \"x\"")),
                 vec!["line 3", "invalid type"],
             ),
-            (
-                good.replace("\"frame\": 0, ", ""),
-                vec!["line 1", "missing field `frame`"],
-            ),
+            (good.replace("\"frame\": 0, ", ""), vec!["line 1", "missing field `frame`"]),
             (
                 good.replace("\"a\"", "\"zz\""),
                 vec!["line 1, camera \"zz\"", "not in the rig", "a, b"],
@@ -329,14 +307,8 @@ mod tests {
                 good.replace("[1.0,2.0,0.5]]", "[1.0,2.0]]"),
                 vec!["person 0, keypoint 16", "got 2 numbers"],
             ),
-            (
-                good.replace("[1.0,2.0,0.5]]", "[1.0,2.0,NaN]]"),
-                vec!["line 1, column"],
-            ),
-            (
-                format!("{good}\n{good}"),
-                vec!["line 2", "already given on line 1"],
-            ),
+            (good.replace("[1.0,2.0,0.5]]", "[1.0,2.0,NaN]]"), vec!["line 1, column"]),
+            (format!("{good}\n{good}"), vec!["line 2", "already given on line 1"]),
             (
                 good.replace("\"views\"", "\"skeleton\": \"tum14\", \"views\""),
                 vec!["line 1", "not a 2D detector joint set"],
@@ -360,10 +332,7 @@ mod tests {
             "{{\"frame\": 0, \"skeleton\": \"body25\", \"views\": {{\"a\": [{{\"keypoints\": {kp}}}]}}}}"
         );
         let (_d, p) = write_tmp("d.jsonl", text.as_bytes());
-        let o = DetectionOptions {
-            skeleton: Some(Skeleton::Body25B),
-            ..opts()
-        };
+        let o = DetectionOptions { skeleton: Some(Skeleton::Body25B), ..opts() };
         let err = read(&p, &rig(&["a"]), &o).unwrap_err();
         assert_err(&err, &p, &["line 1", "--skeleton body25b"]);
     }
@@ -373,10 +342,7 @@ mod tests {
         let kp = serde_json::to_string(&vec![[1.0, 2.0, 0.5]; 17]).unwrap();
         let text = format!("{{\"frame\": 0, \"views\": {{\"left\": [{{\"keypoints\": {kp}}}]}}}}");
         let (_d, p) = write_tmp("d.jsonl", text.as_bytes());
-        let o = DetectionOptions {
-            camera_map: vec![("left".into(), "b".into())],
-            ..opts()
-        };
+        let o = DetectionOptions { camera_map: vec![("left".into(), "b".into())], ..opts() };
         let det = read(&p, &rig(&["a", "b"]), &o).unwrap();
         assert_eq!(det.frames[0].views[1].len(), 1);
         assert_eq!(det.camera_map, vec![("left".to_string(), "b".to_string())]);

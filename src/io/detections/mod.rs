@@ -118,11 +118,7 @@ pub fn detect_format(path: &Path) -> Result<DetectionFormat, ReadError> {
     if path.is_dir() {
         return Ok(DetectionFormat::OpenPose);
     }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase();
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     match ext.as_str() {
         "pkl" | "pickle" => return Ok(DetectionFormat::Release),
         "jsonl" | "ndjson" => return Ok(DetectionFormat::Jsonl),
@@ -168,10 +164,7 @@ pub fn resolve_skeleton(
         Some(sk) => Err(ReadError::format(
             path,
             place.to_string(),
-            format!(
-                "a pose has {joints} joints but --skeleton {sk} has {}",
-                sk.joint_count()
-            ),
+            format!("a pose has {joints} joints but --skeleton {sk} has {}", sk.joint_count()),
         )),
         None => Skeleton::infer_from_joint_count(joints)
             .map_err(|m| ReadError::format(path, place.to_string(), m)),
@@ -181,10 +174,8 @@ pub fn resolve_skeleton(
 /// Builds a COCO-17 pose from flat `(x, y, c)` triples of joint set `skeleton`.
 /// The caller has checked `values.len() == 3 * skeleton.joint_count()`.
 pub fn pose_from_triples(skeleton: Skeleton, values: &[f64]) -> Pose2d {
-    let raw: Vec<Keypoint2d> = values
-        .chunks_exact(3)
-        .map(|t| Keypoint2d::from_raw(t[0], t[1], t[2]))
-        .collect();
+    let raw: Vec<Keypoint2d> =
+        values.chunks_exact(3).map(|t| Keypoint2d::from_raw(t[0], t[1], t[2])).collect();
     let keypoints = skeleton
         .to_coco17(&raw)
         .expect("callers pass a detector joint set with the right joint count");
@@ -194,11 +185,7 @@ pub fn pose_from_triples(skeleton: Skeleton, values: &[f64]) -> Pose2d {
 /// The rig camera for an input camera name: through the user's map, then by
 /// exact name. `None` when neither matches.
 pub fn map_camera(rig: &Rig, options: &DetectionOptions, input_name: &str) -> Option<usize> {
-    if let Some((_, to)) = options
-        .camera_map
-        .iter()
-        .find(|(from, _)| from == input_name)
-    {
+    if let Some((_, to)) = options.camera_map.iter().find(|(from, _)| from == input_name) {
         return rig.camera_index(to);
     }
     rig.camera_index(input_name)
@@ -289,25 +276,18 @@ pub(crate) mod test_support {
 
     /// A file under `../shared/data`, or `None` (with a note) where it is absent.
     pub fn shared(rel: &str) -> Option<PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
 
     /// A file under `tests/data`.
     pub fn fixture(rel: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data")
-            .join(rel)
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
     }
 
     /// Writes `bytes` to a fresh file named `name` in a fresh folder.

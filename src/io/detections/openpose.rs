@@ -78,30 +78,21 @@ fn digit_runs(s: &str) -> Vec<String> {
 /// `_keypoints.json` / `.json`. `None` when there is none.
 fn frame_number(file_name: &str) -> Option<u64> {
     let lower = file_name.to_ascii_lowercase();
-    let stem_len = lower
-        .strip_suffix("_keypoints.json")
-        .or_else(|| lower.strip_suffix(".json"))?
-        .len();
+    let stem_len =
+        lower.strip_suffix("_keypoints.json").or_else(|| lower.strip_suffix(".json"))?.len();
     let stem = &file_name[..stem_len];
     let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
-    let start = stem[..end]
-        .rfind(|c: char| !c.is_ascii_digit())
-        .map_or(0, |i| i + 1);
+    let start = stem[..end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
     stem[start..end].parse().ok()
 }
 
 fn io_error(path: &Path, source: std::io::Error) -> ReadError {
-    ReadError::Io {
-        path: path.to_path_buf(),
-        source,
-    }
+    ReadError::Io { path: path.to_path_buf(), source }
 }
 
 fn is_json(p: &Path) -> bool {
     p.is_file()
-        && p.extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case("json"))
+        && p.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("json"))
 }
 
 /// The camera folders under `path`, sorted by name.
@@ -173,11 +164,7 @@ fn map_folders(
     let listing = || {
         format!(
             "folders: {}; rig cameras: {}",
-            folders
-                .iter()
-                .map(|f| f.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
+            folders.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(", "),
             rig.names().join(", ")
         )
     };
@@ -195,9 +182,7 @@ fn map_folders(
             let hits: Vec<usize> = if runs.is_empty() {
                 Vec::new()
             } else {
-                (0..rig.len())
-                    .filter(|&i| digit_runs(&rig.cameras[i].name) == runs)
-                    .collect()
+                (0..rig.len()).filter(|&i| digit_runs(&rig.cameras[i].name) == runs).collect()
             };
             match hits.as_slice() {
                 [one] => *one,
@@ -311,10 +296,7 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
     }
     Ok(Detections {
         frames: frames_from_map(rig, by_frame),
-        source_skeleton: source
-            .map(|(s, _)| s)
-            .or(options.skeleton)
-            .unwrap_or(Skeleton::Coco17),
+        source_skeleton: source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
         camera_map: folders
             .iter()
             .zip(&cams)
@@ -334,10 +316,7 @@ mod tests {
                         S00_P01_MultiParticipants/S00_P01_T02_Participants1-2/pose";
 
     fn body25b() -> DetectionOptions {
-        DetectionOptions {
-            skeleton: Some(Skeleton::Body25B),
-            ..Default::default()
-        }
+        DetectionOptions { skeleton: Some(Skeleton::Body25B), ..Default::default() }
     }
 
     fn pose2sim_rig() -> Rig {
@@ -383,21 +362,11 @@ mod tests {
         assert_eq!(det.frames[0].number, 0);
         assert_eq!(det.frames[99].number, 99);
         assert_eq!(det.source_skeleton, Skeleton::Body25B);
-        assert_eq!(
-            det.camera_map[0],
-            ("cam01_json".to_string(), "cam_01".to_string())
-        );
+        assert_eq!(det.camera_map[0], ("cam01_json".to_string(), "cam_01".to_string()));
         assert_eq!(det.camera_map.len(), 4);
         // README: people per frame 3 / 3 / 2 / 2, frame 0 of cam01 has 2,
         // and frame 1 of cam01 has 3 entries of which one is empty.
-        assert_eq!(
-            det.frames[50]
-                .views
-                .iter()
-                .map(Vec::len)
-                .collect::<Vec<_>>(),
-            [3, 3, 2, 2]
-        );
+        assert_eq!(det.frames[50].views.iter().map(Vec::len).collect::<Vec<_>>(), [3, 3, 2, 2]);
         assert_eq!(det.frames[0].views[0].len(), 2);
         assert_eq!(det.frames[1].views[0].len(), 2);
         assert_eq!(det.frames[37].views[0].len(), 4);
@@ -423,15 +392,9 @@ mod tests {
     fn fixture_folders_read_with_inferred_mapping() {
         let p = fixture("openpose_pose2sim");
         let det = read(&p, &pose2sim_rig(), &body25b()).unwrap();
-        assert_eq!(
-            det.frames.iter().map(|f| f.number).collect::<Vec<_>>(),
-            [0, 1, 2]
-        );
-        let names: Vec<(&str, &str)> = det
-            .camera_map
-            .iter()
-            .map(|(a, b)| (a.as_str(), b.as_str()))
-            .collect();
+        assert_eq!(det.frames.iter().map(|f| f.number).collect::<Vec<_>>(), [0, 1, 2]);
+        let names: Vec<(&str, &str)> =
+            det.camera_map.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
         assert_eq!(
             names,
             [
@@ -441,11 +404,7 @@ mod tests {
                 ("cam04_json", "cam_04")
             ]
         );
-        assert!(
-            det.frames[1].views[0]
-                .iter()
-                .all(|p| p.keypoints.len() == 17)
-        );
+        assert!(det.frames[1].views[0].iter().all(|p| p.keypoints.len() == 17));
     }
 
     #[test]
@@ -506,19 +465,11 @@ mod tests {
         assert_err(
             &err,
             s.path(),
-            &[
-                "camera folder \"left\"",
-                "folders: cam1, left",
-                "cam_1, cam_2",
-            ],
+            &["camera folder \"left\"", "folders: cam1, left", "cam_1, cam_2"],
         );
         let s = make_session(&[("cam1/a_0.json", &good)]);
         let err = read(s.path(), &rig(&["c1", "cam_01"]), &Default::default()).unwrap_err();
-        assert_err(
-            &err,
-            s.path(),
-            &["camera folder \"cam1\"", "several", "c1, cam_01"],
-        );
+        assert_err(&err, s.path(), &["camera folder \"cam1\"", "several", "c1, cam_01"]);
         let s = make_session(&[("cam1/a_0.json", &good), ("cam01/a_0.json", &good)]);
         let err = read(s.path(), &rig(&["cam_1"]), &Default::default()).unwrap_err();
         assert_err(&err, s.path(), &["both map to rig camera \"cam_1\""]);
@@ -528,11 +479,7 @@ mod tests {
         };
         let s = make_session(&[("cam1/a_0.json", &good)]);
         let err = read(s.path(), &rig(&["cam_1"]), &o).unwrap_err();
-        assert_err(
-            &err,
-            s.path(),
-            &["camera \"cam1\"", "\"nope\"", "not in the rig"],
-        );
+        assert_err(&err, s.path(), &["camera \"cam1\"", "\"nope\"", "not in the rig"]);
     }
 
     #[test]
@@ -540,10 +487,7 @@ mod tests {
         let good = person(&[1.0; 51]);
         let s = make_session(&[
             ("cam1/a_0.json", &good),
-            (
-                "cam1/a_1.json",
-                "{\"people\": [{}, {\"pose_keypoints_2d\": []}]}",
-            ),
+            ("cam1/a_1.json", "{\"people\": [{}, {\"pose_keypoints_2d\": []}]}"),
             ("videos/readme.txt", "not a camera"),
         ]);
         let det = read(s.path(), &rig(&["1"]), &Default::default()).unwrap();
@@ -556,23 +500,14 @@ mod tests {
     #[test]
     fn broken_files_name_file_and_place() {
         let cases: Vec<(String, Vec<&str>)> = vec![
-            (
-                person(&[1.0; 51])[..30].to_string(),
-                vec!["line 1, column", "EOF"],
-            ),
-            (
-                person(&[1.0; 50]),
-                vec!["person 0", "50 values, not a multiple of 3"],
-            ),
+            (person(&[1.0; 51])[..30].to_string(), vec!["line 1, column", "EOF"]),
+            (person(&[1.0; 50]), vec!["person 0", "50 values, not a multiple of 3"]),
             (person(&[1.0; 60]), vec!["person 0", "20 joints"]),
             (
                 "{\"people\": [{\"pose_keypoints_2d\": \"x\"}]}".to_string(),
                 vec!["line 1, column", "invalid type"],
             ),
-            (
-                "{\"version\": 1.3}".to_string(),
-                vec!["missing field `people`"],
-            ),
+            ("{\"version\": 1.3}".to_string(), vec!["missing field `people`"]),
             (
                 "{\"people\": [{\"pose_keypoints_2d\": [1, 2, NaN]}]}".to_string(),
                 vec!["line 1, column"],
@@ -586,11 +521,7 @@ mod tests {
         // A joint count that does not fit --skeleton.
         let s = make_session(&[("cam1/a_7.json", &person(&[1.0; 54]))]);
         let err = read(s.path(), &rig(&["1"]), &body25b()).unwrap_err();
-        assert_err(
-            &err,
-            &s.path().join("cam1/a_7.json"),
-            &["person 0", "18 joints", "body25b"],
-        );
+        assert_err(&err, &s.path().join("cam1/a_7.json"), &["person 0", "18 joints", "body25b"]);
         // No frame number.
         let s = make_session(&[("cam1/last.json", &person(&[1.0; 51]))]);
         let err = read(s.path(), &rig(&["1"]), &Default::default()).unwrap_err();

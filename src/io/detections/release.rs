@@ -155,11 +155,7 @@ impl Ops<'_> {
 /// inside the replaced span is kept, applied to a throwaway `None`, because
 /// `MEMOIZE` numbers entries by count and later references must still match.
 fn rewrite_defaultdict(b: &[u8]) -> Option<Vec<u8>> {
-    let mut ops = Ops {
-        b,
-        pos: 0,
-        memo_ops: Vec::new(),
-    };
+    let mut ops = Ops { b, pos: 0, memo_ops: Vec::new() };
     if ops.byte()? != PROTO {
         return None;
     }
@@ -222,9 +218,7 @@ fn as_f64(v: &Value) -> Option<f64> {
 fn decode_array(v: &Value) -> Result<(usize, Vec<f64>), String> {
     match v {
         Value::List(rows) | Value::Tuple(rows)
-            if rows
-                .iter()
-                .all(|r| matches!(r, Value::List(_) | Value::Tuple(_))) =>
+            if rows.iter().all(|r| matches!(r, Value::List(_) | Value::Tuple(_))) =>
         {
             let mut flat = Vec::with_capacity(rows.len() * 3);
             for (j, row) in rows.iter().enumerate() {
@@ -309,17 +303,13 @@ fn decode_ndarray_state(state: &[Value]) -> Result<(usize, Vec<f64>), String> {
         ));
     };
     if values.iter().any(|v| v.is_subnormal()) {
-        return Err(
-            "the array's values are subnormal floats: it is probably an integer array, \
+        return Err("the array's values are subnormal floats: it is probably an integer array, \
              expected float64 or float32"
-                .to_string(),
-        );
+            .to_string());
     }
     let flat = if *fortran {
         // Column-major: element (j, k) sits at k * joints + j.
-        (0..count)
-            .map(|i| values[(i % 3) * joints + i / 3])
-            .collect()
+        (0..count).map(|i| values[(i % 3) * joints + i / 3]).collect()
     } else {
         values
     };
@@ -362,10 +352,7 @@ fn read_pickle(path: &Path, bytes: &[u8]) -> Result<Vec<Entry>, ReadError> {
         return Err(ReadError::format(
             path,
             "top level",
-            format!(
-                "expected a dict keyed \"{{camera}}_{{frame}}\", found {}",
-                kind(&top)
-            ),
+            format!("expected a dict keyed \"{{camera}}_{{frame}}\", found {}", kind(&top)),
         ));
     };
     let mut entries = Vec::with_capacity(dict.len());
@@ -434,10 +421,7 @@ fn read_json(path: &Path, bytes: &[u8]) -> Result<Vec<Entry>, ReadError> {
                 return Err(ReadError::format(
                     path,
                     place,
-                    format!(
-                        "joint {j} has {} values, expected [x, y, score]",
-                        d.pred[j].len()
-                    ),
+                    format!("joint {j} has {} values, expected [x, y, score]", d.pred[j].len()),
                 ));
             }
             detections.push((d.pred.len(), d.pred.concat()));
@@ -513,11 +497,7 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
         by_frame.entry(frame).or_default().push((cam, poses));
     }
     camera_map.sort_by_key(|(_, to)| rig.camera_index(to));
-    Ok(Detections {
-        frames: frames_from_map(rig, by_frame),
-        source_skeleton: skeleton,
-        camera_map,
-    })
+    Ok(Detections { frames: frames_from_map(rig, by_frame), source_skeleton: skeleton, camera_map })
 }
 
 #[cfg(test)]
@@ -537,10 +517,7 @@ mod tests {
     #[test]
     fn shelf_fixture_pickle() {
         let det = read(&fixture("shelf_pred.pkl"), &shelf_rig(), &opts()).unwrap();
-        assert_eq!(
-            det.frames.iter().map(|f| f.number).collect::<Vec<_>>(),
-            [0, 1, 2]
-        );
+        assert_eq!(det.frames.iter().map(|f| f.number).collect::<Vec<_>>(), [0, 1, 2]);
         assert_eq!(det.source_skeleton, Skeleton::Coco17);
         for f in &det.frames {
             for v in &f.views {
@@ -587,10 +564,7 @@ mod tests {
         // README §5a: 222 test frames, 1777 detections.
         assert_eq!(det.frames.len(), 222);
         assert_eq!(det.frames[0].number, 350);
-        assert_eq!(
-            det.frames.iter().map(|f| f.pose_count()).sum::<usize>(),
-            1777
-        );
+        assert_eq!(det.frames.iter().map(|f| f.pose_count()).sum::<usize>(), 1777);
         let k = det.frames[0].views[0][0].keypoints[0];
         assert_eq!(
             (k.x, k.y, k.confidence),
@@ -601,34 +575,20 @@ mod tests {
     /// The synthetic pickles of `tests/data/release/` were written by numpy
     /// with poses x = j + s, y = 2 j + s, score 0.5.
     fn check_synthetic(det: &Detections) {
-        assert_eq!(
-            det.frames.iter().map(|f| f.number).collect::<Vec<_>>(),
-            [10, 11]
-        );
+        assert_eq!(det.frames.iter().map(|f| f.number).collect::<Vec<_>>(), [10, 11]);
         let p0 = &det.frames[0].views[0][0];
         let p1 = &det.frames[0].views[1][0];
         for j in 0..17 {
             let jf = j as f64;
-            assert_eq!(
-                p0.keypoints[j],
-                Keypoint2d::from_raw(jf + 1.0, 2.0 * jf + 1.0, 0.5)
-            );
-            assert_eq!(
-                p1.keypoints[j],
-                Keypoint2d::from_raw(jf + 2.0, 2.0 * jf + 2.0, 0.5)
-            );
+            assert_eq!(p0.keypoints[j], Keypoint2d::from_raw(jf + 1.0, 2.0 * jf + 1.0, 0.5));
+            assert_eq!(p1.keypoints[j], Keypoint2d::from_raw(jf + 2.0, 2.0 * jf + 2.0, 0.5));
         }
         assert!(det.frames[1].views.iter().all(Vec::is_empty));
     }
 
     #[test]
     fn protocol_4_defaultdict_list_float32_fortran() {
-        let det = read(
-            &fixture("release/p4_f32_fortran.pkl"),
-            &rig(&["0", "1"]),
-            &opts(),
-        )
-        .unwrap();
+        let det = read(&fixture("release/p4_f32_fortran.pkl"), &rig(&["0", "1"]), &opts()).unwrap();
         check_synthetic(&det);
     }
 
@@ -648,22 +608,10 @@ mod tests {
     #[test]
     fn refused_pickles_say_why() {
         let cases: [(&str, &[&str]); 4] = [
-            (
-                "release/p5.pkl",
-                &["pickle header", "protocol 5", "protocol=4"],
-            ),
-            (
-                "release/shape17x2.pkl",
-                &["key \"0_1\", detection 0", "shape [17, 2]"],
-            ),
-            (
-                "release/int64.pkl",
-                &["key \"0_1\", detection 0", "integer array"],
-            ),
-            (
-                "release/bigendian.pkl",
-                &["key \"0_1\", detection 0", "'>'"],
-            ),
+            ("release/p5.pkl", &["pickle header", "protocol 5", "protocol=4"]),
+            ("release/shape17x2.pkl", &["key \"0_1\", detection 0", "shape [17, 2]"]),
+            ("release/int64.pkl", &["key \"0_1\", detection 0", "integer array"]),
+            ("release/bigendian.pkl", &["key \"0_1\", detection 0", "'>'"]),
         ];
         for (file, parts) in cases {
             let p = fixture(file);
@@ -693,10 +641,7 @@ mod tests {
         let good = format!("{{\"0_5\": [{{\"pred\": {kp}}}]}}");
         let cases: Vec<(String, Vec<&str>)> = vec![
             (good[..40].to_string(), vec!["line 1, column", "EOF"]),
-            (
-                good.replace("0_5", "0-5"),
-                vec!["key \"0-5\"", "{camera}_{frame}"],
-            ),
+            (good.replace("0_5", "0-5"), vec!["key \"0-5\"", "{camera}_{frame}"]),
             (good.replace("0_5", "cam_x"), vec!["key \"cam_x\""]),
             (
                 good.replace("\"pred\"", "\"p\""),
@@ -707,16 +652,10 @@ mod tests {
                 vec!["key \"0_5\", detection 0", "joint 16 has 2 values"],
             ),
             (
-                good.replace(
-                    &kp,
-                    &serde_json::to_string(&vec![[1.0, 2.0, 0.5]; 18]).unwrap(),
-                ),
+                good.replace(&kp, &serde_json::to_string(&vec![[1.0, 2.0, 0.5]; 18]).unwrap()),
                 vec!["key \"0_5\", detection 0", "18 joints", "coco17"],
             ),
-            (
-                good.replace("0_5", "7_5"),
-                vec!["key \"7_5\"", "camera \"7\""],
-            ),
+            (good.replace("0_5", "7_5"), vec!["key \"7_5\"", "camera \"7\""]),
             (
                 good.replace(": [{", ": {\"a\": [{").replace("}]}", "}]}}"),
                 vec!["key \"0_5\"", "invalid type"],

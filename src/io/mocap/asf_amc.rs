@@ -132,11 +132,7 @@ fn num(path: &Path, line: usize, what: &str, t: Option<&str>) -> Result<f64, Rea
     let t = t.ok_or_else(|| fmt_err(path, line, format!("{what}: value missing")))?;
     match t.parse::<f64>() {
         Ok(v) if v.is_finite() => Ok(v),
-        _ => Err(fmt_err(
-            path,
-            line,
-            format!("{what}: '{t}' is not a finite number"),
-        )),
+        _ => Err(fmt_err(path, line, format!("{what}: '{t}' is not a finite number"))),
     }
 }
 
@@ -287,11 +283,7 @@ pub fn parse_asf(path: &Path, text: &str) -> Result<Skeleton, ReadError> {
                     continue;
                 }
                 let Some((bone, _, axis_angles)) = current.as_mut() else {
-                    return Err(fmt_err(
-                        path,
-                        line,
-                        format!("'{key}' outside a bone's begin/end"),
-                    ));
+                    return Err(fmt_err(path, line, format!("'{key}' outside a bone's begin/end")));
                 };
                 match key {
                     "name" => bone.name = w.get(1).copied().unwrap_or("").to_string(),
@@ -339,31 +331,19 @@ pub fn parse_asf(path: &Path, text: &str) -> Result<Skeleton, ReadError> {
         return Err(fmt_err(
             path,
             begin,
-            format!(
-                "bone '{}' has no 'end' (file ends at line {last_line})",
-                b.name
-            ),
+            format!("bone '{}' has no 'end' (file ends at line {last_line})", b.name),
         ));
     }
     if in_hierarchy_block {
         return Err(fmt_err(path, last_line, "hierarchy has no 'end'"));
     }
     let s = angle_scale(degrees);
-    root.axis = euler(
-        [
-            root_orientation.x * s,
-            root_orientation.y * s,
-            root_orientation.z * s,
-        ],
-        root.order,
-    );
+    root.axis =
+        euler([root_orientation.x * s, root_orientation.y * s, root_orientation.z * s], root.order);
     let mut all = vec![root];
     all.extend(bones);
-    let index: HashMap<String, usize> = all
-        .iter()
-        .enumerate()
-        .map(|(i, b)| (b.name.clone(), i))
-        .collect();
+    let index: HashMap<String, usize> =
+        all.iter().enumerate().map(|(i, b)| (b.name.clone(), i)).collect();
     for (p, c, line) in &edges {
         let pi = *index
             .get(p)
@@ -372,11 +352,7 @@ pub fn parse_asf(path: &Path, text: &str) -> Result<Skeleton, ReadError> {
             .get(c)
             .ok_or_else(|| fmt_err(path, *line, format!("hierarchy names unknown bone '{c}'")))?;
         if ci == 0 || all[ci].parent.is_some() {
-            return Err(fmt_err(
-                path,
-                *line,
-                format!("bone '{c}' is given a second parent"),
-            ));
+            return Err(fmt_err(path, *line, format!("bone '{c}' is given a second parent")));
         }
         all[ci].parent = Some(pi);
     }
@@ -396,23 +372,14 @@ pub fn parse_asf(path: &Path, text: &str) -> Result<Skeleton, ReadError> {
             format!("bone '{}' is not connected to the root", all[b].name),
         ));
     }
-    Ok(Skeleton {
-        bones: all,
-        mm_per_unit: 25.4 / length_unit,
-        degrees,
-        order,
-    })
+    Ok(Skeleton { bones: all, mm_per_unit: 25.4 / length_unit, degrees, order })
 }
 
 /// AMC frames: per frame, per bone, the DOF values (empty for bones that
 /// have none).
 pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f64>>>, ReadError> {
-    let index: HashMap<&str, usize> = sk
-        .bones
-        .iter()
-        .enumerate()
-        .map(|(i, b)| (b.name.as_str(), i))
-        .collect();
+    let index: HashMap<&str, usize> =
+        sk.bones.iter().enumerate().map(|(i, b)| (b.name.as_str(), i)).collect();
     let mut degrees = sk.degrees;
     let mut fully = false;
     let mut frames: Vec<Vec<Option<Vec<f64>>>> = Vec::new();
@@ -434,9 +401,7 @@ pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f
             continue;
         }
         if w.len() == 1 && key.bytes().all(|c| c.is_ascii_digit()) {
-            let n: usize = key
-                .parse()
-                .map_err(|_| fmt_err(path, line, "bad frame number"))?;
+            let n: usize = key.parse().map_err(|_| fmt_err(path, line, "bad frame number"))?;
             if n != frames.len() + 1 {
                 return Err(fmt_err(
                     path,
@@ -453,11 +418,7 @@ pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f
         }
         let f = frames.len();
         let Some(cur) = frames.last_mut() else {
-            return Err(fmt_err(
-                path,
-                line,
-                format!("'{key}' before the first frame number"),
-            ));
+            return Err(fmt_err(path, line, format!("'{key}' before the first frame number")));
         };
         let place = || format!("line {line} (frame {f}, bone '{key}')");
         let &b = index.get(key).ok_or_else(|| {
@@ -489,11 +450,7 @@ pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f
             }
         }
         if cur[b].is_some() {
-            return Err(ReadError::format(
-                path,
-                place(),
-                "bone listed twice in one frame",
-            ));
+            return Err(ReadError::format(path, place(), "bone listed twice in one frame"));
         }
         cur[b] = Some(vals);
     }
@@ -509,10 +466,7 @@ pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f
                     return Err(ReadError::format(
                         path,
                         format!("line {} (frame {})", frame_lines[f], f + 1),
-                        format!(
-                            "bone '{}' missing in a :FULLY-SPECIFIED file",
-                            sk.bones[b].name
-                        ),
+                        format!("bone '{}' missing in a :FULLY-SPECIFIED file", sk.bones[b].name),
                     ));
                 }
                 None => vec![0.0; dofs.len()],
@@ -607,23 +561,11 @@ pub fn read(asf: &Path, amc: &Path) -> Result<Motion, ReadError> {
         .map(|f| {
             let p = sk.pose(f);
             let b: [Point3<f64>; 12] = std::array::from_fn(|k| yup_to_zup_mm(&p[body[k]].1, mm));
-            coco_from_body(
-                &b,
-                &yup_to_zup_mm(&p[neck].1, mm),
-                &yup_to_zup_mm(&p[head].1, mm),
-            )
+            coco_from_body(&b, &yup_to_zup_mm(&p[neck].1, mm), &yup_to_zup_mm(&p[head].1, mm))
         })
         .collect();
-    let name = amc
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    Ok(Motion::all_valid(
-        name,
-        AMC_FPS,
-        out,
-        "CMU ASF/AMC (Acclaim)".to_string(),
-    ))
+    let name = amc.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    Ok(Motion::all_valid(name, AMC_FPS, out, "CMU ASF/AMC (Acclaim)".to_string()))
 }
 
 /// The ASF for an AMC: `<subject>.asf` beside `<subject>_<trial>.amc`, else
@@ -638,24 +580,15 @@ pub fn find_asf(amc: &Path) -> Result<PathBuf, ReadError> {
         }
     }
     let asfs: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|source| ReadError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?
+        .map_err(|source| ReadError::Io { path: dir.to_path_buf(), source })?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
-            p.extension()
-                .and_then(|e| e.to_str())
-                .is_some_and(|e| e.eq_ignore_ascii_case("asf"))
+            p.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("asf"))
         })
         .collect();
     match asfs.as_slice() {
         [one] => Ok(one.clone()),
-        [] => Err(ReadError::format(
-            amc,
-            "file name",
-            "no .asf skeleton beside this .amc",
-        )),
+        [] => Err(ReadError::format(amc, "file name", "no .asf skeleton beside this .amc")),
         _ => Err(ReadError::format(
             amc,
             "file name",
@@ -717,21 +650,9 @@ mod tests {
     #[test]
     fn cmu_subjects_are_human_sized_upright_and_sided() {
         let takes = [
-            (
-                "mocap/cmu-asf-amc/01/01.asf",
-                "mocap/cmu-asf-amc/01/01_01.amc",
-                2751,
-            ),
-            (
-                "mocap/cmu-more/asf-amc/09/09.asf",
-                "mocap/cmu-more/asf-amc/09/09_12.amc",
-                1918,
-            ),
-            (
-                "mocap/cmu-more/asf-amc/11/11.asf",
-                "mocap/cmu-more/asf-amc/11/11_01.amc",
-                597,
-            ),
+            ("mocap/cmu-asf-amc/01/01.asf", "mocap/cmu-asf-amc/01/01_01.amc", 2751),
+            ("mocap/cmu-more/asf-amc/09/09.asf", "mocap/cmu-more/asf-amc/09/09_12.amc", 1918),
+            ("mocap/cmu-more/asf-amc/11/11.asf", "mocap/cmu-more/asf-amc/11/11_01.amc", 597),
         ];
         for (asf, amc, n) in takes {
             let (Some(asf), Some(amc)) = (shared(asf), shared(amc)) else {
@@ -770,18 +691,10 @@ mod tests {
                 "{}: head top {height:.0} mm, hips {hip:.0} mm, lower ankle {ankle:.0} mm, sided {sided}/{total}",
                 m.name
             );
-            assert!(
-                (1500.0..1950.0).contains(&height),
-                "{}: height {height}",
-                m.name
-            );
+            assert!((1500.0..1950.0).contains(&height), "{}: height {height}", m.name);
             assert!((800.0..1050.0).contains(&hip), "{}: hips {hip}", m.name);
             assert!((0.0..200.0).contains(&ankle), "{}: ankle {ankle}", m.name);
-            assert!(
-                sided as f64 >= 0.95 * total as f64,
-                "{}: {sided}/{total}",
-                m.name
-            );
+            assert!(sided as f64 >= 0.95 * total as f64, "{}: {sided}/{total}", m.name);
         }
     }
 
@@ -817,11 +730,7 @@ mod tests {
         let pose = sk.pose(&frames[0]);
         let b = sk.bone("b").unwrap();
         assert!((pose[b].0 - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-12);
-        assert!(
-            (pose[b].1 - Vector3::new(1.0, 2.0, 1.0)).norm() < 1e-12,
-            "{:?}",
-            pose[b].1
-        );
+        assert!((pose[b].1 - Vector3::new(1.0, 2.0, 1.0)).norm() < 1e-12, "{:?}", pose[b].1);
     }
 
     #[test]
@@ -832,45 +741,25 @@ mod tests {
         // Every bone with DOFs, zeros, to make a complete frame.
         let mut frame = String::from(good);
         for b in sk.bones.iter().skip(1).filter(|b| !b.dofs.is_empty()) {
-            frame.push_str(&format!(
-                "{} {}\r\n",
-                b.name,
-                vec!["0"; b.dofs.len()].join(" ")
-            ));
+            frame.push_str(&format!("{} {}\r\n", b.name, vec!["0"; b.dofs.len()].join(" ")));
         }
         let (_d, p) = write_tmp("ok.amc", &frame);
         assert_eq!(parse_amc(&p, &frame, &sk).unwrap().len(), 1);
         let cases = [
-            (
-                frame.replace("lfemur 0 0 0", "lfemurx 0 0 0"),
-                "line",
-                "unknown bone 'lfemurx'",
-            ),
+            (frame.replace("lfemur 0 0 0", "lfemurx 0 0 0"), "line", "unknown bone 'lfemurx'"),
             (
                 frame.replace("lfemur 0 0 0", "lfemur 0 0"),
                 "bone 'lfemur'",
                 "2 values, the bone has 3 DOFs",
             ),
-            (
-                frame.replace("lfemur 0 0 0", "lfemur 0 a 0"),
-                "frame 1, bone 'lfemur'",
-                "value 2",
-            ),
+            (frame.replace("lfemur 0 0 0", "lfemur 0 a 0"), "frame 1, bone 'lfemur'", "value 2"),
             (
                 frame.replace("lfemur 0 0 0", "lfemur 0 nan 0"),
                 "frame 1, bone 'lfemur'",
                 "not a finite number",
             ),
-            (
-                frame.replace("lfemur 0 0 0\r\n", ""),
-                "frame 1",
-                "bone 'lfemur' missing",
-            ),
-            (
-                frame.replace("\r\n1\r\n", "\r\n2\r\n"),
-                "line 3",
-                "frame number 2, expected 1",
-            ),
+            (frame.replace("lfemur 0 0 0\r\n", ""), "frame 1", "bone 'lfemur' missing"),
+            (frame.replace("\r\n1\r\n", "\r\n2\r\n"), "line 3", "frame number 2, expected 1"),
         ];
         for (text, place, msg) in cases {
             let (_d, p) = write_tmp("bad.amc", &text);
@@ -882,26 +771,17 @@ mod tests {
         }
         let asf_text = read_text(&asf).unwrap();
         let asf_cases = [
-            (
-                asf_text.replacen("  end", "", 1),
-                "'begin' inside a bone (missing 'end')",
-            ),
+            (asf_text.replacen("  end", "", 1), "'begin' inside a bone (missing 'end')"),
             (
                 asf_text.replace("  begin\r\n    root", "    root"),
                 "hierarchy line outside begin/end",
             ),
-            (
-                asf_text.replace("lfemur ltibia", "lfemur ltibiax"),
-                "unknown bone 'ltibiax'",
-            ),
+            (asf_text.replace("lfemur ltibia", "lfemur ltibiax"), "unknown bone 'ltibiax'"),
             (
                 asf_text.replace("length 7", "length x7"),
                 "length: 'x7.33161' is not a finite number",
             ),
-            (
-                asf_text.replace("angle deg", "angle grad"),
-                "not deg or rad",
-            ),
+            (asf_text.replace("angle deg", "angle grad"), "not deg or rad"),
         ];
         for (text, msg) in asf_cases {
             let (_d, p) = write_tmp("bad.asf", &text);

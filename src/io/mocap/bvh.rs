@@ -141,16 +141,10 @@ impl Bvh {
                 }
             }
             let pose = match j.parent {
-                None => JointPose {
-                    position: t,
-                    rotation: r,
-                },
+                None => JointPose { position: t, rotation: r },
                 Some(p) => {
                     let pp = out[p];
-                    JointPose {
-                        position: pp.position + pp.rotation * t,
-                        rotation: pp.rotation * r,
-                    }
+                    JointPose { position: pp.position + pp.rotation * t, rotation: pp.rotation * r }
                 }
             };
             out.push(pose);
@@ -250,10 +244,9 @@ impl<'a> Parser<'_, 'a> {
         // exhausting the stack.
         if depth > MAX_DEPTH {
             let line = self.toks.last_line;
-            return Err(self.err(
-                line,
-                format!("{inside} is nested deeper than {MAX_DEPTH} joints"),
-            ));
+            return Err(
+                self.err(line, format!("{inside} is nested deeper than {MAX_DEPTH} joints"))
+            );
         }
         self.expect("{", &inside)?;
         let offset = self.offset(&inside)?;
@@ -344,14 +337,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
         .enumerate()
         .flat_map(|(i, l)| l.split_whitespace().map(move |t| (t, i + 1)))
         .collect();
-    let mut p = Parser {
-        path,
-        toks: Tokens {
-            toks,
-            pos: 0,
-            last_line: 1,
-        },
-    };
+    let mut p = Parser { path, toks: Tokens { toks, pos: 0, last_line: 1 } };
     p.expect("HIERARCHY", "the file header")?;
     let mut joints = Vec::new();
     let mut next_channel = 0;
@@ -372,12 +358,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
             at += 1;
         }
         let line = at + 1;
-        let v = lines
-            .get(at)
-            .and_then(|l| header_value(l, label))
-            .ok_or_else(|| {
-                ReadError::format(path, format!("line {line}"), format!("expected '{label}:'"))
-            })?;
+        let v = lines.get(at).and_then(|l| header_value(l, label)).ok_or_else(|| {
+            ReadError::format(path, format!("line {line}"), format!("expected '{label}:'"))
+        })?;
         at += 1;
         Ok((v, line))
     };
@@ -390,11 +373,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
         )
     })?;
     let (ft, ft_line) = header("Frame Time")?;
-    let frame_time: f64 = ft
-        .parse()
-        .ok()
-        .filter(|v: &f64| v.is_finite() && *v > 0.0)
-        .ok_or_else(|| {
+    let frame_time: f64 =
+        ft.parse().ok().filter(|v: &f64| v.is_finite() && *v > 0.0).ok_or_else(|| {
             ReadError::format(
                 path,
                 format!("line {ft_line}"),
@@ -445,10 +425,7 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
             return Err(ReadError::format(
                 path,
                 place(),
-                format!(
-                    "{} values, but the hierarchy has {width} channels",
-                    values.len()
-                ),
+                format!("{} values, but the hierarchy has {width} channels", values.len()),
             ));
         }
         frames.push(values);
@@ -457,17 +434,10 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
         return Err(ReadError::format(
             path,
             format!("line {n_line}"),
-            format!(
-                "header says {n_frames} frames, the file has {}",
-                frames.len()
-            ),
+            format!("header says {n_frames} frames, the file has {}", frames.len()),
         ));
     }
-    Ok(Bvh {
-        joints,
-        frame_time,
-        frames,
-    })
+    Ok(Bvh { joints, frame_time, frames })
 }
 
 /// How one family of BVH files names its joints, and its units.
@@ -634,12 +604,8 @@ impl Convention {
 /// The convention of a parsed file, or an error listing, per convention,
 /// the joints the file lacks.
 pub fn recognise(path: &Path, bvh: &Bvh) -> Result<&'static Convention, ReadError> {
-    let names: HashMap<&str, usize> = bvh
-        .joints
-        .iter()
-        .enumerate()
-        .map(|(i, j)| (j.name.as_str(), i))
-        .collect();
+    let names: HashMap<&str, usize> =
+        bvh.joints.iter().enumerate().map(|(i, j)| (j.name.as_str(), i)).collect();
     let mut report = Vec::new();
     for c in &CONVENTIONS {
         let mut missing: Vec<&str> = c.required().filter(|n| !names.contains_key(n)).collect();
@@ -652,10 +618,7 @@ pub fn recognise(path: &Path, bvh: &Bvh) -> Result<&'static Convention, ReadErro
     Err(ReadError::format(
         path,
         "HIERARCHY",
-        format!(
-            "joint names match no known convention: {}",
-            report.join("; ")
-        ),
+        format!("joint names match no known convention: {}", report.join("; ")),
     ))
 }
 
@@ -679,11 +642,7 @@ fn indices(bvh: &Bvh, c: &Convention) -> Option<ConventionIndices> {
     for (b, n) in body.iter_mut().zip(c.body) {
         *b = bvh.joint(n)?;
     }
-    Some(ConventionIndices {
-        body,
-        neck: bvh.joint(c.neck)?,
-        head: bvh.joint(c.head)?,
-    })
+    Some(ConventionIndices { body, neck: bvh.joint(c.neck)?, head: bvh.joint(c.head)? })
 }
 
 /// Turns a parsed file into COCO-17 z-up mm, with the convention's scale and
@@ -697,10 +656,7 @@ pub fn to_motion(path: &Path, bvh: &Bvh) -> Result<Motion, ReadError> {
         .iter()
         .map(|values| coco_frame(&bvh.fk(Some(values)), &idx, c.mm_per_unit))
         .collect();
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     let mut source = c.name.to_string();
     if c.drop_first_frame {
         source.push_str(", frame 1 dropped");
@@ -723,11 +679,7 @@ pub fn to_motion(path: &Path, bvh: &Bvh) -> Result<Motion, ReadError> {
 /// taken to be that number.
 fn header_fps(frame_time: f64) -> f64 {
     let fps = 1.0 / frame_time;
-    if (fps - fps.round()).abs() < 0.01 {
-        fps.round()
-    } else {
-        fps
-    }
+    if (fps - fps.round()).abs() < 0.01 { fps.round() } else { fps }
 }
 
 /// CMU subjects captured at 60 fps whose cgspeed BVH headers still say 120
@@ -763,28 +715,13 @@ mod tests {
     /// when standing, so a running foot hanging in the air has no reliable
     /// forward direction (dataset-2 run: 9 of 14 sampled frames).
     const FILES: [(&str, usize, &str, f64); 7] = [
-        (
-            "mocap/cmu-more/mb/01/01_01.bvh",
-            2751,
-            "MotionBuilder",
-            120.0,
-        ),
+        ("mocap/cmu-more/mb/01/01_01.bvh", 2751, "MotionBuilder", 120.0),
         ("mocap/cmu-bvh/131/131_01.bvh", 994, "3dsMax", 120.0),
         ("mocap/cmu-more/daz/02/02_01.bvh", 343, "Daz", 120.0),
         ("mocap/cmu-more/daz/60/60_01.bvh", 2242, "Daz", 60.0),
         ("mocap/other/perfume/A_test.bvh", 1299, "Perfume", 40.0),
-        (
-            "mocap/other/bandai-namco/dataset-1/dataset-1_walk_normal_001.bvh",
-            195,
-            "Bandai",
-            30.0,
-        ),
-        (
-            "mocap/other/bandai-namco/dataset-2/dataset-2_walk_normal_001.bvh",
-            273,
-            "Bandai",
-            30.0,
-        ),
+        ("mocap/other/bandai-namco/dataset-1/dataset-1_walk_normal_001.bvh", 195, "Bandai", 30.0),
+        ("mocap/other/bandai-namco/dataset-2/dataset-2_walk_normal_001.bvh", 273, "Bandai", 30.0),
     ];
 
     fn median(mut v: Vec<f64>) -> f64 {
@@ -810,10 +747,7 @@ mod tests {
             assert_eq!(m.fps, fps, "{rel}");
             let bvh = parse(&p, &read_text(&p).unwrap()).unwrap();
             let c = recognise(&p, &bvh).unwrap();
-            let (la, ra) = (
-                bvh.joint(c.body[10]).unwrap(),
-                bvh.joint(c.body[11]).unwrap(),
-            );
+            let (la, ra) = (bvh.joint(c.body[10]).unwrap(), bvh.joint(c.body[11]).unwrap());
             let skip = usize::from(c.drop_first_frame);
             let (mut sided, mut total) = (0, 0);
             let mut hips = Vec::new();
@@ -840,18 +774,12 @@ mod tests {
                 // z up: head above shoulders above hips above ankles.
                 assert!(
                     pose[coco::NOSE].z
-                        > pose[coco::LEFT_SHOULDER]
-                            .z
-                            .min(pose[coco::RIGHT_SHOULDER].z)
-                            - 400.0
+                        > pose[coco::LEFT_SHOULDER].z.min(pose[coco::RIGHT_SHOULDER].z) - 400.0
                 );
                 hips.push(hip);
                 ankles.push(ankle);
             }
-            assert!(
-                sided as f64 >= 0.9 * total as f64,
-                "{rel}: {sided} of {total} frames sided"
-            );
+            assert!(sided as f64 >= 0.9 * total as f64, "{rel}: {sided} of {total} frames sided");
             let (hip, ankle) = (median(hips), median(ankles));
             eprintln!(
                 "{rel}: median hip z {hip:.0} mm, median lower ankle z {ankle:.0} mm, sided {sided}/{total}"
@@ -865,10 +793,7 @@ mod tests {
     /// head top (Head End Site) above the floor (z = 0, where the data put it).
     #[test]
     fn cmu_heights_and_hip_heights_are_human() {
-        for rel in [
-            "mocap/cmu-more/mb/01/01_01.bvh",
-            "mocap/cmu-bvh/131/131_03.bvh",
-        ] {
+        for rel in ["mocap/cmu-more/mb/01/01_01.bvh", "mocap/cmu-bvh/131/131_03.bvh"] {
             let Some(p) = shared(rel) else { return };
             let bvh = parse(&p, &read_text(&p).unwrap()).unwrap();
             let c = recognise(&p, &bvh).unwrap();
@@ -910,11 +835,7 @@ mod tests {
         assert_eq!(b.frames.len(), 2);
         assert_eq!(
             b.joints[1].channels,
-            vec![
-                Channel::Rotation(0),
-                Channel::Rotation(1),
-                Channel::Rotation(2)
-            ]
+            vec![Channel::Rotation(0), Channel::Rotation(1), Channel::Rotation(2)]
         );
         let f0 = b.pose(0).unwrap();
         assert!((f0[1].position - Vector3::new(0.0, 100.0, 0.0)).norm() < 1e-12);
@@ -952,10 +873,7 @@ End Site\n{\nOFFSET 1 0 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 5 
     fn unknown_convention_lists_missing_joints() {
         let (_d, p) = write_tmp("tiny.bvh", TINY);
         let err = read(&p).unwrap_err().to_string();
-        assert!(
-            err.contains("tiny.bvh") && err.contains("no known convention"),
-            "{err}"
-        );
+        assert!(err.contains("tiny.bvh") && err.contains("no known convention"), "{err}");
         assert!(
             err.contains("LeftUpLeg") && err.contains("lShldr") && err.contains("UpperArm_L"),
             "{err}"
@@ -994,11 +912,7 @@ End Site\n{\nOFFSET 1 0 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 5 
                 end_site: None,
             })
             .collect();
-        let b = Bvh {
-            joints,
-            frame_time: 0.01,
-            frames: vec![vec![]],
-        };
+        let b = Bvh { joints, frame_time: 0.01, frames: vec![vec![]] };
         let c = recognise(Path::new("x.bvh"), &b).unwrap();
         assert!(c.name.contains("ASF"));
         assert_eq!(to_motion(Path::new("x.bvh"), &b).unwrap().frames.len(), 1);
@@ -1013,39 +927,21 @@ End Site\n{\nOFFSET 1 0 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 5 
                 TINY.replace("CHANNELS 3 Xrotation", "CHANNELS 4 Xrotation"),
                 "line 10: joint 'Spine': 'End' is not a channel name",
             ),
-            (
-                TINY.replace("1 2 3 90", "1 2 3"),
-                "line 20 (frame 2): 8 values",
-            ),
-            (
-                TINY.replace("1 2 3 90", "1 2 x 90"),
-                "value 3 (joint 'Hips') is not a number",
-            ),
+            (TINY.replace("1 2 3 90", "1 2 3"), "line 20 (frame 2): 8 values"),
+            (TINY.replace("1 2 3 90", "1 2 x 90"), "value 3 (joint 'Hips') is not a number"),
             (
                 TINY.replace("0 90 0 0", "0 NaN 0 0"),
                 "line 19 (frame 1): value 2 (joint 'Hips') is not finite",
             ),
-            (
-                TINY.replace("Frames:\t2", "Frames:\t3"),
-                "header says 3 frames",
-            ),
-            (
-                TINY.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"),
-                "line 8: OFFSET y",
-            ),
+            (TINY.replace("Frames:\t2", "Frames:\t3"), "header says 3 frames"),
+            (TINY.replace("OFFSET 0 10 0", "OFFSET 0 ten 0"), "line 8: OFFSET y"),
             (TINY.replace("MOTION", "MOTON"), "no MOTION"),
-            (
-                TINY.replace("Frame Time: .0083333", "Frame Time: -1"),
-                "frame time",
-            ),
+            (TINY.replace("Frame Time: .0083333", "Frame Time: -1"), "frame time"),
         ];
         for (text, want) in cases {
             let (_d, p) = write_tmp("bad.bvh", &text);
             let err = read(&p).unwrap_err().to_string();
-            assert!(
-                err.contains("bad.bvh") && err.contains(want),
-                "expected '{want}' in: {err}"
-            );
+            assert!(err.contains("bad.bvh") && err.contains(want), "expected '{want}' in: {err}");
         }
     }
 

@@ -54,13 +54,7 @@ impl Motion {
         source: String,
     ) -> Self {
         let valid = vec![[true; 17]; frames.len()];
-        Motion {
-            name,
-            fps,
-            frames,
-            valid,
-            source,
-        }
+        Motion { name, fps, frames, valid, source }
     }
 }
 
@@ -180,10 +174,7 @@ fn is_motion_file(path: &Path) -> bool {
 }
 
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), ReadError> {
-    let io = |source| ReadError::Io {
-        path: dir.to_path_buf(),
-        source,
-    };
+    let io = |source| ReadError::Io { path: dir.to_path_buf(), source };
     for entry in std::fs::read_dir(dir).map_err(io)? {
         let path = entry.map_err(io)?.path();
         if path.is_dir() {
@@ -214,25 +205,18 @@ pub(crate) mod test_util {
 
     /// A file under ../shared/data, or `None` (with a note) when absent.
     pub fn shared(rel: &str) -> Option<PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../shared/data")
-            .join(rel);
+        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
         if p.exists() {
             Some(p)
         } else {
-            eprintln!(
-                "skipping: {} not found (../shared/data is absent)",
-                p.display()
-            );
+            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
             None
         }
     }
 
     /// A file of this crate's own test data.
     pub fn local(rel: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("tests/data/mocap")
-            .join(rel)
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/mocap").join(rel)
     }
 
     pub fn write_tmp(name: &str, text: &str) -> (tempfile::TempDir, PathBuf) {
@@ -292,9 +276,7 @@ mod tests {
 
     #[test]
     fn unknown_extension_is_an_error() {
-        let err = read_motion(Path::new("x/walk.fbx"))
-            .unwrap_err()
-            .to_string();
+        let err = read_motion(Path::new("x/walk.fbx")).unwrap_err().to_string();
         assert!(err.contains("walk.fbx") && err.contains(".bvh"), "{err}");
     }
 
@@ -362,11 +344,7 @@ mod corpus {
                 _ => "ASF/AMC",
             };
             assert!(m.source.contains(word), "{file}: {}", m.source);
-            assert_eq!(
-                m.frames.len() as u64,
-                frames - dropped(conv) as u64,
-                "{file}"
-            );
+            assert_eq!(m.frames.len() as u64, frames - dropped(conv) as u64, "{file}");
             assert_eq!(m.fps, entry["fps_effective"].as_f64().unwrap(), "{file}");
             let mut nose_up = Vec::new();
             for f in m.frames.iter().step_by(10) {

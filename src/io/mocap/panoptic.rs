@@ -63,11 +63,7 @@ fn frame_number(path: &Path) -> Result<u64, ReadError> {
         .and_then(|s| s.strip_prefix("body3DScene_"))
         .and_then(|s| s.parse().ok())
         .ok_or_else(|| {
-            ReadError::format(
-                path,
-                "file name",
-                "expected body3DScene_<frame number>.json",
-            )
+            ReadError::format(path, "file name", "expected body3DScene_<frame number>.json")
         })
 }
 
@@ -102,21 +98,14 @@ pub fn read_frame(path: &Path) -> Result<Frame, ReadError> {
             Point3::new(10.0 * v[0], 10.0 * v[2], -10.0 * v[1])
         });
         let valid = COCO17_FROM_JOINTS19.map(|k| j(k)[3] > MIN_CONFIDENCE);
-        bodies.push(Body {
-            id: fb.id,
-            joints,
-            valid,
-        });
+        bodies.push(Body { id: fb.id, joints, valid });
     }
     Ok(Frame { frame, bodies })
 }
 
 /// Every `body3DScene_*.json` in `dir` (not recursive), by frame number.
 pub fn read_sequence(dir: &Path) -> Result<Vec<Frame>, ReadError> {
-    let io = |source| ReadError::Io {
-        path: dir.to_path_buf(),
-        source,
-    };
+    let io = |source| ReadError::Io { path: dir.to_path_buf(), source };
     let mut files: Vec<PathBuf> = Vec::new();
     for e in std::fs::read_dir(dir).map_err(io)? {
         let p = e.map_err(io)?.path();
@@ -125,10 +114,7 @@ pub fn read_sequence(dir: &Path) -> Result<Vec<Frame>, ReadError> {
             files.push(p);
         }
     }
-    let mut frames = files
-        .iter()
-        .map(|f| read_frame(f))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut frames = files.iter().map(|f| read_frame(f)).collect::<Result<Vec<_>, _>>()?;
     frames.sort_by_key(|f| f.frame);
     Ok(frames)
 }
@@ -136,10 +122,7 @@ pub fn read_sequence(dir: &Path) -> Result<Vec<Frame>, ReadError> {
 /// One single-frame [`Motion`] per body, named `<file stem>#<id>`.
 pub fn read_motions(path: &Path) -> Result<Vec<Motion>, ReadError> {
     let frame = read_frame(path)?;
-    let stem = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(frame
         .bodies
         .into_iter()
@@ -230,27 +213,16 @@ mod tests {
     #[test]
     fn broken_files_name_the_place() {
         let cases = [
-            (
-                r#"{"bodies": [{"id": 3, "joints19": [1, 2, 3]}]}"#,
-                "bodies[0] (id 3)",
-            ),
+            (r#"{"bodies": [{"id": 3, "joints19": [1, 2, 3]}]}"#, "bodies[0] (id 3)"),
             (r#"{"bodies": [{"id": 3, "joints19": "x"}]}"#, "line 1"),
             (r#"{"bodies": "#, "line 1"),
         ];
         for (text, want) in cases {
             let (_d, p) = write_tmp("body3DScene_00000001.json", text);
             let err = read_frame(&p).unwrap_err().to_string();
-            assert!(
-                err.contains(&p.display().to_string()) && err.contains(want),
-                "{err}"
-            );
+            assert!(err.contains(&p.display().to_string()) && err.contains(want), "{err}");
         }
         let (_d, p) = write_tmp("scene.json", r#"{"bodies": []}"#);
-        assert!(
-            read_frame(&p)
-                .unwrap_err()
-                .to_string()
-                .contains("body3DScene_")
-        );
+        assert!(read_frame(&p).unwrap_err().to_string().contains("body3DScene_"));
     }
 }

@@ -54,10 +54,7 @@ fn decode_ndarray(v: &Value) -> Result<NdArray, String> {
         return Err("not a numpy array (expected its pickled state tuple)".into());
     };
     let [_version, shape, dtype, fortran, data] = state.as_slice() else {
-        return Err(format!(
-            "numpy array state has {} fields, expected 5",
-            state.len()
-        ));
+        return Err(format!("numpy array state has {} fields, expected 5", state.len()));
     };
     let shape = match shape {
         Value::Tuple(s) | Value::List(s) => s
@@ -80,18 +77,9 @@ fn decode_ndarray(v: &Value) -> Result<NdArray, String> {
     };
     let count: usize = shape.iter().product();
     if count == 0 || data.len() % count != 0 {
-        return Err(format!(
-            "array of shape {shape:?} has {} data bytes",
-            data.len()
-        ));
+        return Err(format!("array of shape {shape:?} has {} data bytes", data.len()));
     }
-    Ok(NdArray {
-        shape,
-        item_size: data.len() / count,
-        big_endian,
-        fortran,
-        data,
-    })
+    Ok(NdArray { shape, item_size: data.len() / count, big_endian, fortran, data })
 }
 
 impl NdArray {
@@ -113,11 +101,7 @@ impl NdArray {
                 .chunks_exact(8)
                 .map(|c| {
                     let b: [u8; 8] = c.try_into().unwrap_or([0; 8]);
-                    if self.big_endian {
-                        f64::from_be_bytes(b)
-                    } else {
-                        f64::from_le_bytes(b)
-                    }
+                    if self.big_endian { f64::from_be_bytes(b) } else { f64::from_le_bytes(b) }
                 })
                 .collect(),
             4 => self
@@ -141,9 +125,7 @@ impl NdArray {
         if self.item_size != 1 {
             return Err(format!("{}-byte elements are not bool", self.item_size));
         }
-        Ok((0..self.data.len())
-            .map(|i| self.data[self.flat_index(i)] != 0)
-            .collect())
+        Ok((0..self.data.len()).map(|i| self.data[self.flat_index(i)] != 0).collect())
     }
 }
 
@@ -151,8 +133,7 @@ fn field<'a>(
     dict: &'a std::collections::BTreeMap<HashableValue, Value>,
     key: &str,
 ) -> Result<&'a Value, String> {
-    dict.get(&HashableValue::String(key.to_string()))
-        .ok_or_else(|| format!("no '{key}' key"))
+    dict.get(&HashableValue::String(key.to_string())).ok_or_else(|| format!("no '{key}' key"))
 }
 
 fn pose_of(v: &Value) -> Result<TrainingPose, String> {
@@ -162,10 +143,7 @@ fn pose_of(v: &Value) -> Result<TrainingPose, String> {
     let pose = decode_ndarray(field(d, "pose")?).map_err(|e| format!("'pose': {e}"))?;
     let vis = decode_ndarray(field(d, "vis")?).map_err(|e| format!("'vis': {e}"))?;
     if pose.shape != [17, 3] {
-        return Err(format!(
-            "'pose' has shape {:?}, expected (17, 3)",
-            pose.shape
-        ));
+        return Err(format!("'pose' has shape {:?}, expected (17, 3)", pose.shape));
     }
     let p = pose.f64s().map_err(|e| format!("'pose': {e}"))?;
     if let Some(i) = p.iter().position(|x| !x.is_finite()) {
@@ -208,15 +186,9 @@ pub fn read(path: &Path) -> Result<Vec<TrainingPose>, ReadError> {
 /// The pool as one [`Motion`] (`fps` 0: the poses are unrelated), keeping
 /// only poses visible in every joint, as the release does.
 pub fn read_motion(path: &Path) -> Result<Motion, ReadError> {
-    let frames = read(path)?
-        .into_iter()
-        .filter(|p| p.vis.iter().all(|&v| v))
-        .map(|p| p.pose)
-        .collect();
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let frames =
+        read(path)?.into_iter().filter(|p| p.vis.iter().all(|&v| v)).map(|p| p.pose).collect();
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     Ok(Motion::all_valid(
         name,
         0.0,
@@ -253,10 +225,7 @@ mod tests {
                 );
             }
             let m = read_motion(&p).unwrap();
-            assert_eq!(
-                m.frames.len(),
-                poses.iter().filter(|t| t.vis.iter().all(|&v| v)).count()
-            );
+            assert_eq!(m.frames.len(), poses.iter().filter(|t| t.vis.iter().all(|&v| v)).count());
         }
     }
 
@@ -271,9 +240,6 @@ mod tests {
         let p = dir.path().join("y.pkl");
         std::fs::write(&p, bytes).unwrap();
         let err = read(&p).unwrap_err().to_string();
-        assert!(
-            err.contains("pose 0") && err.contains("not a numpy array"),
-            "{err}"
-        );
+        assert!(err.contains("pose 0") && err.contains("not a numpy array"), "{err}");
     }
 }

@@ -68,18 +68,12 @@ pub struct JsonlWriter<W: Write> {
 
 impl<W: Write> JsonlWriter<W> {
     pub fn new(out: W) -> Self {
-        JsonlWriter {
-            out,
-            flush_each_line: false,
-        }
+        JsonlWriter { out, flush_each_line: false }
     }
 
     /// Flush after every line (for streaming to a pipe).
     pub fn flushing(out: W) -> Self {
-        JsonlWriter {
-            out,
-            flush_each_line: true,
-        }
+        JsonlWriter { out, flush_each_line: true }
     }
 }
 
@@ -107,12 +101,7 @@ mod tests {
         let frame = Frame3d {
             number: 300,
             poses: vec![Pose3d {
-                keypoints: vec![Keypoint3d {
-                    x: 1.0,
-                    y: 2.5,
-                    z: -3.0,
-                    confidence: 0.5,
-                }],
+                keypoints: vec![Keypoint3d { x: 1.0, y: 2.5, z: -3.0, confidence: 0.5 }],
                 score: 0.75,
                 track_id: None,
             }],
@@ -161,11 +150,7 @@ pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::io::Rea
         let place = |col: usize| format!("line {}, column {col}", i + 1);
         let parsed: ReadLine = serde_json::from_str(line)
             .map_err(|e| ReadError::format(path, place(e.column()), e.to_string()))?;
-        if let Some(sk) = parsed
-            .skeleton
-            .as_deref()
-            .filter(|sk| *sk != Skeleton::Coco17.name())
-        {
+        if let Some(sk) = parsed.skeleton.as_deref().filter(|sk| *sk != Skeleton::Coco17.name()) {
             return Err(ReadError::format(
                 path,
                 place(1),
@@ -184,12 +169,7 @@ pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::io::Rea
             let keypoints = p
                 .keypoints
                 .iter()
-                .map(|k| Keypoint3d {
-                    x: k[0],
-                    y: k[1],
-                    z: k[2],
-                    confidence: k[3],
-                })
+                .map(|k| Keypoint3d { x: k[0], y: k[1], z: k[2], confidence: k[3] })
                 .collect::<Vec<_>>();
             let score = p.score.unwrap_or(0.0);
             if keypoints.iter().any(|k| {
@@ -202,16 +182,9 @@ pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::io::Rea
                     "non-finite value",
                 ));
             }
-            poses.push(Pose3d {
-                keypoints,
-                score,
-                track_id: p.track_id,
-            });
+            poses.push(Pose3d { keypoints, score, track_id: p.track_id });
         }
-        frames.push(Frame3d {
-            number: parsed.frame,
-            poses,
-        });
+        frames.push(Frame3d { number: parsed.frame, poses });
     }
     Ok(frames)
 }
@@ -227,15 +200,7 @@ mod read_tests {
         let frame = Frame3d {
             number: 7,
             poses: vec![Pose3d {
-                keypoints: vec![
-                    Keypoint3d {
-                        x: 1.0,
-                        y: 2.0,
-                        z: 3.0,
-                        confidence: 0.5
-                    };
-                    17
-                ],
+                keypoints: vec![Keypoint3d { x: 1.0, y: 2.0, z: 3.0, confidence: 0.5 }; 17],
                 score: 0.5,
                 track_id: Some(3),
             }],
@@ -250,16 +215,9 @@ mod read_tests {
     fn broken_lines_name_the_line() {
         let mut f = tempfile::NamedTempFile::new().unwrap();
         writeln!(f, r#"{{"frame": 1, "poses": []}}"#).unwrap();
-        writeln!(
-            f,
-            r#"{{"frame": 2, "poses": [{{"keypoints": [[1,2,3,1]]}}]}}"#
-        )
-        .unwrap();
+        writeln!(f, r#"{{"frame": 2, "poses": [{{"keypoints": [[1,2,3,1]]}}]}}"#).unwrap();
         let err = read_poses(f.path()).unwrap_err().to_string();
-        assert!(
-            err.contains("line 2, pose 0") && err.contains("expected 17"),
-            "{err}"
-        );
+        assert!(err.contains("line 2, pose 0") && err.contains("expected 17"), "{err}");
         let mut g = tempfile::NamedTempFile::new().unwrap();
         writeln!(g, r#"{{"frame": 1, "poses": [}}"#).unwrap();
         let err = read_poses(g.path()).unwrap_err().to_string();
