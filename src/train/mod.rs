@@ -1,0 +1,4 @@
+//! Training the two networks on synthetic scenes.
+
+pub mod data;
+pub mod step;
