@@ -47,7 +47,7 @@ pub struct Args {
     out: PathBuf,
 }
 
-fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
+pub fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
     let (a, b) = s.split_once("..").ok_or_else(|| format!("'{s}' is not A..B"))?;
     let a: f64 = a.trim().parse().map_err(|_| format!("'{s}': bad start"))?;
     let b: f64 = b.trim().parse().map_err(|_| format!("'{s}': bad end"))?;

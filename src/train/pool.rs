@@ -25,7 +25,11 @@ pub struct Pools {
 pub fn build_pools(motions: &[Motion], held_out: &[String], rate_hz: f64) -> Pools {
     let mut pools = Pools::default();
     for m in motions {
-        let stride = if m.fps > 0.0 && rate_hz > 0.0 { (m.fps / rate_hz).round().max(1.0) as usize } else { 1 };
+        let stride = if m.fps > 0.0 && rate_hz > 0.0 {
+            (m.fps / rate_hz).round().max(1.0) as usize
+        } else {
+            1
+        };
         let poses = m
             .frames
             .iter()
