@@ -251,7 +251,7 @@ impl BatchMaker {
         seed: u64,
         frames: usize,
     ) -> Vec<(Rig, crate::pose::Frame, Vec<Joints>)> {
-        let mut rng = StdRng::seed_from_u64(stream(seed ^ 0x5EED_0F_7A11, u64::MAX));
+        let mut rng = StdRng::seed_from_u64(stream(seed ^ 0x005E_ED0F_7A11, u64::MAX));
         let mut out = Vec::with_capacity(frames);
         let mut stage = self.fixed.clone();
         while out.len() < frames {
