@@ -158,10 +158,10 @@ impl BatchMaker {
         let mut random: Option<Stage> = None;
         let mut scenes = 0usize;
         while b.batch < size {
-            if let RigSource::Random(config) = &self.rigs {
-                if random.is_none() || scenes % self.scenes_per_random_rig.max(1) == 0 {
-                    random = Some(self.random_stage(config, &mut rng));
-                }
+            if let RigSource::Random(config) = &self.rigs
+                && (random.is_none() || scenes.is_multiple_of(self.scenes_per_random_rig.max(1)))
+            {
+                random = Some(self.random_stage(config, &mut rng));
             }
             let stage =
                 self.fixed.as_ref().or(random.as_ref()).expect("a fixed or random stage exists");
