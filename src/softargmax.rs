@@ -4,6 +4,8 @@
 //! `sweep::Planes::depth_at` maps it to mm. Distributions are softmax outputs
 //! (non-negative, summing to 1), but nothing here relies on the sum.
 
+use std::ops::Range;
+
 use crate::config::SoftArgmax;
 
 /// Keeps an all-zero window from dividing by zero, as the release does.
@@ -35,24 +37,32 @@ fn heaviest(p: &[f32], width: usize, starts: impl Iterator<Item = usize>) -> usi
     best.0
 }
 
-/// The fractional index that `mode` reads from `p`.
-pub fn read_index(p: &[f32], mode: SoftArgmax) -> f64 {
+/// The planes `[start, end)` whose mass-normalised expectation `mode` reads
+/// from `p`. Training uses it to pick the window from the data and then
+/// differentiate the expectation inside it (`train::step`).
+pub fn window(p: &[f32], mode: SoftArgmax) -> Range<usize> {
     let d = p.len();
     match mode {
-        SoftArgmax::Plain => window_expectation(p, 0, d),
+        SoftArgmax::Plain => 0..d,
         SoftArgmax::Sliding { window } if window > 0 && window < d => {
             let s = heaviest(p, window, 0..=d - window);
-            window_expectation(p, s, s + window)
+            s..s + window
         }
         SoftArgmax::FixedWindows { window } if window > 0 && window < d => {
             // Like avg_pool1d with stride = kernel: a remainder shorter than the
             // window is never a candidate.
             let s = heaviest(p, window, (0..=d - window).step_by(window));
-            window_expectation(p, s, s + window)
+            s..s + window
         }
         // A window as wide as the distribution is the plain expectation.
-        SoftArgmax::Sliding { .. } | SoftArgmax::FixedWindows { .. } => window_expectation(p, 0, d),
+        SoftArgmax::Sliding { .. } | SoftArgmax::FixedWindows { .. } => 0..d,
     }
+}
+
+/// The fractional index that `mode` reads from `p`.
+pub fn read_index(p: &[f32], mode: SoftArgmax) -> f64 {
+    let w = window(p, mode);
+    window_expectation(p, w.start, w.end)
 }
 
 /// The largest value of `p` (the release's joint confidence factor).
