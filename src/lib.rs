@@ -24,6 +24,7 @@ pub mod skeleton;
 pub mod softargmax;
 pub mod sweep;
 pub mod synth;
+pub mod train;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};
 pub use pose::{Detections, Frame, Frame3d, Keypoint2d, Keypoint3d, Pose2d, Pose3d};

@@ -198,6 +198,11 @@ impl Model {
     /// Writes the model file (format above), replacing `path`.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<(), ModelError> {
         let path = path.as_ref();
+        write_safetensors(path, self.named_tensors(path)?, self.metadata(path)?)
+    }
+
+    /// Every tensor of the format above, by name. `path` is only for errors.
+    pub(crate) fn named_tensors(&self, path: &Path) -> Result<NamedTensors, ModelError> {
         let export_err = |e: ExportError| ModelError::Export {
             path: path.to_path_buf(),
             name: e.name,
@@ -210,34 +215,11 @@ impl Model {
         self.jointnet
             .export("jointnet", &mut tensors)
             .map_err(export_err)?;
-
-        let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
-            .into_iter()
-            .map(|(name, (shape, values))| {
-                let raw = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-                (name, shape, raw)
-            })
-            .collect();
-        let safetensors_err = |e: safetensors::SafeTensorError| ModelError::Safetensors {
-            path: path.to_path_buf(),
-            reason: e.to_string(),
-        };
-        let views = bytes
-            .iter()
-            .map(|(name, shape, raw)| {
-                TensorView::new(Dtype::F32, shape.clone(), raw).map(|v| (name.as_str(), v))
-            })
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(safetensors_err)?;
-        let buffer =
-            safetensors::serialize(views, Some(self.metadata(path)?)).map_err(safetensors_err)?;
-        std::fs::write(path, buffer).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })
+        Ok(tensors)
     }
 
-    fn metadata(&self, path: &Path) -> Result<HashMap<String, String>, ModelError> {
+    /// The metadata of the format above. `path` is only for errors.
+    pub(crate) fn metadata(&self, path: &Path) -> Result<HashMap<String, String>, ModelError> {
         let config_json =
             serde_json::to_string(&self.config).map_err(|e| ModelError::BadMetadata {
                 path: path.to_path_buf(),
@@ -265,15 +247,26 @@ impl Model {
     /// format above.
     pub fn load(path: impl AsRef<Path>) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let buffer = std::fs::read(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let buffer = read_bytes(path)?;
+        Model::from_buffer(path, &buffer, FORMAT_NAME, &|_| false)
+    }
+
+    /// Parses a file of the format above, held in `buffer`, whose `format`
+    /// metadata is `format` and which may hold further tensors whose names
+    /// `extra` accepts (a training checkpoint's optimiser state). `path` is
+    /// only for errors.
+    pub(crate) fn from_buffer(
+        path: &Path,
+        buffer: &[u8],
+        format: &str,
+        extra: &dyn Fn(&str) -> bool,
+    ) -> Result<Self, ModelError> {
+        let expected_format = format;
         let safetensors_err = |e: safetensors::SafeTensorError| ModelError::Safetensors {
             path: path.to_path_buf(),
             reason: e.to_string(),
         };
-        let (_, header) = SafeTensors::read_metadata(&buffer).map_err(safetensors_err)?;
+        let (_, header) = SafeTensors::read_metadata(buffer).map_err(safetensors_err)?;
         let empty = HashMap::new();
         let meta = Meta {
             path,
@@ -281,8 +274,8 @@ impl Model {
         };
 
         let format = meta.get("format")?;
-        if format != FORMAT_NAME {
-            return Err(meta.bad("format", format, format!("expected {FORMAT_NAME:?}")));
+        if format != expected_format {
+            return Err(meta.bad("format", format, format!("expected {expected_format:?}")));
         }
         let version = meta.get("format_version")?;
         if version.trim().parse::<u32>().ok() != Some(FORMAT_VERSION) {
@@ -332,7 +325,7 @@ impl Model {
             .cloned()
             .unwrap_or_default();
 
-        let tensors = SafeTensors::deserialize(&buffer).map_err(safetensors_err)?;
+        let tensors = SafeTensors::deserialize(buffer).map_err(safetensors_err)?;
         let mut src = FileSource {
             tensors: &tensors,
             used: BTreeSet::new(),
@@ -343,10 +336,14 @@ impl Model {
             PoseNet::build(&mut src, "posenet", joints, hidden, &device).map_err(source_err)?;
         let jointnet =
             JointNet::build(&mut src, "jointnet", joints, hidden, &device).map_err(source_err)?;
-        if let Some(extra) = tensors.names().into_iter().find(|n| !src.used.contains(*n)) {
+        if let Some(unexpected) = tensors
+            .names()
+            .into_iter()
+            .find(|n| !src.used.contains(*n) && !extra(n))
+        {
             return Err(ModelError::UnexpectedTensor {
                 path: path.to_path_buf(),
-                name: extra.to_string(),
+                name: unexpected.to_string(),
             });
         }
         Ok(Model {
@@ -398,14 +395,75 @@ impl Model {
     }
 }
 
+/// Reads a whole file, the error naming it.
+pub(crate) fn read_bytes(path: &Path) -> Result<Vec<u8>, ModelError> {
+    std::fs::read(path).map_err(|source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes `tensors` (all F32) and `metadata` as one safetensors file,
+/// replacing `path`.
+pub(crate) fn write_safetensors(
+    path: &Path,
+    tensors: NamedTensors,
+    metadata: HashMap<String, String>,
+) -> Result<(), ModelError> {
+    let bytes: Vec<(String, Vec<usize>, Vec<u8>)> = tensors
+        .into_iter()
+        .map(|(name, (shape, values))| {
+            let raw = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+            (name, shape, raw)
+        })
+        .collect();
+    let safetensors_err = |e: safetensors::SafeTensorError| ModelError::Safetensors {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let views = bytes
+        .iter()
+        .map(|(name, shape, raw)| {
+            TensorView::new(Dtype::F32, shape.clone(), raw).map(|v| (name.as_str(), v))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(safetensors_err)?;
+    let buffer = safetensors::serialize(views, Some(metadata)).map_err(safetensors_err)?;
+    std::fs::write(path, buffer).map_err(|source| ModelError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// One F32 tensor of `shape` from a parsed file, checked as the model's own
+/// tensors are (dtype, shape, finite values).
+pub(crate) fn read_tensor(
+    path: &Path,
+    tensors: &SafeTensors<'_>,
+    name: &str,
+    shape: &[usize],
+) -> Result<Vec<f32>, ModelError> {
+    let mut src = FileSource {
+        tensors,
+        used: BTreeSet::new(),
+    };
+    // The role only matters to seeded sources.
+    src.take(name, shape, TensorRole::Gamma)
+        .map_err(|e| source_error(path, e))
+}
+
 /// The metadata map with the file path, for error messages.
-struct Meta<'a> {
+pub(crate) struct Meta<'a> {
     path: &'a Path,
     map: &'a HashMap<String, String>,
 }
 
-impl Meta<'_> {
-    fn get(&self, key: &'static str) -> Result<&str, ModelError> {
+impl<'a> Meta<'a> {
+    pub(crate) fn new(path: &'a Path, map: &'a HashMap<String, String>) -> Self {
+        Meta { path, map }
+    }
+
+    pub(crate) fn get(&self, key: &'static str) -> Result<&str, ModelError> {
         self.map
             .get(key)
             .map(String::as_str)
@@ -416,7 +474,7 @@ impl Meta<'_> {
     }
 
     /// A positive decimal count.
-    fn count(&self, key: &'static str) -> Result<usize, ModelError> {
+    pub(crate) fn count(&self, key: &'static str) -> Result<usize, ModelError> {
         let text = self.get(key)?;
         match text.trim().parse::<usize>() {
             Ok(n) if n > 0 => Ok(n),
@@ -424,7 +482,7 @@ impl Meta<'_> {
         }
     }
 
-    fn bad(&self, key: &'static str, value: &str, reason: String) -> ModelError {
+    pub(crate) fn bad(&self, key: &'static str, value: &str, reason: String) -> ModelError {
         ModelError::BadMetadata {
             path: self.path.to_path_buf(),
             key,

@@ -1,0 +1,3 @@
+//! Training the two depth networks: one optimisation step and its checkpoints ([`step`]).
+
+pub mod step;
