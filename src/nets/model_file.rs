@@ -474,7 +474,7 @@ impl<'a> Meta<'a> {
     }
 
     /// A positive decimal count.
-    pub(crate) fn count(&self, key: &'static str) -> Result<usize, ModelError> {
+    fn count(&self, key: &'static str) -> Result<usize, ModelError> {
         let text = self.get(key)?;
         match text.trim().parse::<usize>() {
             Ok(n) if n > 0 => Ok(n),
