@@ -5,6 +5,7 @@ mod cameras;
 mod detections;
 mod eval;
 mod infer;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -30,6 +31,8 @@ enum Command {
     Infer(infer::Args),
     /// Evaluate predictions with the published protocols.
     Eval(eval::Args),
+    /// Train PoseNet and JointNet on synthetic scenes from MoCap.
+    Train(train::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -72,6 +75,7 @@ pub fn main() -> ExitCode {
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
         Command::Eval(args) => eval::run(args, out),
+        Command::Train(args) => train::run_train(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

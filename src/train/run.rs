@@ -64,12 +64,17 @@ pub enum RunError {
     #[error("writing {}: {source}", path.display())]
     Log { path: PathBuf, source: std::io::Error },
     #[error(transparent)]
-    Checkpoint(#[from] super::step::StepError),
+    Checkpoint(#[from] crate::nets::ModelError),
 }
 
 /// The mean per-joint error between a true pose and a fused one.
 fn mpjpe(truth: &Joints, pose: &crate::pose::Pose3d) -> f64 {
-    truth.iter().zip(&pose.keypoints).map(|(g, k)| (g - Point3::new(k.x, k.y, k.z)).norm()).sum::<f64>() / 17.0
+    truth
+        .iter()
+        .zip(&pose.keypoints)
+        .map(|(g, k)| (g - Point3::new(k.x, k.y, k.z)).norm())
+        .sum::<f64>()
+        / 17.0
 }
 
 /// Runs the current model over a validation set.
@@ -77,7 +82,9 @@ pub fn validate(model: &Model, set: &[(Rig, Frame, Vec<Joints>)]) -> Validation 
     let (mut sum, mut found, mut total) = (0.0, 0usize, 0usize);
     let mut ws = Workspace::default();
     for (rig, frame, people) in set {
-        let Ok(estimator) = Estimator::new(rig, model.config.clone(), model.clone()) else { continue };
+        let Ok(estimator) = Estimator::new(rig, model.config.clone(), model.clone()) else {
+            continue;
+        };
         let out = estimator.estimate(frame, &mut ws);
         for truth in people {
             total += 1;
@@ -99,7 +106,8 @@ fn append_log(path: &Path, line: &str, header: bool) -> Result<(), RunError> {
     let fresh = !path.exists();
     let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(wrap)?;
     if fresh && header {
-        writeln!(f, "step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500").map_err(wrap)?;
+        writeln!(f, "step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500")
+            .map_err(wrap)?;
     }
     writeln!(f, "{line}").map_err(wrap)
 }
@@ -123,8 +131,9 @@ pub fn run(
         let losses = trainer.step(&batch);
         let done = trainer.steps_done();
         let last = done >= options.steps;
-        let validation = (last || (options.validate_every > 0 && done % options.validate_every == 0))
-            .then(|| validate(&trainer.model(), &val_set));
+        let validation = (last
+            || (options.validate_every > 0 && done.is_multiple_of(options.validate_every)))
+        .then(|| validate(&trainer.model(), &val_set));
         let r = StepReport {
             step: done,
             steps: options.steps,
@@ -136,12 +145,16 @@ pub fn run(
             let (m, rc) = validation.map_or((String::new(), String::new()), |v| {
                 (format!("{:.2}", v.mpjpe_mm), format!("{:.4}", v.recall_500))
             });
-            append_log(log, &format!("{done},{:.3},{:.3},{m},{rc}", r.person_loss_mm, r.relative_loss_mm), true)?;
+            append_log(
+                log,
+                &format!("{done},{:.3},{:.3},{m},{rc}", r.person_loss_mm, r.relative_loss_mm),
+                true,
+            )?;
         }
-        if let Some(path) = &options.checkpoint {
-            if last || (options.checkpoint_every > 0 && done % options.checkpoint_every == 0) {
-                trainer.save_checkpoint(path)?;
-            }
+        let checkpoint_now =
+            last || (options.checkpoint_every > 0 && done.is_multiple_of(options.checkpoint_every));
+        if let Some(path) = options.checkpoint.as_ref().filter(|_| checkpoint_now) {
+            trainer.save_checkpoint(path)?;
         }
         report(&r);
     }
