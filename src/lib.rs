@@ -24,6 +24,8 @@ pub mod skeleton;
 pub mod softargmax;
 pub mod sweep;
 pub mod synth;
+#[cfg(test)]
+pub(crate) mod testutil;
 pub mod train;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};

@@ -273,15 +273,7 @@ fn numbers(r: &Reader<'_>, el: &Element<'_>) -> Result<Vec<f64>, ReadError> {
 mod tests {
     use super::*;
 
-    fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
-            None
-        }
-    }
+    use crate::testutil::shared;
 
     fn actor3d(vars: &[(String, MatArray)]) -> &MatArray {
         &vars.iter().find(|(n, _)| n == "actor3D").expect("actor3D").1

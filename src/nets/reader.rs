@@ -3,8 +3,23 @@
 //! peak of the joint-level distribution (§6).
 
 use super::{Model, jointnet_probabilities, posenet_probabilities};
+use crate::config::SoftArgmax;
 use crate::estimate::{DepthReader, DepthReading};
 use crate::softargmax::{peak, read_index};
+
+/// One reading per distribution of `planes` probabilities.
+fn readings(probs: &[f32], planes: usize, mode: SoftArgmax, out: &mut Vec<DepthReading>) {
+    out.clear();
+    out.extend(
+        probs
+            .chunks_exact(planes)
+            .map(|p| DepthReading { index: read_index(p, mode), peak: peak(p) }),
+    );
+}
+
+// The estimator builds volumes from the model's own config, so a shape
+// mismatch below is a programming error, not user input.
+const SHAPE: &str = "estimator volumes match the model's shape";
 
 impl DepthReader for Model {
     fn person_depths(
@@ -14,18 +29,9 @@ impl DepthReader for Model {
         planes: usize,
         out: &mut Vec<DepthReading>,
     ) {
-        out.clear();
         let batch = volumes.len() / (joints * planes).max(1);
-        // The estimator builds volumes from the model's own config, so a shape
-        // mismatch is a programming error, not user input.
-        let probs = posenet_probabilities(&self.posenet, volumes, batch, planes)
-            .expect("estimator volumes match the model's shape");
-        let mode = self.config.person_softargmax;
-        out.extend(
-            probs
-                .chunks_exact(planes)
-                .map(|p| DepthReading { index: read_index(p, mode), peak: peak(p) }),
-        );
+        let probs = posenet_probabilities(&self.posenet, volumes, batch, planes).expect(SHAPE);
+        readings(&probs, planes, self.config.person_softargmax, out);
     }
 
     fn relative_depths(
@@ -35,15 +41,8 @@ impl DepthReader for Model {
         planes: usize,
         out: &mut Vec<DepthReading>,
     ) {
-        out.clear();
         let batch = volumes.len() / (joints * planes).max(1);
-        let probs = jointnet_probabilities(&self.jointnet, volumes, batch, planes)
-            .expect("estimator volumes match the model's shape");
-        let mode = self.config.joint_softargmax;
-        out.extend(
-            probs
-                .chunks_exact(planes)
-                .map(|p| DepthReading { index: read_index(p, mode), peak: peak(p) }),
-        );
+        let probs = jointnet_probabilities(&self.jointnet, volumes, batch, planes).expect(SHAPE);
+        readings(&probs, planes, self.config.joint_softargmax, out);
     }
 }

@@ -215,15 +215,7 @@ mod tests {
     use nalgebra::Point2;
     use std::io::Write;
 
-    fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
-            None
-        }
-    }
+    use crate::testutil::shared;
 
     fn fixture() -> std::path::PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/calibration_160906_band1_hd5.json")

@@ -125,15 +125,7 @@ mod tests {
     use crate::io::calibration::read_calibration;
     use std::io::Write;
 
-    fn shared(rel: &str) -> Option<std::path::PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
-            None
-        }
-    }
+    use crate::testutil::shared;
 
     #[test]
     fn shelf_camera_0_centre() {

@@ -275,20 +275,9 @@ pub(crate) mod test_support {
     }
 
     /// A file under `../shared/data`, or `None` (with a note) where it is absent.
-    pub fn shared(rel: &str) -> Option<PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
-            None
-        }
-    }
+    pub use crate::testutil::shared;
 
-    /// A file under `tests/data`.
-    pub fn fixture(rel: &str) -> PathBuf {
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
-    }
+    pub use crate::testutil::fixture;
 
     /// Writes `bytes` to a fresh file named `name` in a fresh folder.
     pub fn write_tmp(name: &str, bytes: &[u8]) -> (tempfile::TempDir, PathBuf) {

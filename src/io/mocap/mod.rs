@@ -204,15 +204,7 @@ pub(crate) mod test_util {
     use std::path::{Path, PathBuf};
 
     /// A file under ../shared/data, or `None` (with a note) when absent.
-    pub fn shared(rel: &str) -> Option<PathBuf> {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-        if p.exists() {
-            Some(p)
-        } else {
-            eprintln!("skipping: {} not found (../shared/data is absent)", p.display());
-            None
-        }
-    }
+    pub use crate::testutil::shared;
 
     /// A file of this crate's own test data.
     pub fn local(rel: &str) -> PathBuf {
