@@ -24,6 +24,7 @@ pub mod skeleton;
 pub mod softargmax;
 pub mod sweep;
 pub mod synth;
+pub mod track;
 pub mod train;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};
