@@ -16,7 +16,8 @@
 //!   `c <= 0` (and `null` anywhere in a triple) means missing.
 //! * Blank lines are skipped. Lines may come in any frame order.
 //!
-//! [`write`] writes COCO-17, one line per frame, only the cameras that have
+//! [`LineParser`] parses one line at a time (what `sweeppose stream` reads
+//! from stdin); [`read`] runs it over a file. [`write`] writes COCO-17, one line per frame, only the cameras that have
 //! poses, missing keypoints as `[0, 0, 0]`.
 
 use super::{
@@ -63,14 +64,82 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
     let text = read_text(path)?;
     let mut by_frame: BTreeMap<u64, Vec<(usize, Vec<Pose2d>)>> = BTreeMap::new();
     let mut frame_line: BTreeMap<u64, usize> = BTreeMap::new();
-    let mut camera_map: Vec<(String, String)> = Vec::new();
-    // The joint set of the first pose, with the line that set it.
-    let mut source: Option<(Skeleton, usize)> = None;
-
+    let mut parser = LineParser::new(rig, options);
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
+        let Some(line) = parser.parse_line(path, line_no, raw)? else { continue };
+        if let Some(first) = frame_line.insert(line.frame, line_no) {
+            return Err(ReadError::format(
+                path,
+                format!("line {line_no}"),
+                format!("frame {} was already given on line {first}", line.frame),
+            ));
+        }
+        by_frame.insert(line.frame, line.views);
+    }
+    Ok(Detections {
+        frames: frames_from_map(rig, by_frame),
+        source_skeleton: parser.source_skeleton(),
+        camera_map: parser.camera_map().to_vec(),
+    })
+}
+
+/// One parsed line: its frame number and, per rig camera index given on the
+/// line, the COCO-17 poses.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParsedLine {
+    pub frame: u64,
+    pub views: Vec<(usize, Vec<Pose2d>)>,
+}
+
+impl ParsedLine {
+    /// The line as a frame of the rig (a camera not on the line has no poses).
+    pub fn into_frame(self, rig: &Rig) -> Frame {
+        let mut frame = Frame::empty(self.frame, rig.len());
+        for (cam, poses) in self.views {
+            frame.views[cam].extend(poses);
+        }
+        frame
+    }
+}
+
+/// Parses lines one at a time (a file, or a stream on stdin) and keeps what
+/// must agree across lines: one joint set per input, and the camera names
+/// seen. A line that fails changes nothing, so a stream can go on after it.
+pub struct LineParser<'a> {
+    rig: &'a Rig,
+    options: &'a DetectionOptions,
+    /// The joint set of the first pose, with the line that set it.
+    source: Option<(Skeleton, usize)>,
+    camera_map: Vec<(String, String)>,
+}
+
+impl<'a> LineParser<'a> {
+    pub fn new(rig: &'a Rig, options: &'a DetectionOptions) -> Self {
+        LineParser { rig, options, source: None, camera_map: Vec::new() }
+    }
+
+    /// The joint set found so far (else `--skeleton`, else COCO-17).
+    pub fn source_skeleton(&self) -> Skeleton {
+        self.source.map(|(s, _)| s).or(self.options.skeleton).unwrap_or(Skeleton::Coco17)
+    }
+
+    /// Input camera names -> rig camera names, as used so far.
+    pub fn camera_map(&self) -> &[(String, String)] {
+        &self.camera_map
+    }
+
+    /// Parses line `line_no` (1-based) of `path` (the name errors give, such
+    /// as `<stdin>`). `Ok(None)` for a blank line.
+    pub fn parse_line(
+        &mut self,
+        path: &Path,
+        line_no: usize,
+        raw: &str,
+    ) -> Result<Option<ParsedLine>, ReadError> {
+        let (rig, options) = (self.rig, self.options);
         if raw.trim().is_empty() {
-            continue;
+            return Ok(None);
         }
         let line: InLine = serde_json::from_str(raw).map_err(|e| {
             ReadError::format(
@@ -79,13 +148,6 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
                 bare_message(&e),
             )
         })?;
-        if let Some(first) = frame_line.insert(line.frame, line_no) {
-            return Err(ReadError::format(
-                path,
-                format!("line {line_no}"),
-                format!("frame {} was already given on line {first}", line.frame),
-            ));
-        }
         let line_skeleton = match &line.skeleton {
             None => None,
             Some(name) => {
@@ -112,14 +174,18 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
                 Some(sk)
             }
         };
+        // Committed only when the whole line parses.
+        let mut source = self.source;
+        let mut new_cameras: Vec<(String, String)> = Vec::new();
         let mut views = Vec::with_capacity(line.views.len());
         for (camera, value) in line.views {
             let place = |rest: &str| format!("line {line_no}, camera \"{camera}\"{rest}");
             let cam = map_camera(rig, options, &camera)
                 .ok_or_else(|| unknown_camera(path, place(""), rig, options, &camera))?;
             let to = rig.cameras[cam].name.clone();
-            if !camera_map.iter().any(|(f, _)| *f == camera) {
-                camera_map.push((camera.clone(), to));
+            let known = |(f, _): &(String, String)| *f == camera;
+            if !self.camera_map.iter().any(known) && !new_cameras.iter().any(known) {
+                new_cameras.push((camera.clone(), to));
             }
             let poses: Vec<InPose> = serde_json::from_value(value)
                 .map_err(|e| ReadError::format(path, place(""), bare_message(&e)))?;
@@ -161,13 +227,10 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
             }
             views.push((cam, out));
         }
-        by_frame.insert(line.frame, views);
+        self.source = source;
+        self.camera_map.extend(new_cameras);
+        Ok(Some(ParsedLine { frame: line.frame, views }))
     }
-    Ok(Detections {
-        frames: frames_from_map(rig, by_frame),
-        source_skeleton: source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
-        camera_map,
-    })
 }
 
 /// JSON has no NaN or infinity; such a value can only be a bug upstream, and
@@ -335,6 +398,32 @@ mod tests {
         let o = DetectionOptions { skeleton: Some(Skeleton::Body25B), ..opts() };
         let err = read(&p, &rig(&["a"]), &o).unwrap_err();
         assert_err(&err, &p, &["line 1", "--skeleton body25b"]);
+    }
+
+    #[test]
+    fn a_failed_line_changes_nothing_and_the_parser_goes_on() {
+        let r = rig(&["a", "b"]);
+        let o = opts();
+        let mut parser = LineParser::new(&r, &o);
+        let kp = |n: usize| serde_json::to_string(&vec![[1.0, 2.0, 0.5]; n]).unwrap();
+        let src = Path::new("<stdin>");
+        let good =
+            format!("{{\"frame\": 3, \"views\": {{\"b\": [{{\"keypoints\": {}}}]}}}}", kp(17));
+        // The first pose is 18 joints (OpenPose COCO), the second line is broken:
+        // neither may set the joint set.
+        let bad = format!(
+            "{{\"frame\": 1, \"views\": {{\"a\": [{{\"keypoints\": {}}}], \"zz\": []}}}}",
+            kp(18)
+        );
+        let err = parser.parse_line(src, 1, &bad).unwrap_err().to_string();
+        assert!(err.contains("<stdin>") && err.contains("line 1, camera \"zz\""), "{err}");
+        assert!(parser.camera_map().is_empty());
+        assert_eq!(parser.parse_line(src, 2, "  ").unwrap(), None);
+        let line = parser.parse_line(src, 3, &good).unwrap().unwrap();
+        assert_eq!(parser.source_skeleton(), Skeleton::Coco17);
+        let frame = line.into_frame(&r);
+        assert_eq!((frame.number, frame.views[0].len(), frame.views[1].len()), (3, 0, 1));
+        assert_eq!(parser.camera_map(), [("b".to_string(), "b".to_string())]);
     }
 
     #[test]
