@@ -1,17 +1,18 @@
-//! `sweeppose infer`: detections + calibration -> 3D poses per frame (JSON Lines).
+//! `sweeppose infer`: detections + calibration -> 3D poses per frame, written
+//! as JSON Lines, CSV or TRC by the extension of `--out`, optionally tracked.
 
 use super::detections::DetectionArgs;
-use super::{CalibrationArgs, Output};
-use anyhow::{Context, bail};
+use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
+use anyhow::Context;
 use rayon::prelude::*;
-use std::path::PathBuf;
-use sweeppose::config::SweepConfig;
-use sweeppose::estimate::{DepthReader, Estimator, LearningFree, Workspace};
+use std::path::{Path, PathBuf};
+use sweeppose::estimate::{DepthReader, Estimator, Workspace};
 use sweeppose::io::calibration::read_calibration;
 use sweeppose::io::detections::read_detections;
-use sweeppose::io::output::PoseWriter;
+use sweeppose::io::output::csv::CsvWriter;
 use sweeppose::io::output::jsonl::JsonlWriter;
-use sweeppose::nets::Model;
+use sweeppose::io::output::trc::{TrcOptions, TrcUnits, TrcWriter};
+use sweeppose::io::output::{OutputFormat, PoseWriter};
 use sweeppose::pose::{Frame, Frame3d};
 use sweeppose::skeleton::Skeleton;
 
@@ -27,52 +28,27 @@ pub struct Args {
     detections: PathBuf,
     #[command(flatten)]
     input: DetectionArgs,
-    /// The trained model (safetensors) whose networks read the depths.
-    #[arg(long, conflicts_with = "no_model")]
-    model: Option<PathBuf>,
-    /// Run without networks: depths at the argmax of the score volumes.
+    #[command(flatten)]
+    method: MethodArgs,
+    #[command(flatten)]
+    tracking: TrackArgs,
+    /// TRC length unit: mm or m.
+    #[arg(long, default_value = "mm")]
+    trc_units: TrcUnits,
+    /// TRC axes as Pose2Sim writes them, Y up: (X, Y, Z) = world (y, z, x).
     #[arg(long)]
-    no_model: bool,
-    /// Person depth range in mm, A..B (default: derived from the rig).
-    #[arg(long, value_parser = parse_range_mm)]
-    depth_range: Option<[f64; 2]>,
-    /// Fusion distance threshold, mm.
-    #[arg(long)]
-    fusion_threshold: Option<f64>,
-    /// Keep people seen by at least this many target cameras (1 keeps all).
-    #[arg(long)]
-    min_views: Option<usize>,
-    /// Output file (.jsonl).
+    trc_y_up: bool,
+    /// Output file: .jsonl, .csv or .trc (with --track, one .trc per track).
     #[arg(long)]
     out: PathBuf,
 }
 
-fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
-    let (a, b) = s.split_once("..").ok_or_else(|| format!("'{s}' is not A..B"))?;
-    let a: f64 = a.trim().parse().map_err(|_| format!("'{s}': bad start"))?;
-    let b: f64 = b.trim().parse().map_err(|_| format!("'{s}': bad end"))?;
-    if !(a > 0.0 && b > a && b.is_finite()) {
-        return Err(format!("'{s}': need 0 < A < B"));
-    }
-    Ok([a, b])
-}
-
 /// Runs every frame through the estimator, in parallel, in frame order.
 fn estimate_all<R: DepthReader + Sync>(
-    estimator: Estimator<'_, R>,
+    estimator: &Estimator<'_, R>,
     frames: &[Frame],
     out: Output,
-) -> anyhow::Result<Vec<Frame3d>> {
-    for (cam, planes) in estimator.rig().cameras.iter().zip(estimator.person_planes()) {
-        out.note(&format!(
-            "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",
-            cam.name,
-            planes.first_mm,
-            planes.last_mm,
-            planes.count,
-            if estimator.config().depth_range_mm.is_some() { "" } else { ", derived from the rig" }
-        ));
-    }
+) -> Vec<Frame3d> {
     let bar = out.progress(frames.len() as u64, "frames");
     let result = frames
         .par_iter()
@@ -83,15 +59,45 @@ fn estimate_all<R: DepthReader + Sync>(
         })
         .collect();
     bar.finish_and_clear();
-    Ok(result)
+    result
+}
+
+/// Writes the frames in the format of `path`; returns the files written.
+fn write_all(
+    path: &Path,
+    format: OutputFormat,
+    trc: TrcOptions,
+    frames: &[Frame3d],
+) -> std::io::Result<Vec<PathBuf>> {
+    let create = || {
+        std::fs::File::create(path)
+            .map(std::io::BufWriter::new)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display())))
+    };
+    match format {
+        OutputFormat::Jsonl => write_frames(&mut JsonlWriter::new(create()?), frames)?,
+        OutputFormat::Csv => write_frames(&mut CsvWriter::new(create()?), frames)?,
+        OutputFormat::Trc => {
+            // TRC may write one file per track: it names them.
+            let mut w = TrcWriter::new(path, trc);
+            write_frames(&mut w, frames)?;
+            return Ok(w.written().to_vec());
+        }
+    }
+    Ok(vec![path.to_path_buf()])
+}
+
+fn write_frames(writer: &mut dyn PoseWriter, frames: &[Frame3d]) -> std::io::Result<()> {
+    for f in frames {
+        writer.write_frame(f, Skeleton::Coco17)?;
+    }
+    writer.finish()
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
-    let model = match (&args.model, args.no_model) {
-        (Some(path), _) => Some(Model::load(path)?),
-        (None, true) => None,
-        (None, false) => bail!("give --model FILE, or --no-model for the learning-free mode"),
-    };
+    // Before any work: an output nobody can write is known from its name.
+    let format = OutputFormat::from_path(&args.out).map_err(anyhow::Error::msg)?;
+    let (reader, config) = args.method.reader_and_config()?;
     let cal = read_calibration(&args.calibration, &args.calib.options())?;
     for n in &cal.notes {
         out.note(&format!("note: {n}"));
@@ -102,34 +108,39 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    let mut config = SweepConfig { depth_range_mm: args.depth_range, ..SweepConfig::default() };
-    if let Some(t) = args.fusion_threshold {
-        config.fusion.threshold_mm = t;
-    }
-    if let Some(m) = args.min_views {
-        config.fusion.min_views = m.max(1);
-    }
+    let estimator = Estimator::new(&cal.rig, config, reader)?;
+    super::note_planes(&estimator, out);
     let started = std::time::Instant::now();
-    let frames = match model {
-        Some(m) => estimate_all(Estimator::new(&cal.rig, config, m)?, &det.frames, out)?,
-        None => estimate_all(Estimator::new(&cal.rig, config, LearningFree)?, &det.frames, out)?,
-    };
+    let mut frames = estimate_all(&estimator, &det.frames, out);
     let elapsed = started.elapsed().as_secs_f64();
-    let file = std::fs::File::create(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let mut writer = JsonlWriter::new(std::io::BufWriter::new(file));
-    for f in &frames {
-        writer
-            .write_frame(f, Skeleton::Coco17)
-            .with_context(|| format!("writing {}", args.out.display()))?;
+    // Tracking is sequential by nature; it is cheap next to the sweep.
+    let mut tracker = args.tracking.tracker();
+    if let Some(tracker) = tracker.as_mut() {
+        for f in &mut frames {
+            tracker.update(f);
+        }
     }
-    writer.finish().with_context(|| format!("writing {}", args.out.display()))?;
+    let trc = TrcOptions {
+        rate_hz: args.tracking.fps,
+        units: args.trc_units,
+        y_up: args.trc_y_up,
+        per_track: tracker.is_some(),
+    };
+    let written = write_all(&args.out, format, trc, &frames)
+        .with_context(|| format!("writing {}", args.out.display()))?;
     let people: usize = frames.iter().map(|f| f.poses.len()).sum();
+    let tracks = frames
+        .iter()
+        .flat_map(|f| f.poses.iter().filter_map(|p| p.track_id))
+        .collect::<std::collections::BTreeSet<_>>()
+        .len();
+    let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     out.note(&format!(
-        "wrote {} frames, {} poses to {} ({:.1} frames/s)",
+        "wrote {} frames, {} poses{} to {} ({:.1} frames/s)",
         frames.len(),
         people,
-        args.out.display(),
+        if tracker.is_some() { format!(", {tracks} tracks") } else { String::new() },
+        names.join(", "),
         frames.len() as f64 / elapsed.max(1e-9)
     ));
     Ok(())

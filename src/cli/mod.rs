@@ -5,9 +5,11 @@ mod cameras;
 mod detections;
 mod eval;
 mod infer;
+mod stream;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use sweeppose::estimate::DepthReader;
 
 /// Multi-view multi-person 3D human pose by plane sweep stereo.
 #[derive(Parser)]
@@ -30,6 +32,8 @@ enum Command {
     Infer(infer::Args),
     /// Evaluate predictions with the published protocols.
     Eval(eval::Args),
+    /// Estimate 3D poses frame by frame from detection JSON Lines on stdin.
+    Stream(stream::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -71,6 +75,7 @@ pub fn main() -> ExitCode {
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
         Command::Eval(args) => eval::run(args, out),
+        Command::Stream(args) => stream::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -130,4 +135,178 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         return Err(format!("'{s}': size must be positive"));
     }
     Ok((w, h))
+}
+
+/// The method's options shared by `infer` and `stream`: which depth reader,
+/// and the configuration overrides.
+#[derive(clap::Args, Debug, Clone)]
+pub struct MethodArgs {
+    /// The trained model (safetensors) whose networks read the depths.
+    #[arg(long, conflicts_with = "no_model")]
+    pub model: Option<std::path::PathBuf>,
+    /// Run without networks: depths at the argmax of the score volumes.
+    #[arg(long)]
+    pub no_model: bool,
+    /// Person depth range in mm, A..B (default: derived from the rig).
+    #[arg(long, value_parser = parse_range_mm)]
+    pub depth_range: Option<[f64; 2]>,
+    /// Fusion distance threshold, mm.
+    #[arg(long)]
+    pub fusion_threshold: Option<f64>,
+    /// Keep people seen by at least this many target cameras (1 keeps all).
+    #[arg(long)]
+    pub min_views: Option<usize>,
+}
+
+/// The depth reader chosen on the command line, as one type so that the
+/// subcommands build one kind of `Estimator`.
+pub enum Reader {
+    Model(Box<sweeppose::nets::Model>),
+    LearningFree,
+}
+
+impl DepthReader for Reader {
+    fn person_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<sweeppose::estimate::DepthReading>,
+    ) {
+        match self {
+            Reader::Model(m) => m.person_depths(volumes, joints, planes, out),
+            Reader::LearningFree => {
+                sweeppose::estimate::LearningFree.person_depths(volumes, joints, planes, out)
+            }
+        }
+    }
+
+    fn relative_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<sweeppose::estimate::DepthReading>,
+    ) {
+        match self {
+            Reader::Model(m) => m.relative_depths(volumes, joints, planes, out),
+            Reader::LearningFree => {
+                sweeppose::estimate::LearningFree.relative_depths(volumes, joints, planes, out)
+            }
+        }
+    }
+}
+
+impl MethodArgs {
+    /// Loads the model (or takes the learning-free reader) and applies the
+    /// overrides to its configuration: a model's own settings (planes,
+    /// sigmas) are the base, since its networks read volumes of that shape;
+    /// the defaults otherwise.
+    pub fn reader_and_config(&self) -> anyhow::Result<(Reader, sweeppose::config::SweepConfig)> {
+        let (reader, mut config) = match (&self.model, self.no_model) {
+            (Some(path), _) => {
+                let model = sweeppose::nets::Model::load(path)?;
+                let config = model.config.clone();
+                (Reader::Model(Box::new(model)), config)
+            }
+            (None, true) => (Reader::LearningFree, sweeppose::config::SweepConfig::default()),
+            (None, false) => {
+                anyhow::bail!("give --model FILE, or --no-model for the learning-free mode")
+            }
+        };
+        if let Some(range) = self.depth_range {
+            config.depth_range_mm = Some(range);
+        }
+        if let Some(t) = self.fusion_threshold {
+            config.fusion.threshold_mm = t;
+        }
+        if let Some(m) = self.min_views {
+            config.fusion.min_views = m.max(1);
+        }
+        Ok((reader, config))
+    }
+}
+
+/// Prints the person depth planes each target camera uses.
+pub fn note_planes<R: DepthReader>(estimator: &sweeppose::estimate::Estimator<'_, R>, out: Output) {
+    for (cam, planes) in estimator.rig().cameras.iter().zip(estimator.person_planes()) {
+        out.note(&format!(
+            "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",
+            cam.name,
+            planes.first_mm,
+            planes.last_mm,
+            planes.count,
+            if estimator.config().depth_range_mm.is_some() { "" } else { ", derived from the rig" }
+        ));
+    }
+}
+
+/// Tracking options shared by `infer` and `stream` (defaults: `sweeppose::track`).
+#[derive(clap::Args, Debug, Clone)]
+pub struct TrackArgs {
+    /// Give each person a stable track_id over frames.
+    #[arg(long)]
+    pub track: bool,
+    /// Tracking gate: largest mean per-joint distance (mm) for a match.
+    #[arg(long, default_value_t = 500.0, value_parser = parse_positive)]
+    pub track_max_distance: f64,
+    /// Matched frames in a row before a track gets an id.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..))]
+    pub track_birth: u32,
+    /// Missed frames a track survives and can be re-identified after.
+    #[arg(long, default_value_t = 10)]
+    pub track_max_gap: u32,
+    /// One-Euro smoothing of each track's joints (needs --track).
+    #[arg(long, requires = "track")]
+    pub smooth: bool,
+    /// One-Euro cutoff at rest, Hz.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
+    pub smooth_min_cutoff: f64,
+    /// One-Euro speed coefficient, s/mm.
+    #[arg(long, default_value_t = 0.005)]
+    pub smooth_beta: f64,
+    /// One-Euro cutoff of the speed estimate, Hz.
+    #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
+    pub smooth_d_cutoff: f64,
+    /// Frame rate of the input, Hz (smoothing time steps; TRC DataRate).
+    #[arg(long, default_value_t = 30.0, value_parser = parse_positive)]
+    pub fps: f64,
+}
+
+impl TrackArgs {
+    /// The tracker, when --track is given.
+    pub fn tracker(&self) -> Option<sweeppose::track::Tracker> {
+        use sweeppose::track::{OneEuroConfig, Tracker, TrackerConfig};
+        self.track.then(|| {
+            Tracker::new(TrackerConfig {
+                max_distance_mm: self.track_max_distance,
+                birth_frames: self.track_birth,
+                max_gap: self.track_max_gap,
+                smoothing: self.smooth.then_some(OneEuroConfig {
+                    min_cutoff_hz: self.smooth_min_cutoff,
+                    beta: self.smooth_beta,
+                    d_cutoff_hz: self.smooth_d_cutoff,
+                    rate_hz: self.fps,
+                }),
+                ..TrackerConfig::default()
+            })
+        })
+    }
+}
+
+fn parse_positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err(format!("'{s}' is not a positive number")),
+    }
+}
+
+fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s.split_once("..").ok_or_else(|| format!("'{s}' is not A..B"))?;
+    let a: f64 = a.trim().parse().map_err(|_| format!("'{s}': bad start"))?;
+    let b: f64 = b.trim().parse().map_err(|_| format!("'{s}': bad end"))?;
+    if !(a > 0.0 && b > a && b.is_finite()) {
+        return Err(format!("'{s}': need 0 < A < B"));
+    }
+    Ok([a, b])
 }

@@ -1,0 +1,117 @@
+//! End-to-end tests of `sweeppose infer --out` with CSV and TRC files, with
+//! and without tracking, on a synthetic Shelf scene.
+
+use nalgebra::Point3;
+use rand::SeedableRng;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose::synth::figure::Figure;
+use sweeppose::synth::{ObserveParams, observe};
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+}
+
+fn people(frame: u64) -> Vec<[Point3<f64>; 17]> {
+    let t = frame as f64;
+    vec![
+        Figure::standing(-600.0 + 30.0 * t, -900.0, 0.4).joints(),
+        Figure { height_mm: 1600.0, ..Figure::standing(1200.0, 500.0 - 30.0 * t, 2.5) }.joints(),
+    ]
+}
+
+/// Writes 4 frames of detections; returns the temp dir and the file.
+fn detections() -> (tempfile::TempDir, PathBuf) {
+    let rig = read_calibration(&data("calibration_shelf.json"), &CalibrationOptions::default())
+        .unwrap()
+        .rig;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("detections.jsonl");
+    let mut rng = rand::rngs::StdRng::seed_from_u64(8);
+    let frames: Vec<_> = (0..4)
+        .map(|f| observe(&rig, &people(f), &ObserveParams { noise_px: 0.5 }, f, &mut rng).0)
+        .collect();
+    let mut file = std::fs::File::create(&path).unwrap();
+    sweeppose::io::detections::jsonl::write(&mut file, &rig, &frames).unwrap();
+    (dir, path)
+}
+
+fn infer(detections: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sweeppose"))
+        .args(["infer", "--no-model", "--calibration"])
+        .arg(data("calibration_shelf.json"))
+        .arg("--detections")
+        .arg(detections)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn csv_has_a_row_per_frame_pose_and_joint() {
+    let (dir, det) = detections();
+    let out_path = dir.path().join("poses.csv");
+    let out = infer(&det, &out_path, &["--track", "--track-birth", "1"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(text.lines().next(), Some(sweeppose::io::output::csv::HEADER));
+    assert_eq!(rows.len(), 4 * 2 * 17);
+    assert!(rows.iter().all(|r| r.len() == 9));
+    assert_eq!(rows[0][3], "nose");
+    assert_eq!(rows[16][3], "right_ankle");
+    let ids: std::collections::BTreeSet<&str> = rows.iter().map(|r| r[2]).collect();
+    assert_eq!(ids.into_iter().collect::<Vec<_>>(), ["1", "2"], "two tracks, no blanks");
+    // The first person's nose, frame 0, within 50 mm of the truth.
+    let truth = people(0);
+    let found = rows.iter().filter(|r| r[0] == "0" && r[3] == "nose").any(|r| {
+        let p = Point3::new(r[4].parse().unwrap(), r[5].parse().unwrap(), r[6].parse().unwrap());
+        (p - truth[0][0]).norm() < 50.0
+    });
+    assert!(found, "frame 0 has person 0's nose");
+}
+
+#[test]
+fn trc_writes_the_best_pose_or_one_file_per_track() {
+    let (dir, det) = detections();
+    let out_path = dir.path().join("poses.trc");
+    let out = infer(&det, &out_path, &["--fps", "60", "--trc-units", "m", "--trc-y-up"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&out_path).unwrap();
+    let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
+    assert_eq!(lines[0], ["PathFileType", "4", "(X/Y/Z)", "poses.trc"]);
+    assert_eq!(lines[2], ["60", "60", "4", "17", "m", "60", "1", "4"]);
+    assert_eq!(lines[3][2], "nose");
+    assert_eq!(lines.len(), 5 + 4);
+    // Y up, metres: TRC Y is world z: a nose is 1.4 to 1.8 m up.
+    let y: f64 = lines[5][3].parse().unwrap();
+    assert!((1.4..1.8).contains(&y), "nose height {y} m");
+
+    let stderr = {
+        let out = infer(&det, &out_path, &["--track", "--track-birth", "1"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    for id in [1, 2] {
+        let p = dir.path().join(format!("poses_track{id}.trc"));
+        assert!(stderr.contains(&p.display().to_string()), "{stderr}");
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(text.lines().count(), 5 + 4, "{}", p.display());
+        assert!(text.lines().nth(2).unwrap().starts_with("30\t30\t4\t17\tmm"));
+    }
+    assert!(!dir.path().join("poses_track3.trc").exists());
+}
+
+#[test]
+fn an_unknown_output_extension_is_named_before_any_work() {
+    let (dir, det) = detections();
+    let out = infer(&det, &dir.path().join("poses.xlsx"), &[]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("\".xlsx\"") && stderr.contains(".trc"), "{stderr}");
+    assert!(!stderr.contains("depth planes"), "no estimation ran: {stderr}");
+    assert!(!dir.path().join("poses.xlsx").exists());
+}

@@ -1,0 +1,122 @@
+//! End-to-end tests of `sweeppose stream`: synthetic frames on the shipped
+//! Shelf rig piped in as detection JSON Lines, one broken line among them.
+
+use nalgebra::Point3;
+use rand::SeedableRng;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose::synth::figure::Figure;
+use sweeppose::synth::{ObserveParams, observe};
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+}
+
+fn people(frame: u64) -> Vec<[Point3<f64>; 17]> {
+    let t = frame as f64;
+    vec![
+        Figure::standing(-600.0 + 30.0 * t, -900.0, 0.4).joints(),
+        Figure::standing(900.0, 600.0 - 30.0 * t, 2.5).joints(),
+    ]
+}
+
+/// Three frames of detection JSON Lines with a broken line after the second.
+fn input() -> String {
+    let rig = read_calibration(&data("calibration_shelf.json"), &CalibrationOptions::default())
+        .unwrap()
+        .rig;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let frames: Vec<_> = (0..3)
+        .map(|f| observe(&rig, &people(f), &ObserveParams { noise_px: 0.5 }, 10 + f, &mut rng).0)
+        .collect();
+    let mut buf = Vec::new();
+    sweeppose::io::detections::jsonl::write(&mut buf, &rig, &frames).unwrap();
+    let text = String::from_utf8(buf).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    format!("{}\n{}\n{{\"frame\": 99, \"views\": \n{}\n", lines[0], lines[1], lines[2])
+}
+
+fn stream(extra: &[&str], stdin: &str) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
+        .args(["stream", "--no-model", "--calibration"])
+        .arg(data("calibration_shelf.json"))
+        .args(extra)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(stdin.as_bytes()).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn frames_flow_through_and_a_broken_line_is_reported_once() {
+    let out = stream(&["--track", "--track-birth", "1"], &input());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let lines: Vec<serde_json::Value> =
+        stdout.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 3, "one line per good frame: {stdout}");
+    for (line, frame) in lines.iter().zip([10, 11, 12]) {
+        assert_eq!(line["frame"], frame);
+        let poses = line["poses"].as_array().unwrap();
+        assert_eq!(poses.len(), 2, "frame {frame}: two people");
+        let mut ids: Vec<u64> = poses.iter().map(|p| p["track_id"].as_u64().unwrap()).collect();
+        ids.sort_unstable();
+        assert_eq!(ids, [1, 2], "frame {frame}: stable ids");
+    }
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(errors[0].contains("<stdin>") && errors[0].contains("line 3"), "{stderr}");
+    let latency = stderr.lines().find(|l| l.contains("latency")).unwrap_or_default();
+    assert!(
+        latency.contains("3 frames") && latency.contains("p50") && latency.contains("p99"),
+        "{stderr}"
+    );
+    assert!(latency.contains("frames/s"), "{latency}");
+}
+
+#[test]
+fn quiet_keeps_only_errors_and_csv_streams_rows() {
+    let out = stream(&["--quiet", "--format", "csv"], &input());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "only the error line: {stderr}");
+    let rows: Vec<&str> = stdout.lines().collect();
+    assert_eq!(rows[0], sweeppose::io::output::csv::HEADER);
+    assert_eq!(rows.len(), 1 + 3 * 2 * 17, "3 frames x 2 people x 17 joints");
+    assert!(rows[1].starts_with("10,0,,nose,"), "{}", rows[1]);
+}
+
+#[test]
+fn outputs_are_written_as_frames_arrive() {
+    // Write one frame, read its line back before sending the next: the
+    // output is flushed per frame, not at the end.
+    use std::io::BufRead;
+    let text = input();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
+        .args(["--quiet", "stream", "--no-model", "--calibration"])
+        .arg(data("calibration_shelf.json"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let mut stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    for (i, line) in text.lines().take(2).enumerate() {
+        writeln!(stdin, "{line}").unwrap();
+        stdin.flush().unwrap();
+        let mut got = String::new();
+        stdout.read_line(&mut got).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&got).unwrap();
+        assert_eq!(v["frame"], 10 + i as u64);
+    }
+    drop(stdin);
+    assert!(child.wait().unwrap().success());
+}
