@@ -8,9 +8,10 @@
 //! 1. **Prediction.** Each live track predicts its joints with a constant
 //!    velocity model: last seen joints + body velocity × frames since seen.
 //!    The body velocity is that of the mean of the joints present in two
-//!    consecutive sightings (mm per frame, exponentially smoothed), one vector
-//!    for the whole body, because per-joint velocities of noisy limbs
-//!    over-shoot.
+//!    consecutive sightings (mm per frame, exponentially smoothed with gain
+//!    0.5, capped at 100 mm per frame so that one wrong match cannot fling the
+//!    prediction away), one vector for the whole body, because per-joint
+//!    velocities of noisy limbs over-shoot.
 //! 2. **Cost.** Mean per-joint distance (mm) between prediction and detection
 //!    over the joints with confidence > 0 in both; no joint in common means
 //!    no match.
@@ -280,6 +281,10 @@ impl Track {
 /// How much of a new velocity measurement replaces the old estimate.
 const VELOCITY_GAIN: f64 = 0.5;
 
+/// Body speed limit for the velocity estimate: 100 mm per frame is 3 m/s at
+/// 30 fps, a run.
+const MAX_SPEED_MM_PER_FRAME: f64 = 100.0;
+
 /// Gives poses stable ids over frames; see the module doc.
 #[derive(Debug, Clone)]
 pub struct Tracker {
@@ -389,7 +394,14 @@ impl Track {
     /// Takes a matched pose seen `gap` frames after the last one.
     fn observe(&mut self, keypoints: &[Keypoint3d], now: u64, gap: f64) {
         if let Some((a, b)) = common_centroids(&self.last, keypoints) {
-            let measured = [0, 1, 2].map(|i| (b[i] - a[i]) / gap);
+            let mut measured = [0, 1, 2].map(|i| (b[i] - a[i]) / gap);
+            // A wrong match (a ghost taken while the person was not seen)
+            // must not throw the prediction far off: no body moves faster
+            // than this.
+            let speed = measured.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if speed > MAX_SPEED_MM_PER_FRAME {
+                measured = measured.map(|v| v * MAX_SPEED_MM_PER_FRAME / speed);
+            }
             self.velocity = Some(match self.velocity {
                 None => measured,
                 Some(v) => [0, 1, 2].map(|i| v[i] + VELOCITY_GAIN * (measured[i] - v[i])),
