@@ -32,6 +32,10 @@
 //!    re-identified in that time (with the wider gate of step 3); after more
 //!    missed frames it dies and its id is never reused.
 //!
+//! A ghost is never confirmed on its own, but one that falls inside the gate
+//! of a person who was missed in that frame takes that person's id for the
+//! frame (nothing tells the two apart in 3D alone).
+//!
 //! Poses of tentative tracks stay in the frame with `track_id: None`; the
 //! tracker never removes a pose. Earlier frames of a track that has just been
 //! confirmed are not relabelled (the tracker works on a stream).

@@ -109,6 +109,9 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             bad_lines += 1;
             continue;
         };
+        // The line end is no part of the JSON; left on, an error at the end
+        // of the line would be placed in column 0 of the next.
+        let text = text.trim_end_matches(['\n', '\r']);
         let parsed = match parser.parse_line(source, line_no, text) {
             Ok(Some(p)) => p,
             Ok(None) => continue,
