@@ -26,6 +26,7 @@ pub mod sweep;
 pub mod synth;
 #[cfg(test)]
 pub(crate) mod testutil;
+pub mod track;
 pub mod train;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};

@@ -53,7 +53,7 @@ pub struct Args {
     #[arg(long, default_value = "1..5", value_parser = super::detections::parse_range)]
     persons: std::ops::RangeInclusive<u64>,
     /// Person depth range A..B in mm (default: derived from each rig).
-    #[arg(long, value_parser = super::infer::parse_range_mm)]
+    #[arg(long, value_parser = super::parse_range_mm)]
     depth_range: Option<[f64; 2]>,
     /// Person-level sigma (in --sigma-unit).
     #[arg(long, default_value_t = 10.0)]
