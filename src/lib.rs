@@ -19,6 +19,7 @@ pub mod fuse;
 pub mod io;
 pub mod nets;
 pub mod pose;
+pub mod render;
 pub mod rig;
 pub mod skeleton;
 pub mod softargmax;
