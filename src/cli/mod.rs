@@ -5,6 +5,7 @@ mod cameras;
 mod detections;
 mod eval;
 mod infer;
+mod render;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -30,6 +31,8 @@ enum Command {
     Infer(infer::Args),
     /// Evaluate predictions with the published protocols.
     Eval(eval::Args),
+    /// Draw one frame of a poses file as a PNG: 3D view and reprojections per camera.
+    Render(render::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -71,6 +74,7 @@ pub fn main() -> ExitCode {
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
         Command::Eval(args) => eval::run(args, out),
+        Command::Render(args) => render::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
