@@ -5,6 +5,7 @@ mod cameras;
 mod detections;
 mod eval;
 mod infer;
+mod render;
 mod stream;
 mod train;
 
@@ -37,6 +38,8 @@ enum Command {
     Train(train::Args),
     /// Estimate 3D poses frame by frame from detection JSON Lines on stdin.
     Stream(stream::Args),
+    /// Draw one frame of a poses file as a PNG: 3D view and reprojections per camera.
+    Render(render::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -81,6 +84,7 @@ pub fn main() -> ExitCode {
         Command::Eval(args) => eval::run(args, out),
         Command::Train(args) => train::run_train(args, out),
         Command::Stream(args) => stream::run(args, out),
+        Command::Render(args) => render::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
