@@ -1,10 +1,17 @@
 //! `sweeppose eval`: the benchmark tables.
 
-use super::Output;
+use super::{CalibrationArgs, MethodArgs, Output};
+use anyhow::bail;
 use std::path::PathBuf;
+use sweeppose::estimate::Estimator;
 use sweeppose::eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
 use sweeppose::eval::pcp::{Dataset, evaluate};
+use sweeppose::eval::synthetic::{SyntheticScore, test_set};
+use sweeppose::io::calibration::read_calibration;
+use sweeppose::io::mocap::read_motion_dir;
 use sweeppose::io::output::jsonl::read_poses;
+use sweeppose::synth::scene::SceneConfig;
+use sweeppose::train::pool::build_pools;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -16,6 +23,47 @@ pub struct Args {
 enum What {
     /// Score a predictions file (JSON Lines) against Shelf/Campus ground truth.
     Pcp(PcpArgs),
+    /// Score a method on synthetic scenes of held-out MoCap people in a rig.
+    Synthetic(Box<SyntheticArgs>),
+}
+
+#[derive(clap::Args)]
+struct SyntheticArgs {
+    /// The rig to place people in.
+    #[arg(long)]
+    calibration: PathBuf,
+    #[command(flatten)]
+    calib: CalibrationArgs,
+    /// MoCap folders, searched recursively.
+    #[arg(long, required = true, num_args = 1..)]
+    mocap: Vec<PathBuf>,
+    /// Use only motions whose name contains one of these (the ones held out of
+    /// training); without it every motion is used.
+    #[arg(long, num_args = 1..)]
+    hold_out: Vec<String>,
+    #[command(flatten)]
+    method: MethodArgs,
+    #[arg(long, default_value_t = 200)]
+    frames: usize,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// People per scene, MIN..MAX.
+    #[arg(long, default_value = "1..5", value_parser = super::detections::parse_range)]
+    persons: std::ops::RangeInclusive<u64>,
+    /// Floor rectangle people stand in, X0..X1,Y0..Y1 in world mm (default:
+    /// the area the rig sees with two cameras).
+    #[arg(long, value_parser = super::parse_region)]
+    region: Option<sweeppose::synth::scene::GroundRegion>,
+    /// 2D noise, pixels per axis.
+    #[arg(long, default_value_t = 1.0)]
+    noise: f64,
+    /// Add the training's detector failures (missed joints and people, swaps,
+    /// false positives) to the noise.
+    #[arg(long)]
+    detector_failures: bool,
+    /// Poses kept per second of motion.
+    #[arg(long, default_value_t = 10.0)]
+    pose_rate: f64,
 }
 
 #[derive(clap::Args)]
@@ -34,8 +82,93 @@ struct PcpArgs {
     frames: Option<std::ops::RangeInclusive<u64>>,
 }
 
+fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
+    if a.frames == 0 {
+        bail!("--frames must be positive");
+    }
+    if !(a.noise >= 0.0 && a.noise.is_finite()) {
+        bail!("--noise must be a non-negative number of pixels");
+    }
+    let (reader, config) = a.method.reader_and_config()?;
+    let method = match &a.method.model {
+        Some(p) => p.display().to_string(),
+        None => "learning-free".to_string(),
+    };
+    let cal = read_calibration(&a.calibration, &a.calib.options())?;
+    let mut motions = Vec::new();
+    for dir in &a.mocap {
+        motions.extend(read_motion_dir(dir)?);
+    }
+    let pools = build_pools(&motions, &a.hold_out, a.pose_rate);
+    let (pool, names) = if a.hold_out.is_empty() {
+        (&pools.train, &pools.train_motions)
+    } else {
+        (&pools.validation, &pools.validation_motions)
+    };
+    if pool.is_empty() {
+        bail!(
+            "no usable pose in the MoCap given{}",
+            if a.hold_out.is_empty() { "" } else { " matching --hold-out" }
+        );
+    }
+    out.note(&format!(
+        "test poses: {} from {} motions ({})",
+        pool.len(),
+        names.len(),
+        names.join(", ")
+    ));
+    let base = if a.detector_failures {
+        SceneConfig::default()
+    } else {
+        SceneConfig {
+            missed_joint_rate: 0.0,
+            missed_person_rate: 0.0,
+            swap_rate: 0.0,
+            false_positives: 0.0,
+            ..SceneConfig::default()
+        }
+    };
+    let scene = SceneConfig {
+        persons: [*a.persons.start() as usize, *a.persons.end() as usize],
+        noise_px: a.noise,
+        region: a.region,
+        ..base
+    };
+    let set = test_set(&cal.rig, pool, &scene, a.frames, a.seed)?;
+    let estimator = Estimator::new(&cal.rig, config, reader)?;
+    let frames: Vec<_> = set.iter().map(|f| f.frame.clone()).collect();
+    let started = std::time::Instant::now();
+    let estimates = super::estimate_all(&estimator, &frames, out);
+    let elapsed = started.elapsed().as_secs_f64();
+    let mut score = SyntheticScore::default();
+    for (f, e) in set.iter().zip(&estimates) {
+        score.add_frame(&f.people, &e.poses);
+    }
+    println!(
+        "| rig | method | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame | frames/s |"
+    );
+    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!(
+        "| {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} | {:.2} | {:.1} |",
+        a.calibration.file_name().map_or_else(
+            || a.calibration.display().to_string(),
+            |n| n.to_string_lossy().into_owned()
+        ),
+        method,
+        score.frames,
+        score.people,
+        score.mpjpe_mm(),
+        100.0 * score.recall(),
+        score.pcp_percent(),
+        score.ghosts_per_frame(),
+        score.frames as f64 / elapsed.max(1e-9)
+    );
+    Ok(())
+}
+
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     match args.what {
+        What::Synthetic(a) => run_synthetic(*a, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;

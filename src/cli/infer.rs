@@ -4,16 +4,15 @@
 use super::detections::DetectionArgs;
 use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
 use anyhow::Context;
-use rayon::prelude::*;
 use std::path::{Path, PathBuf};
-use sweeppose::estimate::{DepthReader, Estimator, Workspace};
+use sweeppose::estimate::Estimator;
 use sweeppose::io::calibration::read_calibration;
 use sweeppose::io::detections::read_detections;
 use sweeppose::io::output::csv::CsvWriter;
 use sweeppose::io::output::jsonl::JsonlWriter;
 use sweeppose::io::output::trc::{TrcOptions, TrcUnits, TrcWriter};
 use sweeppose::io::output::{OutputFormat, PoseWriter};
-use sweeppose::pose::{Frame, Frame3d};
+use sweeppose::pose::Frame3d;
 use sweeppose::skeleton::Skeleton;
 
 #[derive(clap::Args)]
@@ -41,25 +40,6 @@ pub struct Args {
     /// Output file: .jsonl, .csv or .trc (with --track, one .trc per track).
     #[arg(long)]
     out: PathBuf,
-}
-
-/// Runs every frame through the estimator, in parallel, in frame order.
-fn estimate_all<R: DepthReader + Sync>(
-    estimator: &Estimator<'_, R>,
-    frames: &[Frame],
-    out: Output,
-) -> Vec<Frame3d> {
-    let bar = out.progress(frames.len() as u64, "frames");
-    let result = frames
-        .par_iter()
-        .map_init(Workspace::default, |ws, frame| {
-            let f = estimator.estimate(frame, ws);
-            bar.inc(1);
-            f
-        })
-        .collect();
-    bar.finish_and_clear();
-    result
 }
 
 /// Writes the frames in the format of `path`; returns the files written.
@@ -111,7 +91,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let estimator = Estimator::new(&cal.rig, config, reader)?;
     super::note_planes(&estimator, out);
     let started = std::time::Instant::now();
-    let mut frames = estimate_all(&estimator, &det.frames, out);
+    let mut frames = super::estimate_all(&estimator, &det.frames, out);
     let elapsed = started.elapsed().as_secs_f64();
     // Tracking is sequential by nature; it is cheap next to the sweep.
     let mut tracker = args.tracking.tracker();

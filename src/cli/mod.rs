@@ -10,6 +10,7 @@ mod stream;
 mod train;
 
 use clap::{Parser, Subcommand};
+use rayon::prelude::*;
 use std::process::ExitCode;
 use sweeppose::estimate::DepthReader;
 
@@ -146,6 +147,19 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((w, h))
 }
 
+/// Parses a floor rectangle `X0..X1,Y0..Y1` in world mm.
+pub fn parse_region(s: &str) -> Result<sweeppose::synth::scene::GroundRegion, String> {
+    let bad = || format!("'{s}' is not X0..X1,Y0..Y1 (mm, X0 < X1, Y0 < Y1)");
+    let axis = |t: &str| -> Result<[f64; 2], String> {
+        let (a, b) = t.split_once("..").ok_or_else(bad)?;
+        let a: f64 = a.trim().parse().map_err(|_| bad())?;
+        let b: f64 = b.trim().parse().map_err(|_| bad())?;
+        if a.is_finite() && b.is_finite() && a < b { Ok([a, b]) } else { Err(bad()) }
+    };
+    let (x, y) = s.split_once(',').ok_or_else(bad)?;
+    Ok(sweeppose::synth::scene::GroundRegion { x: axis(x)?, y: axis(y)? })
+}
+
 /// The method's options shared by `infer` and `stream`: which depth reader,
 /// and the configuration overrides.
 #[derive(clap::Args, Debug, Clone)]
@@ -234,6 +248,25 @@ impl MethodArgs {
         }
         Ok((reader, config))
     }
+}
+
+/// Runs every frame through the estimator, in parallel, in frame order.
+pub fn estimate_all<R: DepthReader + Sync>(
+    estimator: &sweeppose::estimate::Estimator<'_, R>,
+    frames: &[sweeppose::pose::Frame],
+    out: Output,
+) -> Vec<sweeppose::pose::Frame3d> {
+    let bar = out.progress(frames.len() as u64, "frames");
+    let result = frames
+        .par_iter()
+        .map_init(sweeppose::estimate::Workspace::default, |ws, frame| {
+            let f = estimator.estimate(frame, ws);
+            bar.inc(1);
+            f
+        })
+        .collect();
+    bar.finish_and_clear();
+    result
 }
 
 /// Prints the person depth planes each target camera uses.

@@ -52,6 +52,10 @@ pub struct Args {
     /// People per scene, MIN..MAX.
     #[arg(long, default_value = "1..5", value_parser = super::detections::parse_range)]
     persons: std::ops::RangeInclusive<u64>,
+    /// Floor rectangle people stand in, X0..X1,Y0..Y1 in world mm (default:
+    /// the area the rig sees with two cameras).
+    #[arg(long, value_parser = super::parse_region)]
+    region: Option<sweeppose::synth::scene::GroundRegion>,
     /// Person depth range A..B in mm (default: derived from each rig).
     #[arg(long, value_parser = super::parse_range_mm)]
     depth_range: Option<[f64; 2]>,
@@ -72,6 +76,10 @@ pub struct Args {
     /// Adam learning rate (the release: 1e-4).
     #[arg(long, default_value_t = 1e-4)]
     lr: f64,
+    /// Decay lr along a cosine over all --steps down to lr x this ratio
+    /// (1 keeps it constant, as the release does).
+    #[arg(long, default_value_t = 1.0)]
+    final_lr_ratio: f64,
     /// Poses kept per second of motion.
     #[arg(long, default_value_t = 10.0)]
     pose_rate: f64,
@@ -103,6 +111,12 @@ fn checkpoint_path(out: &std::path::Path) -> PathBuf {
 pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
     if args.batch == 0 || args.steps == 0 {
         bail!("--batch and --steps must be positive");
+    }
+    if !(args.lr > 0.0 && args.lr.is_finite()) {
+        bail!("--lr must be a positive number");
+    }
+    if !(0.0..=1.0).contains(&args.final_lr_ratio) {
+        bail!("--final-lr-ratio must lie in 0..1");
     }
     let sweep = SweepConfig {
         depth_range_mm: args.depth_range,
@@ -141,6 +155,7 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
     ));
     let scene = SceneConfig {
         persons: [*args.persons.start() as usize, *args.persons.end() as usize],
+        region: args.region,
         ..Default::default()
     };
     let maker =
@@ -153,7 +168,15 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
     } else {
         let mut model = Model::new(args.seed, JointSet::Coco17, args.hidden, sweep);
         model.training_command = std::env::args().collect::<Vec<_>>().join(" ");
-        Trainer::with_adam(model, AdamSettings { lr: args.lr, ..AdamSettings::default() })
+        Trainer::with_adam(
+            model,
+            AdamSettings {
+                lr: args.lr,
+                decay_steps: if args.final_lr_ratio == 1.0 { 0 } else { args.steps },
+                final_lr_ratio: args.final_lr_ratio,
+                ..AdamSettings::default()
+            },
+        )
     };
     let log = {
         let mut p = args.out.as_os_str().to_owned();

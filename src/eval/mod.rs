@@ -2,7 +2,9 @@
 //!
 //! `pcp` scores 3D poses against TUM-14 ground truth (Shelf, Campus) as
 //! PAPER-NOTES §9 describes; `benchmark` loads the ground truth as users
-//! download it.
+//! download it; `synthetic` makes test scenes from held-out MoCap with exact
+//! truth and scores poses against it.
 
 pub mod benchmark;
 pub mod pcp;
+pub mod synthetic;

@@ -398,6 +398,10 @@ impl<'a> Meta<'a> {
             .ok_or_else(|| ModelError::MissingMetadata { path: self.path.to_path_buf(), key })
     }
 
+    pub(crate) fn has(&self, key: &str) -> bool {
+        self.map.contains_key(key)
+    }
+
     /// A positive decimal count.
     fn count(&self, key: &'static str) -> Result<usize, ModelError> {
         let text = self.get(key)?;

@@ -59,6 +59,7 @@
 //! | `steps_done` | steps the trainer has taken (decimal) |
 //! | `optim.posenet.step`, `optim.jointnet.step` | Adam's step count `t` |
 //! | `optim.lr`, `optim.beta1`, `optim.beta2`, `optim.eps` | Adam's settings |
+//! | `optim.decay_steps`, `optim.final_lr_ratio` | the lr schedule (absent: constant lr) |
 //!
 //! Everything is stored exactly (f32 tensors, shortest round-trip decimals),
 //! so resuming from a checkpoint continues bit-identically.
@@ -166,18 +167,43 @@ impl Batch {
     }
 }
 
-/// Adam's settings (PyTorch's defaults, the release's lr).
+/// Adam's settings (PyTorch's defaults, the release's lr), with an optional
+/// cosine decay of the learning rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdamSettings {
     pub lr: f64,
     pub beta1: f64,
     pub beta2: f64,
     pub eps: f64,
+    /// Cosine decay of lr over this many steps, down to `lr * final_lr_ratio`
+    /// (held there after); 0 keeps lr constant, as the release does.
+    pub decay_steps: u64,
+    pub final_lr_ratio: f64,
 }
 
 impl Default for AdamSettings {
     fn default() -> Self {
-        AdamSettings { lr: 1e-4, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
+        AdamSettings {
+            lr: 1e-4,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            decay_steps: 0,
+            final_lr_ratio: 1.0,
+        }
+    }
+}
+
+impl AdamSettings {
+    /// The learning rate of step `t` (1-based).
+    pub fn lr_at(&self, t: u64) -> f64 {
+        if self.decay_steps == 0 {
+            return self.lr;
+        }
+        // Step 1 runs at the full lr, step decay_steps + 1 onward at the floor.
+        let progress = (t.saturating_sub(1) as f64 / self.decay_steps as f64).min(1.0);
+        let cosine = 0.5 * (1.0 + (std::f64::consts::PI * progress).cos());
+        self.lr * (self.final_lr_ratio + (1.0 - self.final_lr_ratio) * cosine)
     }
 }
 
@@ -229,7 +255,7 @@ impl Adam {
             one_minus_beta1: (1.0 - s.beta1) as f32,
             beta2: s.beta2 as f32,
             one_minus_beta2: (1.0 - s.beta2) as f32,
-            step_size: (s.lr / bias_correction1) as f32,
+            step_size: (s.lr_at(self.step) / bias_correction1) as f32,
             bias_correction2_sqrt: bias_correction2.sqrt() as f32,
             eps: s.eps as f32,
         }
@@ -553,6 +579,8 @@ impl Trainer {
             ("optim.beta1", s.beta1),
             ("optim.beta2", s.beta2),
             ("optim.eps", s.eps),
+            ("optim.decay_steps", s.decay_steps as f64),
+            ("optim.final_lr_ratio", s.final_lr_ratio),
         ] {
             // f64's Display is the shortest text that parses back exactly.
             meta.insert(key.into(), value.to_string());
@@ -612,6 +640,17 @@ impl Trainer {
             beta1: real("optim.beta1")?,
             beta2: real("optim.beta2")?,
             eps: real("optim.eps")?,
+            // Checkpoints written before the schedule existed ran at constant lr.
+            decay_steps: if meta.has("optim.decay_steps") {
+                count("optim.decay_steps")?
+            } else {
+                0
+            },
+            final_lr_ratio: if meta.has("optim.final_lr_ratio") {
+                real("optim.final_lr_ratio")?
+            } else {
+                1.0
+            },
         };
         let steps_done = count("steps_done")?;
         let posenet_step = count("optim.posenet.step")?;
@@ -661,6 +700,18 @@ impl Trainer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cosine_schedule_runs_from_lr_to_the_floor() {
+        let s =
+            AdamSettings { lr: 1e-3, decay_steps: 100, final_lr_ratio: 0.1, ..Default::default() };
+        assert_eq!(s.lr_at(1), 1e-3);
+        assert!((s.lr_at(51) - 0.55e-3).abs() < 1e-12);
+        assert!((s.lr_at(101) - 1e-4).abs() < 1e-12);
+        assert!((s.lr_at(5000) - 1e-4).abs() < 1e-12);
+        let constant = AdamSettings::default();
+        assert_eq!(constant.lr_at(1), constant.lr_at(10_000));
+    }
     use crate::nets::{jointnet_probabilities, posenet_probabilities};
 
     const J: usize = 13;

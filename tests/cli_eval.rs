@@ -1,0 +1,68 @@
+//! End-to-end tests of `sweeppose eval synthetic`: a test set from the shipped
+//! MoCap clip on the shipped Shelf rig, scored through the binary.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+}
+
+fn sweeppose(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_sweeppose")).args(args).output().expect("runs")
+}
+
+/// The numbers of the table's one result row.
+fn row(stdout: &str) -> Vec<String> {
+    let line = stdout.lines().last().expect("a row");
+    line.split('|').map(|c| c.trim().trim_end_matches(" %").to_string()).collect()
+}
+
+#[test]
+fn learning_free_scores_the_shelf_region_well() {
+    let cal = data("calibration_shelf.json");
+    let mocap = data("mocap");
+    let o = sweeppose(&[
+        "--quiet",
+        "eval",
+        "synthetic",
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--mocap",
+        mocap.to_str().unwrap(),
+        "--no-model",
+        "--frames",
+        "12",
+        "--persons",
+        "2..3",
+        "--region=-1000..2000,-1600..1600",
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = row(&stdout);
+    // | rig | method | frames | people | MPJPE | found | PCP | ghosts | fps |
+    assert_eq!(r[1], "calibration_shelf.json");
+    assert_eq!(r[3], "12");
+    let people: usize = r[4].parse().unwrap();
+    assert!((24..=36).contains(&people), "{stdout}");
+    let mpjpe: f64 = r[5].parse().unwrap();
+    let found: f64 = r[6].parse().unwrap();
+    assert!(mpjpe < 40.0 && found > 90.0, "{stdout}");
+}
+
+#[test]
+fn bad_region_and_empty_pool_fail_cleanly() {
+    let cal = data("calibration_shelf.json");
+    let mocap = data("mocap");
+    let base = ["eval", "synthetic", "--calibration", cal.to_str().unwrap(), "--no-model"];
+    let mut args = base.to_vec();
+    args.extend(["--mocap", mocap.to_str().unwrap(), "--region=5..1,0..1"]);
+    let o = sweeppose(&args);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("X0..X1,Y0..Y1"));
+    let mut args = base.to_vec();
+    args.extend(["--mocap", mocap.to_str().unwrap(), "--hold-out", "no-such-motion"]);
+    let o = sweeppose(&args);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("matching --hold-out"));
+}
