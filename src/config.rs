@@ -82,6 +82,11 @@ pub struct FusionConfig {
     /// A reference camera supports a 3D pose when the pose reprojects onto
     /// one of its detections with at most this median joint error, pixels.
     pub support_px: f64,
+    /// After fusion, re-triangulate each joint from the detections that
+    /// support the pose (beyond the paper; `triangulate::refine`). Absent in
+    /// model files written before it existed: off.
+    #[serde(default)]
+    pub refine: bool,
 }
 
 impl Default for FusionConfig {
@@ -91,6 +96,7 @@ impl Default for FusionConfig {
             weighting: FusionWeighting::Confidence,
             min_views: 2,
             support_px: 30.0,
+            refine: false,
         }
     }
 }

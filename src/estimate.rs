@@ -99,6 +99,10 @@ pub enum EstimateError {
     BadRange(f64, f64),
 }
 
+/// How far refinement may move a joint, mm: beyond it, the triangulation
+/// used a wrong detection, not a better one.
+const REFINE_MAX_MOVE_MM: f64 = 200.0;
+
 /// The method, set up for one rig: plane depths per target camera, config,
 /// and the depth reader.
 pub struct Estimator<'a, R: DepthReader> {
@@ -307,7 +311,19 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
     /// The fused 3D poses of one frame.
     pub fn estimate(&self, frame: &Frame, ws: &mut Workspace) -> Frame3d {
         let views = self.view_poses(frame, ws);
-        Frame3d { number: frame.number, poses: fuse(self.rig, &views, &self.config.fusion) }
+        let mut poses = fuse(self.rig, &views, &self.config.fusion);
+        if self.config.fusion.refine {
+            for p in &mut poses {
+                *p = crate::triangulate::refine(
+                    self.rig,
+                    frame,
+                    p,
+                    self.config.fusion.support_px,
+                    REFINE_MAX_MOVE_MM,
+                );
+            }
+        }
+        Frame3d { number: frame.number, poses }
     }
 }
 

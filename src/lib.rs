@@ -10,6 +10,8 @@
 //!
 //! Units: world millimetres, pixels of the original image. Frames and camera
 //! conventions are stated once, in [`camera`]. Joint orders live in [`skeleton`].
+//! [`triangulate`] is the baseline the method is compared with (greedy
+//! cross-view matching and triangulation, no sweep).
 
 pub mod camera;
 pub mod config;
@@ -29,6 +31,7 @@ pub mod synth;
 pub(crate) mod testutil;
 pub mod track;
 pub mod train;
+pub mod triangulate;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};
 pub use pose::{Detections, Frame, Frame3d, Keypoint2d, Keypoint3d, Pose2d, Pose3d};

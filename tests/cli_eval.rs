@@ -66,3 +66,66 @@ fn bad_region_and_empty_pool_fail_cleanly() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("matching --hold-out"));
 }
+
+/// `../shared/data/<rel>`, or `None` (with a note) when this clone has none.
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        eprintln!("skipped: {} is absent (shared data is not part of a clone)", p.display());
+        None
+    }
+}
+
+#[test]
+fn campus_runs_end_to_end_on_the_mmpose_fixture_folder() {
+    let Some(dir) = shared("mmpose-testdata/campus") else { return };
+    let o = sweeppose(&[
+        "eval",
+        "campus",
+        "--data",
+        dir.to_str().unwrap(),
+        "--no-model",
+        "--frames",
+        "0..2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("Campus PCP (%), learning-free"), "{stdout}");
+    assert!(stdout.contains("| **Total PCP** |"), "{stdout}");
+}
+
+#[test]
+fn campus_with_real_detections_scores_like_the_documented_table() {
+    let Some(dir) = shared("campus") else { return };
+    let cal = data("calibration_campus.json");
+    // The shared folder holds the test-frame detections but not the calibration.
+    let tmp = tempfile::tempdir().unwrap();
+    for f in ["actorsGT.mat", "pred_campus_maskrcnn_hrnet_coco.testframes.json"] {
+        std::fs::copy(dir.join(f), tmp.path().join(f)).unwrap();
+    }
+    std::fs::copy(&cal, tmp.path().join("calibration_campus.json")).unwrap();
+    let o = sweeppose(&[
+        "--quiet",
+        "eval",
+        "campus",
+        "--data",
+        tmp.path().to_str().unwrap(),
+        "--triangulate",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let total = stdout.lines().find(|l| l.starts_with("| **Total PCP**")).expect("total row");
+    let average: f64 = total.rsplit('|').nth(1).unwrap().trim().trim_matches('*').parse().unwrap();
+    // docs/results.md: the triangulation baseline scores 95.8.
+    assert!((average - 95.8).abs() < 0.05, "{stdout}");
+}
+
+#[test]
+fn a_dataset_folder_without_detections_is_a_clear_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = sweeppose(&["eval", "shelf", "--data", tmp.path().to_str().unwrap(), "--no-model"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give --detections"));
+}

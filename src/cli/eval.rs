@@ -3,7 +3,6 @@
 use super::{CalibrationArgs, MethodArgs, Output};
 use anyhow::bail;
 use std::path::PathBuf;
-use sweeppose::estimate::Estimator;
 use sweeppose::eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
 use sweeppose::eval::pcp::{Dataset, evaluate};
 use sweeppose::eval::synthetic::{SyntheticScore, test_set};
@@ -25,6 +24,29 @@ enum What {
     Pcp(PcpArgs),
     /// Score a method on synthetic scenes of held-out MoCap people in a rig.
     Synthetic(Box<SyntheticArgs>),
+    /// Run a method on Campus as downloaded (a folder) and print its PCP table.
+    Campus(Box<BenchmarkArgs>),
+    /// Run a method on Shelf as downloaded (a folder) and print its PCP table.
+    Shelf(Box<BenchmarkArgs>),
+}
+
+#[derive(clap::Args)]
+struct BenchmarkArgs {
+    /// The dataset folder: calibration_<name>.json, actorsGT.mat and the
+    /// detections (pred_<name>_maskrcnn_hrnet_coco.pkl, or .json).
+    #[arg(long)]
+    data: PathBuf,
+    /// Detections to use instead of the folder's.
+    #[arg(long)]
+    detections: Option<PathBuf>,
+    #[command(flatten)]
+    method: MethodArgs,
+    /// Frames A..B instead of the protocol's test frames.
+    #[arg(long, value_parser = super::detections::parse_range)]
+    frames: Option<std::ops::RangeInclusive<u64>>,
+    /// Also write the poses (JSON Lines).
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -89,11 +111,10 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
     if !(a.noise >= 0.0 && a.noise.is_finite()) {
         bail!("--noise must be a non-negative number of pixels");
     }
-    let (reader, config) = a.method.reader_and_config()?;
-    let method = match &a.method.model {
-        Some(p) => p.display().to_string(),
-        None => "learning-free".to_string(),
-    };
+    if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
+        bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
+    }
+    let method = super::method_name(&a.method);
     let cal = read_calibration(&a.calibration, &a.calib.options())?;
     let mut motions = Vec::new();
     for dir in &a.mocap {
@@ -135,11 +156,8 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
         ..base
     };
     let set = test_set(&cal.rig, pool, &scene, a.frames, a.seed)?;
-    let estimator = Estimator::new(&cal.rig, config, reader)?;
     let frames: Vec<_> = set.iter().map(|f| f.frame.clone()).collect();
-    let started = std::time::Instant::now();
-    let estimates = super::estimate_all(&estimator, &frames, out);
-    let elapsed = started.elapsed().as_secs_f64();
+    let (estimates, elapsed) = super::run_method(&a.method, &cal.rig, &frames, out)?;
     let mut score = SyntheticScore::default();
     for (f, e) in set.iter().zip(&estimates) {
         score.add_frame(&f.people, &e.poses);
@@ -166,8 +184,78 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Result<()> {
+    use sweeppose::io::detections::{DetectionOptions, read_detections};
+    let name = dataset.name().to_lowercase();
+    let calibration = a.data.join(format!("calibration_{name}.json"));
+    let gt_path = a.data.join("actorsGT.mat");
+    let detections = match &a.detections {
+        Some(d) => d.clone(),
+        None => {
+            let stem = format!("pred_{name}_maskrcnn_hrnet_coco");
+            let candidates =
+                [".pkl", ".json", ".testframes.json"].map(|e| a.data.join(format!("{stem}{e}")));
+            match candidates.iter().find(|p| p.is_file()) {
+                Some(p) => p.clone(),
+                None => bail!(
+                    "{} holds no detections ({stem}.pkl or .json); give --detections",
+                    a.data.display()
+                ),
+            }
+        }
+    };
+    for p in [&calibration, &gt_path] {
+        if !p.is_file() {
+            bail!("{} is missing (expected in the dataset folder)", p.display());
+        }
+    }
+    if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
+        bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
+    }
+    let cal = read_calibration(&calibration, &Default::default())?;
+    let gt = read_actors_gt(&gt_path)?;
+    let ranges: Vec<(u64, u64)> = match &a.frames {
+        Some(r) => vec![(*r.start(), *r.end())],
+        None => dataset.test_frames().to_vec(),
+    };
+    let det = read_detections(&detections, &cal.rig, &DetectionOptions::default())?;
+    let wanted = |n: u64| ranges.iter().any(|&(s, e)| (s..=e).contains(&n));
+    let frames: Vec<_> = det.frames.into_iter().filter(|f| wanted(f.number)).collect();
+    out.note(&format!(
+        "{}: {} of the evaluated frames have detections in {}",
+        dataset.name(),
+        frames.len(),
+        detections.display()
+    ));
+    let (poses, elapsed) = super::run_method(&a.method, &cal.rig, &frames, out)?;
+    if let Some(path) = &a.out {
+        let file = std::fs::File::create(path)
+            .map_err(|e| anyhow::anyhow!("creating {}: {e}", path.display()))?;
+        let mut w = sweeppose::io::output::jsonl::JsonlWriter::new(std::io::BufWriter::new(file));
+        for f in &poses {
+            sweeppose::io::output::PoseWriter::write_frame(
+                &mut w,
+                f,
+                sweeppose::skeleton::Skeleton::Coco17,
+            )?;
+        }
+        sweeppose::io::output::PoseWriter::finish(&mut w)?;
+    }
+    let report = evaluate(dataset, &gt, &poses, &ranges, EVALUATED_ACTORS);
+    println!(
+        "{} PCP (%), {} ({:.0} frames/s)\n",
+        dataset.name(),
+        super::method_name(&a.method),
+        frames.len() as f64 / elapsed.max(1e-9)
+    );
+    print!("{}", report.to_markdown());
+    Ok(())
+}
+
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     match args.what {
+        What::Campus(a) => run_benchmark(Dataset::Campus, *a, out),
+        What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, out),
         What::Synthetic(a) => run_synthetic(*a, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;

@@ -5,7 +5,6 @@ use super::detections::DetectionArgs;
 use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
-use sweeppose::estimate::Estimator;
 use sweeppose::io::calibration::read_calibration;
 use sweeppose::io::detections::read_detections;
 use sweeppose::io::output::csv::CsvWriter;
@@ -77,7 +76,9 @@ fn write_frames(writer: &mut dyn PoseWriter, frames: &[Frame3d]) -> std::io::Res
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // Before any work: an output nobody can write is known from its name.
     let format = OutputFormat::from_path(&args.out).map_err(anyhow::Error::msg)?;
-    let (reader, config) = args.method.reader_and_config()?;
+    if args.method.model.is_none() && !args.method.no_model && !args.method.triangulate {
+        anyhow::bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
+    }
     let cal = read_calibration(&args.calibration, &args.calib.options())?;
     for n in &cal.notes {
         out.note(&format!("note: {n}"));
@@ -88,11 +89,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    let estimator = Estimator::new(&cal.rig, config, reader)?;
-    super::note_planes(&estimator, out);
-    let started = std::time::Instant::now();
-    let mut frames = super::estimate_all(&estimator, &det.frames, out);
-    let elapsed = started.elapsed().as_secs_f64();
+    let (mut frames, elapsed) = super::run_method(&args.method, &cal.rig, &det.frames, out)?;
     // Tracking is sequential by nature; it is cheap next to the sweep.
     let mut tracker = args.tracking.tracker();
     if let Some(tracker) = tracker.as_mut() {

@@ -2,6 +2,7 @@
 //! and chooses exit codes; errors reach the user as one line each.
 
 mod cameras;
+mod demo;
 mod detections;
 mod eval;
 mod infer;
@@ -27,6 +28,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run the whole pipeline on built-in data: no arguments needed.
+    Demo(demo::Args),
     /// Print a calibration as JSON (mm) so it can be checked.
     Cameras(cameras::Args),
     /// Read 2D detections for a rig, print a summary, optionally convert to JSON Lines.
@@ -79,6 +82,7 @@ pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let out = Output { quiet: cli.quiet };
     let result = match cli.command {
+        Command::Demo(args) => demo::run(args, out),
         Command::Cameras(args) => cameras::run(args, out),
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
@@ -164,12 +168,17 @@ pub fn parse_region(s: &str) -> Result<sweeppose::synth::scene::GroundRegion, St
 /// and the configuration overrides.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MethodArgs {
-    /// The trained model (safetensors) whose networks read the depths.
+    /// The trained model (safetensors) whose networks read the depths (or a
+    /// training checkpoint, `.ckpt`).
     #[arg(long, conflicts_with = "no_model")]
     pub model: Option<std::path::PathBuf>,
     /// Run without networks: depths at the argmax of the score volumes.
     #[arg(long)]
     pub no_model: bool,
+    /// The baseline instead of the plane sweep: greedy cross-view matching
+    /// and confidence-weighted triangulation.
+    #[arg(long, conflicts_with_all = ["model", "no_model"])]
+    pub triangulate: bool,
     /// Person depth range in mm, A..B (default: derived from the rig).
     #[arg(long, value_parser = parse_range_mm)]
     pub depth_range: Option<[f64; 2]>,
@@ -179,6 +188,10 @@ pub struct MethodArgs {
     /// Keep people seen by at least this many target cameras (1 keeps all).
     #[arg(long)]
     pub min_views: Option<usize>,
+    /// After fusion, re-triangulate each joint from the detections that
+    /// support the pose (beyond the paper).
+    #[arg(long)]
+    pub refine: bool,
 }
 
 /// The depth reader chosen on the command line, as one type so that the
@@ -228,11 +241,19 @@ impl MethodArgs {
     pub fn reader_and_config(&self) -> anyhow::Result<(Reader, sweeppose::config::SweepConfig)> {
         let (reader, mut config) = match (&self.model, self.no_model) {
             (Some(path), _) => {
-                let model = sweeppose::nets::Model::load(path)?;
+                // A training checkpoint serves too: a run can be scored while it goes on.
+                let model = if path.extension().is_some_and(|e| e == "ckpt") {
+                    sweeppose::train::step::Trainer::load_checkpoint(path)?.model()
+                } else {
+                    sweeppose::nets::Model::load(path)?
+                };
                 let config = model.config.clone();
                 (Reader::Model(Box::new(model)), config)
             }
             (None, true) => (Reader::LearningFree, sweeppose::config::SweepConfig::default()),
+            (None, false) if self.triangulate => {
+                anyhow::bail!("--triangulate is not available here; give --model or --no-model")
+            }
             (None, false) => {
                 anyhow::bail!("give --model FILE, or --no-model for the learning-free mode")
             }
@@ -245,6 +266,9 @@ impl MethodArgs {
         }
         if let Some(m) = self.min_views {
             config.fusion.min_views = m.max(1);
+        }
+        if self.refine {
+            config.fusion.refine = true;
         }
         Ok((reader, config))
     }
@@ -267,6 +291,41 @@ pub fn estimate_all<R: DepthReader + Sync>(
         .collect();
     bar.finish_and_clear();
     result
+}
+
+/// Runs the method chosen by `method` over `frames` (in parallel, in frame
+/// order); returns the poses and the seconds it took.
+pub fn run_method(
+    method: &MethodArgs,
+    rig: &sweeppose::rig::Rig,
+    frames: &[sweeppose::pose::Frame],
+    out: Output,
+) -> anyhow::Result<(Vec<sweeppose::pose::Frame3d>, f64)> {
+    let started = std::time::Instant::now();
+    let poses = if method.triangulate {
+        let config = sweeppose::triangulate::TriangulationConfig::default();
+        frames
+            .par_iter()
+            .map(|f| sweeppose::triangulate::triangulate_frame(rig, f, &config))
+            .collect()
+    } else {
+        let (reader, config) = method.reader_and_config()?;
+        let estimator = sweeppose::estimate::Estimator::new(rig, config, reader)?;
+        note_planes(&estimator, out);
+        let started = std::time::Instant::now();
+        let poses = estimate_all(&estimator, frames, out);
+        return Ok((poses, started.elapsed().as_secs_f64()));
+    };
+    Ok((poses, started.elapsed().as_secs_f64()))
+}
+
+/// The name of the method chosen by `method`, for tables.
+pub fn method_name(method: &MethodArgs) -> String {
+    match (&method.model, method.triangulate) {
+        (Some(p), _) => p.display().to_string(),
+        (None, true) => "triangulation (baseline)".into(),
+        (None, false) => "learning-free".into(),
+    }
 }
 
 /// Prints the person depth planes each target camera uses.

@@ -210,6 +210,12 @@ impl Model {
         Model::from_buffer(path, &buffer, FORMAT_NAME, &|_| false)
     }
 
+    /// [`Model::load`] of a file's bytes already in memory (a model built into
+    /// the binary); `name` stands for the file in errors.
+    pub fn from_bytes(name: &Path, bytes: &[u8]) -> Result<Self, ModelError> {
+        Model::from_buffer(name, bytes, FORMAT_NAME, &|_| false)
+    }
+
     /// Parses a file of the format above, held in `buffer`, whose `format`
     /// metadata is `format` and which may hold further tensors whose names
     /// `extra` accepts (a training checkpoint's optimiser state). `path` is
@@ -363,8 +369,28 @@ pub(crate) fn write_safetensors(
         .collect::<Result<Vec<_>, _>>()
         .map_err(safetensors_err)?;
     let buffer = safetensors::serialize(views, Some(metadata)).map_err(safetensors_err)?;
-    std::fs::write(path, buffer)
+    write_atomically(path, &buffer)
         .map_err(|source| ModelError::Io { path: path.to_path_buf(), source })
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over
+/// `path`: a run killed mid-write leaves the old file whole, never half of a
+/// new one.
+fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(format!(".tmp-{}", std::process::id()));
+    let tmp = std::path::PathBuf::from(tmp);
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
 }
 
 /// One F32 tensor of `shape` from a parsed file, checked as the model's own
@@ -539,6 +565,11 @@ mod tests {
         model.config.depth_range_mm = Some([500.0, 9000.0]);
         model.training_command = "sweeppose train --seed 9".into();
         model.save(&path).expect("save");
+        // Saving over an existing file goes through a temporary that is gone after.
+        model.save(&path).expect("save again");
+        let names: Vec<_> =
+            std::fs::read_dir(dir.path()).unwrap().flatten().map(|e| e.file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("model.safetensors")]);
         let back = Model::load(&path).expect("load");
 
         assert_eq!(back.config, model.config);

@@ -5,11 +5,13 @@
 //! detections each camera would give, with pixel noise and the release's
 //! visibility rules (PAPER-NOTES §7): a joint outside the image is missing,
 //! and a person whose hips are outside is not detected in that view.
-//! [`scene`] draws whole scenes for training and adds detector failures.
+//! [`scene`] draws whole scenes for training and adds detector failures;
+//! [`sequence`] places MoCap clips for scenes that move.
 
 pub mod figure;
 pub mod rigs;
 pub mod scene;
+pub mod sequence;
 
 use crate::pose::Frame;
 use crate::rig::Rig;

@@ -59,9 +59,18 @@ fn flat(
 }
 
 pub fn read(path: &Path, options: &CalibrationOptions) -> Result<Calibration, ReadError> {
-    let text = read_text(path)?;
+    parse(path, &read_text(path)?, options)
+}
+
+/// [`read`] of text already in memory; `path` names it in errors (and its
+/// file name picks a known image size, as for a file).
+pub fn parse(
+    path: &Path,
+    text: &str,
+    options: &CalibrationOptions,
+) -> Result<Calibration, ReadError> {
     // serde_json's `preserve_order` keeps the file's camera order.
-    let entries: serde_json::Map<String, serde_json::Value> = parse_json(path, &text)?;
+    let entries: serde_json::Map<String, serde_json::Value> = parse_json(path, text)?;
     let mut notes = Vec::new();
     let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
     let size = options
