@@ -86,6 +86,9 @@ struct SyntheticArgs {
     /// Poses kept per second of motion.
     #[arg(long, default_value_t = 10.0)]
     pose_rate: f64,
+    /// Use only these cameras of the rig (names, comma separated).
+    #[arg(long, value_delimiter = ',')]
+    cameras: Vec<String>,
 }
 
 #[derive(clap::Args)]
@@ -115,7 +118,21 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
         bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
     }
     let method = super::method_name(&a.method);
-    let cal = read_calibration(&a.calibration, &a.calib.options())?;
+    let mut cal = read_calibration(&a.calibration, &a.calib.options())?;
+    if !a.cameras.is_empty() {
+        let mut kept = Vec::with_capacity(a.cameras.len());
+        for name in &a.cameras {
+            let Some(i) = cal.rig.camera_index(name) else {
+                bail!(
+                    "--cameras: {} has no camera \"{name}\" (it has {})",
+                    a.calibration.display(),
+                    cal.rig.names().join(", ")
+                );
+            };
+            kept.push(cal.rig.cameras[i].clone());
+        }
+        cal.rig = sweeppose::rig::Rig::new(kept);
+    }
     let mut motions = Vec::new();
     for dir in &a.mocap {
         motions.extend(read_motion_dir(dir)?);
@@ -162,16 +179,20 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
     for (f, e) in set.iter().zip(&estimates) {
         score.add_frame(&f.people, &e.poses);
     }
+    let rig_name = {
+        let file = a.calibration.file_name().map_or_else(
+            || a.calibration.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
+        if a.cameras.is_empty() { file } else { format!("{file} [{}]", a.cameras.join(",")) }
+    };
     println!(
         "| rig | method | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame | frames/s |"
     );
     println!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
     println!(
         "| {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} | {:.2} | {:.1} |",
-        a.calibration.file_name().map_or_else(
-            || a.calibration.display().to_string(),
-            |n| n.to_string_lossy().into_owned()
-        ),
+        rig_name,
         method,
         score.frames,
         score.people,

@@ -192,6 +192,41 @@ pub struct MethodArgs {
     /// support the pose (beyond the paper).
     #[arg(long)]
     pub refine: bool,
+    /// Learning-free only (a model fixes these): person depth planes D.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(2..=1024))]
+    pub depth_planes: Option<u64>,
+    /// Learning-free only: joint-level planes D_rel.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(2..=1024))]
+    pub relative_planes: Option<u64>,
+    /// Learning-free only: score function release-gaussian, paper-gaussian, laplacian.
+    #[arg(long, value_parser = parse_score_function)]
+    pub score_function: Option<sweeppose::config::ScoreFunction>,
+    /// Learning-free only: person and joint sigmas in px, P,J.
+    #[arg(long, value_parser = parse_sigmas)]
+    pub sigmas: Option<[f64; 2]>,
+}
+
+fn parse_score_function(s: &str) -> Result<sweeppose::config::ScoreFunction, String> {
+    use sweeppose::config::ScoreFunction;
+    match s {
+        "release-gaussian" => Ok(ScoreFunction::ReleaseGaussian),
+        "paper-gaussian" => Ok(ScoreFunction::PaperGaussian),
+        "laplacian" => Ok(ScoreFunction::Laplacian),
+        _ => Err(format!(
+            "unknown score function '{s}' (release-gaussian, paper-gaussian, laplacian)"
+        )),
+    }
+}
+
+fn parse_sigmas(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("'{s}' is not P,J"))?;
+    let p: f64 = a.trim().parse().map_err(|_| format!("'{s}': bad person sigma"))?;
+    let j: f64 = b.trim().parse().map_err(|_| format!("'{s}': bad joint sigma"))?;
+    if p > 0.0 && j > 0.0 && p.is_finite() && j.is_finite() {
+        Ok([p, j])
+    } else {
+        Err(format!("'{s}': sigmas must be positive"))
+    }
 }
 
 /// The depth reader chosen on the command line, as one type so that the
@@ -269,6 +304,28 @@ impl MethodArgs {
         }
         if self.refine {
             config.fusion.refine = true;
+        }
+        let shape_flags = self.depth_planes.is_some()
+            || self.relative_planes.is_some()
+            || self.score_function.is_some()
+            || self.sigmas.is_some();
+        if shape_flags && self.model.is_some() {
+            anyhow::bail!(
+                "--depth-planes, --relative-planes, --score-function and --sigmas are fixed by the model's training; they apply to --no-model only"
+            );
+        }
+        if let Some(d) = self.depth_planes {
+            config.depth_planes = d as usize;
+        }
+        if let Some(d) = self.relative_planes {
+            config.relative_planes = d as usize;
+        }
+        if let Some(f) = self.score_function {
+            config.score_function = f;
+        }
+        if let Some([p, j]) = self.sigmas {
+            config.pose_sigma_px = p;
+            config.joint_sigma_px = j;
         }
         Ok((reader, config))
     }
