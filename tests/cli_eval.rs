@@ -129,3 +129,41 @@ fn a_dataset_folder_without_detections_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("give --detections"));
 }
+
+#[test]
+fn camera_subsets_and_shape_flags_are_checked() {
+    let cal = data("calibration_shelf.json");
+    let mocap = data("mocap");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors");
+    let base = [
+        "eval",
+        "synthetic",
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--mocap",
+        mocap.to_str().unwrap(),
+    ];
+    let run = |extra: &[&str]| {
+        let mut args = base.to_vec();
+        args.extend(extra);
+        sweeppose(&args)
+    };
+    let o = run(&["--no-model", "--cameras", "0,9"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no camera \"9\""));
+    let o = run(&["--model", model.to_str().unwrap(), "--depth-planes", "16"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("fixed by the model"));
+    let o = run(&[
+        "--quiet",
+        "--no-model",
+        "--cameras",
+        "0,1,2",
+        "--frames",
+        "3",
+        "--depth-planes",
+        "16",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("calibration_shelf.json [0,1,2]"));
+}
