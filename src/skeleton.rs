@@ -66,6 +66,30 @@ pub const COCO17_NAMES: [&str; 17] = [
     "right_ankle",
 ];
 
+/// The COCO-17 joint a marker name stands for, in sweeppose's names
+/// (`left_shoulder`) or OpenPose's and Pose2Sim's (`LShoulder`, `Nose`).
+pub fn coco17_index_of_marker(name: &str) -> Option<usize> {
+    let name = name.trim();
+    let mut snake = String::with_capacity(name.len() + 8);
+    let rest = if let Some(r) = name.strip_prefix('L').filter(|r| r.starts_with(char::is_uppercase))
+    {
+        snake.push_str("left");
+        r
+    } else if let Some(r) = name.strip_prefix('R').filter(|r| r.starts_with(char::is_uppercase)) {
+        snake.push_str("right");
+        r
+    } else {
+        name
+    };
+    for c in rest.chars() {
+        if c.is_uppercase() && !snake.is_empty() && !snake.ends_with('_') {
+            snake.push('_');
+        }
+        snake.extend(c.to_lowercase());
+    }
+    COCO17_NAMES.iter().position(|n| *n == snake)
+}
+
 /// COCO-17 indices by name, for code that needs particular joints.
 pub mod coco {
     pub const NOSE: usize = 0;
@@ -486,6 +510,17 @@ pub fn coco17_to_panoptic_eval14(coco: &[P3; 17]) -> [P3; 14] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn marker_names_of_both_conventions_map_to_coco17() {
+        assert_eq!(coco17_index_of_marker("LShoulder"), Some(coco::LEFT_SHOULDER));
+        assert_eq!(coco17_index_of_marker("RAnkle"), Some(coco::RIGHT_ANKLE));
+        assert_eq!(coco17_index_of_marker("Nose"), Some(coco::NOSE));
+        assert_eq!(coco17_index_of_marker("left_eye"), Some(coco::LEFT_EYE));
+        assert_eq!(coco17_index_of_marker("RBigToe"), None);
+        assert_eq!(coco17_index_of_marker("Neck"), None);
+        assert_eq!(coco17_index_of_marker("LHip"), Some(coco::LEFT_HIP));
+    }
 
     #[test]
     fn conversions_map_joints_by_name() {

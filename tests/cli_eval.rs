@@ -167,3 +167,50 @@ fn camera_subsets_and_shape_flags_are_checked() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("calibration_shelf.json [0,1,2]"));
 }
+
+#[test]
+fn trc_comparison_agrees_with_pose2sim_on_its_demo() {
+    let Some(session) = shared("real/pose2sim_S00_Demo_Session/Pose2Sim/S00_Demo_Session") else {
+        return;
+    };
+    let trial = session.join("S00_P01_MultiParticipants/S00_P01_T02_Participants1-2");
+    let tmp = tempfile::tempdir().unwrap();
+    let poses = tmp.path().join("p.jsonl");
+    let calibration = session.join("S00_Calibration/Calib_qualisys.toml");
+    let o = sweeppose(&[
+        "--quiet",
+        "infer",
+        "--calibration",
+        calibration.to_str().unwrap(),
+        "--detections",
+        trial.join("pose").to_str().unwrap(),
+        "--skeleton",
+        "body25b",
+        "--triangulate",
+        "--out",
+        poses.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let reference = trial.join("pose-3d/S00_P01_T02_Participants1-2_P1_0-100.trc");
+    let args = [
+        "--quiet",
+        "eval",
+        "trc",
+        "--pred",
+        poses.to_str().unwrap(),
+        "--reference",
+        reference.to_str().unwrap(),
+    ];
+    let o = sweeppose(&[&args[..], &["--y-up"]].concat());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = row(&String::from_utf8_lossy(&o.stdout));
+    // | reference | compared | without | median | mean | p90 | poses/frame |
+    assert_eq!(r[2], "100");
+    let median: f64 = r[4].parse().unwrap();
+    // Pose2Sim's file is itself a triangulation of these detections.
+    assert!(median < 5.0, "{r:?}");
+    // Without --y-up the axes do not line up and nothing matches within reason.
+    let o = sweeppose(&args);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(!o.status.success() || row(&stdout)[4].parse::<f64>().unwrap() > 300.0, "{stdout}");
+}

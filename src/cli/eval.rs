@@ -24,10 +24,28 @@ enum What {
     Pcp(PcpArgs),
     /// Score a method on synthetic scenes of held-out MoCap people in a rig.
     Synthetic(Box<SyntheticArgs>),
+    /// Compare a poses file with a reference TRC file (e.g. Pose2Sim's triangulation).
+    Trc(TrcArgs),
     /// Run a method on Campus as downloaded (a folder) and print its PCP table.
     Campus(Box<BenchmarkArgs>),
     /// Run a method on Shelf as downloaded (a folder) and print its PCP table.
     Shelf(Box<BenchmarkArgs>),
+}
+
+#[derive(clap::Args)]
+struct TrcArgs {
+    /// Predictions, sweeppose JSON Lines.
+    #[arg(long)]
+    pred: PathBuf,
+    /// The reference, one person's markers (OpenPose/Pose2Sim or COCO-17 names).
+    #[arg(long)]
+    reference: PathBuf,
+    /// The TRC is in Pose2Sim's Y-up axes: (X, Y, Z) = world (y, z, x).
+    #[arg(long)]
+    y_up: bool,
+    /// Frame number of TRC row `Frame#` is `Frame#` + this (Pose2Sim: -1).
+    #[arg(long, default_value_t = -1, allow_hyphen_values = true)]
+    frame_offset: i64,
 }
 
 #[derive(clap::Args)]
@@ -273,8 +291,93 @@ fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Res
     Ok(())
 }
 
+fn run_trc(a: TrcArgs, out: Output) -> anyhow::Result<()> {
+    use sweeppose::io::output::trc::read_trc;
+    use sweeppose::skeleton::coco17_index_of_marker;
+    let trc = read_trc(&a.reference)?;
+    let pred = read_poses(&a.pred)?;
+    let map: Vec<(usize, usize)> = trc
+        .markers
+        .iter()
+        .enumerate()
+        .filter_map(|(m, name)| coco17_index_of_marker(name).map(|c| (m, c)))
+        .collect();
+    if map.len() < 8 {
+        bail!("{}: only {} markers name COCO-17 joints (need 8)", a.reference.display(), map.len());
+    }
+    out.note(&format!(
+        "comparing {} joints: {}",
+        map.len(),
+        map.iter().map(|&(m, _)| trc.markers[m].as_str()).collect::<Vec<_>>().join(", ")
+    ));
+    let by_number: std::collections::HashMap<u64, &sweeppose::pose::Frame3d> =
+        pred.iter().map(|f| (f.number, f)).collect();
+    let (mut errors, mut unmatched) = (Vec::new(), 0usize);
+    for (frame_no, points) in &trc.rows {
+        let Some(number) = u64::try_from(*frame_no as i64 + a.frame_offset).ok() else { continue };
+        let reference: Vec<(usize, [f64; 3])> = map
+            .iter()
+            .filter_map(|&(m, c)| {
+                points[m].map(|p| (c, if a.y_up { [p[2], p[0], p[1]] } else { p }))
+            })
+            .collect();
+        if reference.len() < 8 {
+            continue;
+        }
+        let best = by_number
+            .get(&number)
+            .into_iter()
+            .flat_map(|f| &f.poses)
+            .filter_map(|p| {
+                let e: Vec<f64> = reference
+                    .iter()
+                    .filter_map(|(c, r)| {
+                        let k = p.keypoints.get(*c).filter(|k| k.confidence > 0.0)?;
+                        Some(
+                            ((k.x - r[0]).powi(2) + (k.y - r[1]).powi(2) + (k.z - r[2]).powi(2))
+                                .sqrt(),
+                        )
+                    })
+                    .collect();
+                (e.len() >= 8).then(|| e.iter().sum::<f64>() / e.len() as f64)
+            })
+            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.min(e))));
+        match best {
+            Some(e) => errors.push(e),
+            None => unmatched += 1,
+        }
+    }
+    if errors.is_empty() {
+        bail!(
+            "no frame of {} has a pose in {} to compare (check --frame-offset and --y-up)",
+            a.reference.display(),
+            a.pred.display()
+        );
+    }
+    errors.sort_by(f64::total_cmp);
+    let q = |f: f64| errors[((errors.len() - 1) as f64 * f).round() as usize];
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let poses: usize = pred.iter().map(|f| f.poses.len()).sum();
+    println!(
+        "| reference | frames compared | frames without a pose | median (mm) | mean (mm) | p90 (mm) | poses per frame |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    println!(
+        "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} |",
+        a.reference.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        errors.len(),
+        unmatched,
+        q(0.5),
+        mean,
+        q(0.9),
+        poses as f64 / pred.len().max(1) as f64
+    );
+    Ok(())
+}
+
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     match args.what {
+        What::Trc(a) => run_trc(a, out),
         What::Campus(a) => run_benchmark(Dataset::Campus, *a, out),
         What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, out),
         What::Synthetic(a) => run_synthetic(*a, out),

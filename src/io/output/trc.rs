@@ -43,6 +43,91 @@ use crate::skeleton::Skeleton;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// A TRC file as read: markers by name and, per row, the `Frame#` and each
+/// marker's position in mm (`None` where the fields are empty).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trc {
+    pub rate_hz: f64,
+    pub markers: Vec<String>,
+    pub rows: Vec<(u64, Vec<Option<[f64; 3]>>)>,
+}
+
+/// Reads a TRC file (the layout above, as OpenSim and Pose2Sim write it; `m`,
+/// `cm` or `mm` units), converting to mm and keeping the file's axes.
+pub fn read_trc(path: &Path) -> Result<Trc, crate::io::ReadError> {
+    use crate::io::ReadError;
+    let text = crate::io::read_text(path)?;
+    let lines: Vec<&str> = text.lines().collect();
+    if lines.len() < 5 || !lines[0].starts_with("PathFileType") {
+        return Err(ReadError::format(path, "line 1", "not a TRC file (no PathFileType header)"));
+    }
+    let keys: Vec<&str> = lines[1].split('\t').map(str::trim).collect();
+    let values: Vec<&str> = lines[2].split('\t').map(str::trim).collect();
+    let field = |key: &str| -> Result<&str, ReadError> {
+        keys.iter()
+            .position(|k| *k == key)
+            .and_then(|i| values.get(i).copied())
+            .ok_or_else(|| ReadError::format(path, "line 3", format!("no {key} value")))
+    };
+    let rate_hz: f64 = field("DataRate")?
+        .parse()
+        .map_err(|_| ReadError::format(path, "line 3", "DataRate is not a number"))?;
+    let mm_per_unit = match field("Units")? {
+        "m" => 1000.0,
+        "cm" => 10.0,
+        "mm" => 1.0,
+        u => return Err(ReadError::format(path, "line 3", format!("unknown Units '{u}'"))),
+    };
+    let markers: Vec<String> = lines[3]
+        .split('\t')
+        .skip(2)
+        .map(str::trim)
+        .filter(|n| !n.is_empty())
+        .map(String::from)
+        .collect();
+    let mut rows = Vec::new();
+    for (i, line) in lines.iter().enumerate().skip(5) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let fields: Vec<&str> = line.split('\t').map(str::trim).collect();
+        let frame: u64 = fields[0]
+            .parse()
+            .map_err(|_| ReadError::format(path, place.clone(), "Frame# is not a whole number"))?;
+        let mut points = Vec::with_capacity(markers.len());
+        for (m, marker) in markers.iter().enumerate() {
+            let at = |k: usize| fields.get(2 + 3 * m + k).copied().unwrap_or("");
+            let xyz = [at(0), at(1), at(2)];
+            if xyz.iter().all(|v| v.is_empty()) {
+                points.push(None);
+                continue;
+            }
+            let mut p = [0.0; 3];
+            for (o, v) in p.iter_mut().zip(xyz) {
+                let x: f64 = v.parse().map_err(|_| {
+                    ReadError::format(
+                        path,
+                        place.clone(),
+                        format!("marker {marker}: '{v}' is not a number"),
+                    )
+                })?;
+                if !x.is_finite() {
+                    return Err(ReadError::format(
+                        path,
+                        place.clone(),
+                        format!("marker {marker}: not finite"),
+                    ));
+                }
+                *o = x * mm_per_unit;
+            }
+            points.push(Some(p));
+        }
+        rows.push((frame, points));
+    }
+    Ok(Trc { rate_hz, markers, rows })
+}
+
 /// Length unit of a TRC file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum TrcUnits {
@@ -285,6 +370,40 @@ mod tests {
         assert_eq!(&l[5][2 + 9..2 + 12], ["", "", ""], "joint 3 missing");
         assert!(l[6][2..].iter().all(|f| f.is_empty()), "absent person");
         assert_eq!(&l[7][..3], ["3", "0.066667", "-50.000"]);
+    }
+
+    #[test]
+    fn what_is_written_reads_back_with_gaps_and_units() {
+        let (a, b) = (pose(100.0, 0.5, None), pose(-50.0, 0.9, None));
+        let rows = [(0, Some(&a)), (1, None), (2, Some(&b))];
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.trc");
+        let options = TrcOptions { units: TrcUnits::M, ..Default::default() };
+        let mut f = std::fs::File::create(&path).unwrap();
+        write_trc(&mut f, "p.trc", Skeleton::Coco17.joint_names(), &rows, &options).unwrap();
+        drop(f);
+        let trc = read_trc(&path).unwrap();
+        assert_eq!(trc.rate_hz, 30.0);
+        assert_eq!(trc.markers.len(), 17);
+        assert_eq!(trc.markers[16], "right_ankle");
+        assert_eq!(trc.rows.len(), 3);
+        assert_eq!(trc.rows[0].0, 1);
+        let p = trc.rows[0].1[0].unwrap();
+        assert!((p[0] - 100.0).abs() < 1e-3 && (p[2] - 1500.5).abs() < 1e-3, "{p:?}");
+        assert_eq!(trc.rows[0].1[3], None);
+        assert!(trc.rows[1].1.iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn broken_trc_files_name_the_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.trc");
+        std::fs::write(&path, "hello\n").unwrap();
+        assert!(read_trc(&path).unwrap_err().to_string().contains("PathFileType"));
+        let text = "PathFileType\t4\t(X/Y/Z)\tb.trc\nDataRate\tUnits\n30\tmm\nFrame#\tTime\tnose\t\t\n\t\tX1\tY1\tZ1\n1\t0\t1\tx\t3\n";
+        std::fs::write(&path, text).unwrap();
+        let e = read_trc(&path).unwrap_err().to_string();
+        assert!(e.contains("line 6") && e.contains("'x' is not a number"), "{e}");
     }
 
     #[test]
