@@ -284,22 +284,8 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
             }
             let cam = &self.rig.cameras[v];
             let agrees = poses.iter().any(|pose| {
-                errors.clear();
-                for (k, d) in keypoints.iter().zip(&pose.keypoints) {
-                    if k.confidence > 0.0 && d.is_present() {
-                        let p = cam.project(&nalgebra::Point3::new(k.x, k.y, k.z));
-                        if p.in_front {
-                            errors.push((p.pixel.x - d.x).hypot(p.pixel.y - d.y));
-                        }
-                    }
-                }
-                // A few joints could agree by chance.
-                if errors.len() < 4 {
-                    return false;
-                }
-                let mid = errors.len() / 2;
-                let (_, median, _) = errors.select_nth_unstable_by(mid, f64::total_cmp);
-                *median <= self.config.fusion.support_px
+                crate::fuse::reprojection_median_px(cam, keypoints, pose, &mut errors)
+                    .is_some_and(|e| e <= self.config.fusion.support_px)
             });
             if agrees {
                 support.push(v);

@@ -27,6 +27,33 @@ pub struct ViewPose {
     pub support: Vec<usize>,
 }
 
+/// The median pixel distance between a 3D pose's reprojection into `cam` and
+/// a detection there, over the joints placed in both and in front of the
+/// camera; `None` with fewer than 4 such joints (a few could agree by
+/// chance). `scratch` is reused between calls.
+pub fn reprojection_median_px(
+    cam: &crate::camera::Camera,
+    keypoints: &[Keypoint3d],
+    detection: &crate::pose::Pose2d,
+    scratch: &mut Vec<f64>,
+) -> Option<f64> {
+    scratch.clear();
+    for (k, d) in keypoints.iter().zip(&detection.keypoints) {
+        if k.confidence > 0.0 && d.is_present() {
+            let p = cam.project(&Point3::new(k.x, k.y, k.z));
+            if p.in_front {
+                scratch.push((p.pixel.x - d.x).hypot(p.pixel.y - d.y));
+            }
+        }
+    }
+    if scratch.len() < 4 {
+        return None;
+    }
+    let mid = scratch.len() / 2;
+    let (_, median, _) = scratch.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*median)
+}
+
 /// Mean distance over joints present in both poses; infinite when none is.
 pub fn pose_distance(a: &Pose3d, b: &Pose3d) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);

@@ -220,22 +220,13 @@ pub fn refine(
     for (v, (cam, poses)) in rig.cameras.iter().zip(&frame.views).enumerate() {
         let mut best: Option<(f64, usize)> = None;
         for (i, det) in poses.iter().enumerate() {
-            errors.clear();
-            for (k, d) in pose.keypoints.iter().zip(&det.keypoints) {
-                if k.confidence > 0.0 && d.is_present() {
-                    let p = cam.project(&Point3::new(k.x, k.y, k.z));
-                    if p.in_front {
-                        errors.push((p.pixel.x - d.x).hypot(p.pixel.y - d.y));
-                    }
-                }
-            }
-            if errors.len() < 4 {
+            let Some(median) =
+                crate::fuse::reprojection_median_px(cam, &pose.keypoints, det, &mut errors)
+            else {
                 continue;
-            }
-            let mid = errors.len() / 2;
-            let (_, median, _) = errors.select_nth_unstable_by(mid, f64::total_cmp);
-            if *median <= support_px && best.is_none_or(|(e, _)| *median < e) {
-                best = Some((*median, i));
+            };
+            if median <= support_px && best.is_none_or(|(e, _)| median < e) {
+                best = Some((median, i));
             }
         }
         if let Some((_, i)) = best {
