@@ -6,6 +6,7 @@ mod demo;
 mod detections;
 mod eval;
 mod infer;
+mod plot;
 mod render;
 mod stream;
 mod train;
@@ -44,6 +45,8 @@ enum Command {
     Stream(stream::Args),
     /// Draw one frame of a poses file as a PNG: 3D view and reprojections per camera.
     Render(render::Args),
+    /// Draw a training log as curves (PNG).
+    Plot(plot::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -90,6 +93,7 @@ pub fn main() -> ExitCode {
         Command::Train(args) => train::run_train(args, out),
         Command::Stream(args) => stream::run(args, out),
         Command::Render(args) => render::run(args, out),
+        Command::Plot(args) => plot::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -216,12 +216,20 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
     bar.finish_and_clear();
     let model = trainer.model();
     model.save(&args.out)?;
+    let png = {
+        let mut p = args.out.as_os_str().to_owned();
+        p.push(".png");
+        PathBuf::from(p)
+    };
+    let curves = sweeppose::render::curves::read_training_log(&log)?;
+    sweeppose::render::curves::training_curves_png(&curves, &args.out.display().to_string(), &png)?;
     out.note(&format!(
-        "wrote {} after {} steps in {:.0} s; log {}, checkpoint {}",
+        "wrote {} after {} steps in {:.0} s; log {} (curves {}), checkpoint {}",
         args.out.display(),
         trainer.steps_done(),
         started.elapsed().as_secs_f64(),
         log.display(),
+        png.display(),
         ckpt.display()
     ));
     Ok(())

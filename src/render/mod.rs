@@ -34,9 +34,12 @@
 //! Text uses DejaVu Sans, shipped in `assets/fonts` (licence beside it) and drawn
 //! by plotters' pure-Rust `ab_glyph` path, so no system font library is needed.
 //!
+//! [`curves`] draws a training log's curves.
+//!
 //! With the `rerun` cargo feature, `rerun_export` writes a whole poses file as a
 //! rerun recording.
 
+pub mod curves;
 mod draw;
 pub mod layout;
 #[cfg(feature = "rerun")]

@@ -1,0 +1,224 @@
+//! Training curves as a PNG: both losses per step (a running mean, since single
+//! batches are noisy) beside the validation MPJPE and recall, from the CSV log
+//! that `train` writes (`step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,
+//! val_recall_500`).
+
+use super::RenderError;
+use crate::io::ReadError;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// A training log as read.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TrainingLog {
+    /// (step, person loss, relative loss), mm.
+    pub losses: Vec<(u64, f64, f64)>,
+    /// (step, validation MPJPE mm, recall within 500 mm in [0, 1]).
+    pub validation: Vec<(u64, f64, f64)>,
+}
+
+/// Reads a training CSV log.
+pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
+    let text = crate::io::read_text(path)?;
+    let mut log = TrainingLog::default();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 5 {
+            return Err(ReadError::format(path, place, format!("{} fields, expected 5", f.len())));
+        }
+        let num = |k: usize| -> Result<f64, ReadError> {
+            let v: f64 = f[k].parse().map_err(|_| {
+                ReadError::format(path, place.clone(), format!("'{}' is not a number", f[k]))
+            })?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(ReadError::format(path, place.clone(), format!("'{}' is not finite", f[k])))
+            }
+        };
+        let step = f[0].parse::<u64>().map_err(|_| {
+            ReadError::format(path, place.clone(), format!("step '{}' is not a count", f[0]))
+        })?;
+        log.losses.push((step, num(1)?, num(2)?));
+        if !f[3].is_empty() {
+            log.validation.push((step, num(3)?, num(4)?));
+        }
+    }
+    if log.losses.is_empty() {
+        return Err(ReadError::format(path, "line 2", "no steps in the log"));
+    }
+    Ok(log)
+}
+
+/// The running mean of `values` over the last `window` entries.
+fn running_mean(values: &[f64], window: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(values.len());
+    let mut sum = 0.0;
+    for (i, v) in values.iter().enumerate() {
+        sum += v;
+        if i >= window {
+            sum -= values[i - window];
+        }
+        out.push(sum / (i + 1).min(window) as f64);
+    }
+    out
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> RenderError {
+    RenderError::Draw(format!("{e:?}"))
+}
+
+/// Draws `log` as a 1200 x 450 PNG at `path`.
+pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Result<(), RenderError> {
+    super::register_font()?;
+    let (w, h) = (1200u32, 450u32);
+    let mut data = vec![255u8; 3 * (w * h) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
+        let (top, body) = root.split_vertically(30);
+        top.draw_text(title, &("sans-serif", 18).into_font().color(&BLACK), (10, 6))
+            .map_err(err)?;
+        let (left, right) = body.split_horizontally(w / 2);
+        let last = log.losses.last().map_or(1, |l| l.0).max(1);
+        let window = (log.losses.len() / 40).clamp(1, 250);
+        let person = running_mean(&log.losses.iter().map(|l| l.1).collect::<Vec<_>>(), window);
+        let relative = running_mean(&log.losses.iter().map(|l| l.2).collect::<Vec<_>>(), window);
+        // The early steps dwarf the rest: scale to what follows the first tenth.
+        let tail = log.losses.len() / 10;
+        let top_mm = person[tail..]
+            .iter()
+            .chain(&relative[tail..])
+            .fold(1.0f64, |m, v| m.max(*v))
+            .mul_add(1.1, 0.0);
+        let mut chart = ChartBuilder::on(&left)
+            .caption(
+                format!("training loss, mean of {window} steps"),
+                ("sans-serif", 15).into_font(),
+            )
+            .margin(12)
+            .x_label_area_size(32)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0u64..last, 0.0..top_mm)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("step")
+            .y_desc("smooth L1, mm")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        let steps: Vec<u64> = log.losses.iter().map(|l| l.0).collect();
+        for (series, colour, name) in [
+            (&person, RGBColor(31, 119, 180), "person depth"),
+            (&relative, RGBColor(255, 127, 14), "relative depth"),
+        ] {
+            let points: Vec<(u64, f64)> =
+                steps.iter().copied().zip(series.iter().map(|v| v.min(top_mm))).collect();
+            chart
+                .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
+                .map_err(err)?
+                .label(name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+
+        let top_val = log.validation.iter().fold(10.0f64, |m, v| m.max(v.1)) * 1.1;
+        let mut chart = ChartBuilder::on(&right)
+            .caption("validation (held-out motions, full pipeline)", ("sans-serif", 15).into_font())
+            .margin(12)
+            .x_label_area_size(32)
+            .y_label_area_size(52)
+            .right_y_label_area_size(52)
+            .build_cartesian_2d(0u64..last, 0.0..top_val)
+            .map_err(err)?
+            .set_secondary_coord(0u64..last, 0.0..100.0);
+        chart
+            .configure_mesh()
+            .x_desc("step")
+            .y_desc("MPJPE, mm")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        chart
+            .configure_secondary_axes()
+            .y_desc("found within 500 mm, %")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        let blue = RGBColor(31, 119, 180);
+        let green = RGBColor(44, 160, 44);
+        let mpjpe: Vec<(u64, f64)> = log.validation.iter().map(|v| (v.0, v.1)).collect();
+        let recall: Vec<(u64, f64)> = log.validation.iter().map(|v| (v.0, 100.0 * v.2)).collect();
+        chart
+            .draw_series(std::iter::once(PathElement::new(mpjpe.clone(), blue.stroke_width(2))))
+            .map_err(err)?
+            .label("MPJPE")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], blue.stroke_width(2))
+            });
+        chart.draw_series(mpjpe.iter().map(|&p| Circle::new(p, 3, blue.filled()))).map_err(err)?;
+        chart
+            .draw_secondary_series(std::iter::once(PathElement::new(recall, green.stroke_width(2))))
+            .map_err(err)?
+            .label("found")
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], green.stroke_width(2))
+            });
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::MiddleRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn logs_read_and_draw() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("log.csv");
+        let mut text =
+            String::from("step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500\n");
+        for s in 1..=40u64 {
+            let val = if s % 10 == 0 { format!("{:.1},0.9", 100.0 / s as f64) } else { ",".into() };
+            text.push_str(&format!("{s},{},{},{val}\n", 500.0 / s as f64, 50.0 / s as f64));
+        }
+        std::fs::write(&csv, text).unwrap();
+        let log = read_training_log(&csv).unwrap();
+        assert_eq!(log.losses.len(), 40);
+        assert_eq!(log.validation.len(), 4);
+        assert_eq!(log.validation[0], (10, 10.0, 0.9));
+        let png = dir.path().join("log.png");
+        training_curves_png(&log, "test", &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+
+        std::fs::write(&csv, "step,a,b,c,d\n1,2,x,,\n").unwrap();
+        let e = read_training_log(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("'x'"), "{e}");
+    }
+
+    #[test]
+    fn running_mean_is_over_the_window() {
+        assert_eq!(running_mean(&[2.0, 4.0, 6.0, 8.0], 2), vec![2.0, 3.0, 5.0, 7.0]);
+    }
+}
