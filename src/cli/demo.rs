@@ -74,12 +74,11 @@ fn people_over_time(
     for (name, text) in CLIPS {
         let path = Path::new(name);
         let motion = bvh::to_motion(path, &bvh::parse(path, text)?)?;
-        // Frame 0 of these files is a T-pose.
+        // The reader has already dropped the T-pose cgspeed adds as frame 1.
         let poses: Vec<_> = motion
             .frames
             .iter()
             .zip(&motion.valid)
-            .skip(1)
             .step_by(CLIP_STRIDE)
             .filter(|(_, v)| v.iter().all(|&ok| ok))
             .map(|(f, _)| *f)
