@@ -221,8 +221,20 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
         p.push(".png");
         PathBuf::from(p)
     };
-    let curves = sweeppose::render::curves::read_training_log(&log)?;
-    sweeppose::render::curves::training_curves_png(&curves, &args.out.display().to_string(), &png)?;
+    // The model is saved: a picture that cannot be drawn is a note, not a failure.
+    let drawn = sweeppose::render::curves::read_training_log(&log)
+        .map_err(anyhow::Error::from)
+        .and_then(|c| {
+            sweeppose::render::curves::training_curves_png(
+                &c,
+                &args.out.display().to_string(),
+                &png,
+            )
+            .map_err(anyhow::Error::from)
+        });
+    if let Err(e) = drawn {
+        out.note(&format!("note: no curves drawn: {e:#}"));
+    }
     out.note(&format!(
         "wrote {} after {} steps in {:.0} s; log {} (curves {}), checkpoint {}",
         args.out.display(),

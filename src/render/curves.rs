@@ -13,7 +13,8 @@ use std::path::Path;
 pub struct TrainingLog {
     /// (step, person loss, relative loss), mm.
     pub losses: Vec<(u64, f64, f64)>,
-    /// (step, validation MPJPE mm, recall within 500 mm in [0, 1]).
+    /// (step, validation MPJPE mm, recall within 500 mm in [0, 1]); the MPJPE
+    /// is NaN where the validation found nobody.
     pub validation: Vec<(u64, f64, f64)>,
 }
 
@@ -44,7 +45,10 @@ pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
             ReadError::format(path, place.clone(), format!("step '{}' is not a count", f[0]))
         })?;
         log.losses.push((step, num(1)?, num(2)?));
-        if !f[3].is_empty() {
+        // The log writes NaN for the MPJPE of a validation that found nobody.
+        if f[3] == "NaN" {
+            log.validation.push((step, f64::NAN, num(4)?));
+        } else if !f[3].is_empty() {
             log.validation.push((step, num(3)?, num(4)?));
         }
     }
@@ -134,7 +138,9 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
             .draw()
             .map_err(err)?;
 
-        let top_val = log.validation.iter().fold(10.0f64, |m, v| m.max(v.1)) * 1.1;
+        let top_val =
+            log.validation.iter().filter(|v| v.1.is_finite()).fold(10.0f64, |m, v| m.max(v.1))
+                * 1.1;
         let mut chart = ChartBuilder::on(&right)
             .caption("validation (held-out motions, full pipeline)", ("sans-serif", 15).into_font())
             .margin(12)
@@ -159,7 +165,8 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
             .map_err(err)?;
         let blue = RGBColor(31, 119, 180);
         let green = RGBColor(44, 160, 44);
-        let mpjpe: Vec<(u64, f64)> = log.validation.iter().map(|v| (v.0, v.1)).collect();
+        let mpjpe: Vec<(u64, f64)> =
+            log.validation.iter().filter(|v| v.1.is_finite()).map(|v| (v.0, v.1)).collect();
         let recall: Vec<(u64, f64)> = log.validation.iter().map(|v| (v.0, 100.0 * v.2)).collect();
         chart
             .draw_series(std::iter::once(PathElement::new(mpjpe.clone(), blue.stroke_width(2))))
@@ -200,7 +207,11 @@ mod tests {
         let mut text =
             String::from("step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500\n");
         for s in 1..=40u64 {
-            let val = if s % 10 == 0 { format!("{:.1},0.9", 100.0 / s as f64) } else { ",".into() };
+            let val = match s {
+                20 => "NaN,0".to_string(),
+                _ if s % 10 == 0 => format!("{:.1},0.9", 100.0 / s as f64),
+                _ => ",".into(),
+            };
             text.push_str(&format!("{s},{},{},{val}\n", 500.0 / s as f64, 50.0 / s as f64));
         }
         std::fs::write(&csv, text).unwrap();
@@ -208,6 +219,7 @@ mod tests {
         assert_eq!(log.losses.len(), 40);
         assert_eq!(log.validation.len(), 4);
         assert_eq!(log.validation[0], (10, 10.0, 0.9));
+        assert!(log.validation[1].1.is_nan() && log.validation[1].2 == 0.0);
         let png = dir.path().join("log.png");
         training_curves_png(&log, "test", &png).unwrap();
         assert!(std::fs::metadata(&png).unwrap().len() > 1000);
