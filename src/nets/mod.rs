@@ -15,6 +15,7 @@
 //! backend. The helpers below always run in evaluation mode, so BatchNorm
 //! normalises with its running statistics, never the batch's.
 
+pub mod engine;
 pub mod jointnet;
 mod layers;
 pub mod model_file;
@@ -23,6 +24,7 @@ mod reader;
 
 use burn::prelude::*;
 
+pub use engine::{Engine, Kernel};
 pub use jointnet::JointNet;
 pub use layers::ConvBnRelu;
 pub use model_file::{DEFAULT_HIDDEN, JointSet, Model, ModelError};

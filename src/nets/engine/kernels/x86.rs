@@ -1,0 +1,161 @@
+//! x86-64 kernels: AVX2 + FMA and AVX-512 fp32, and AVX512-BF16.
+//!
+//! Each keeps an `MR × NR` block of outputs in registers for the whole sum
+//! over taps and input channels: per input channel, `NR / lanes` weight
+//! loads and `MR` broadcasts feed `MR · NR / lanes` FMAs. The row count is
+//! a const parameter, so a partial last block gets its own unrolled copy.
+
+use std::arch::x86_64::*;
+
+use super::Block;
+
+/// Calls `$f::<rows>` for a run-time `rows` in 1..=max.
+macro_rules! by_rows {
+    ($f:ident, $block:expr, $rows:expr, $($n:literal)*) => {
+        match $rows {
+            $($n => unsafe { $f::<$n>($block) },)*
+            r => unreachable!("{r} rows in a block"),
+        }
+    };
+}
+
+/// # Safety
+/// AVX2 and FMA present; `block` valid for `rows ≤ 6` rows, weights packed 16 wide.
+pub(super) unsafe fn avx2(block: &Block, rows: usize) {
+    by_rows!(avx2_rows, block, rows, 1 2 3 4 5 6)
+}
+
+/// # Safety
+/// AVX-512F present; `block` valid for `rows ≤ 8` rows, weights packed 32 wide.
+pub(super) unsafe fn avx512(block: &Block, rows: usize) {
+    by_rows!(avx512_rows, block, rows, 1 2 3 4 5 6 7 8)
+}
+
+/// # Safety
+/// AVX-512F and AVX512-BF16 present; `block` valid for `rows ≤ 8` rows of
+/// bf16 inputs, weights packed bf16 32 wide in channel pairs.
+pub(super) unsafe fn avx512bf16(block: &Block, rows: usize) {
+    by_rows!(bf16_rows, block, rows, 1 2 3 4 5 6 7 8)
+}
+
+#[target_feature(enable = "avx2,fma")]
+unsafe fn avx2_rows<const MR: usize>(b: &Block) {
+    unsafe {
+        let mut acc = [[_mm256_setzero_ps(); 2]; MR];
+        let stride = b.src_stride as isize;
+        for &(off, w) in &b.taps[..b.ntaps] {
+            let src = b.src.cast::<f32>().offset(off * stride);
+            let w = w.cast::<f32>();
+            for c in 0..b.steps {
+                let w0 = _mm256_loadu_ps(w.add(c * 16));
+                let w1 = _mm256_loadu_ps(w.add(c * 16 + 8));
+                for (r, acc) in acc.iter_mut().enumerate() {
+                    let x = _mm256_broadcast_ss(&*src.offset(r as isize * stride + c as isize));
+                    acc[0] = _mm256_fmadd_ps(x, w0, acc[0]);
+                    acc[1] = _mm256_fmadd_ps(x, w1, acc[1]);
+                }
+            }
+        }
+        let zero = _mm256_setzero_ps();
+        for (r, acc) in acc.iter().enumerate() {
+            for (v, a) in acc.iter().enumerate() {
+                let mut y = _mm256_add_ps(*a, _mm256_loadu_ps(b.bias.add(8 * v)));
+                if b.relu {
+                    y = _mm256_max_ps(y, zero);
+                }
+                let at = r * b.dst_stride + 8 * v;
+                if !b.residual.is_null() {
+                    y = _mm256_add_ps(y, _mm256_loadu_ps(b.residual.add(at)));
+                }
+                _mm256_storeu_ps(b.dst.add(at), y);
+            }
+        }
+    }
+}
+
+/// Bias, ReLU, residual and store of an 8-row × 32-channel AVX-512 block.
+#[target_feature(enable = "avx512f")]
+unsafe fn store512<const MR: usize>(b: &Block, acc: &[[__m512; 2]; MR]) {
+    unsafe {
+        let zero = _mm512_setzero_ps();
+        for (r, acc) in acc.iter().enumerate() {
+            for (v, a) in acc.iter().enumerate() {
+                let mut y = _mm512_add_ps(*a, _mm512_loadu_ps(b.bias.add(16 * v)));
+                if b.relu {
+                    y = _mm512_max_ps(y, zero);
+                }
+                let at = r * b.dst_stride + 16 * v;
+                if !b.residual.is_null() {
+                    y = _mm512_add_ps(y, _mm512_loadu_ps(b.residual.add(at)));
+                }
+                _mm512_storeu_ps(b.dst.add(at), y);
+            }
+        }
+    }
+}
+
+#[target_feature(enable = "avx512f")]
+unsafe fn avx512_rows<const MR: usize>(b: &Block) {
+    unsafe {
+        let mut acc = [[_mm512_setzero_ps(); 2]; MR];
+        let stride = b.src_stride as isize;
+        for &(off, w) in &b.taps[..b.ntaps] {
+            let src = b.src.cast::<f32>().offset(off * stride);
+            let w = w.cast::<f32>();
+            for c in 0..b.steps {
+                let w0 = _mm512_loadu_ps(w.add(c * 32));
+                let w1 = _mm512_loadu_ps(w.add(c * 32 + 16));
+                for (r, acc) in acc.iter_mut().enumerate() {
+                    let x = _mm512_set1_ps(*src.offset(r as isize * stride + c as isize));
+                    acc[0] = _mm512_fmadd_ps(x, w0, acc[0]);
+                    acc[1] = _mm512_fmadd_ps(x, w1, acc[1]);
+                }
+            }
+        }
+        store512::<MR>(b, &acc);
+    }
+}
+
+#[target_feature(enable = "avx512f,avx512bf16")]
+unsafe fn bf16_rows<const MR: usize>(b: &Block) {
+    unsafe {
+        let mut acc = [[_mm512_setzero_ps(); 2]; MR];
+        // Strides in bf16 values; a channel pair is one 32-bit word.
+        let stride = b.src_stride as isize;
+        for &(off, w) in &b.taps[..b.ntaps] {
+            let src = b.src.cast::<u16>().offset(off * stride);
+            let w = w.cast::<u16>();
+            for p in 0..b.steps {
+                let w0: __m512bh = std::mem::transmute(_mm512_loadu_si512(w.add(p * 64).cast()));
+                let w1: __m512bh =
+                    std::mem::transmute(_mm512_loadu_si512(w.add(p * 64 + 32).cast()));
+                for (r, acc) in acc.iter_mut().enumerate() {
+                    let pair = src.offset(r as isize * stride + 2 * p as isize).cast::<i32>();
+                    let x: __m512bh = std::mem::transmute(_mm512_set1_epi32(pair.read_unaligned()));
+                    acc[0] = _mm512_dpbf16_ps(acc[0], x, w0);
+                    acc[1] = _mm512_dpbf16_ps(acc[1], x, w1);
+                }
+            }
+        }
+        store512::<MR>(b, &acc);
+    }
+}
+
+/// Rounds to bf16 (nearest even), 16 values an instruction.
+///
+/// # Safety
+/// AVX-512F and AVX512-BF16 present; `out` at least as long as `values`.
+#[target_feature(enable = "avx512f,avx512bf16")]
+pub(super) unsafe fn to_bf16(values: &[f32], out: &mut [u16]) {
+    let chunks = values.len() / 16;
+    unsafe {
+        for i in 0..chunks {
+            let v = _mm512_loadu_ps(values.as_ptr().add(16 * i));
+            let h: __m256i = std::mem::transmute(_mm512_cvtneps_pbh(v));
+            _mm256_storeu_si256(out.as_mut_ptr().add(16 * i).cast(), h);
+        }
+    }
+    for i in 16 * chunks..values.len() {
+        out[i] = super::bf16_from_f32(values[i]);
+    }
+}

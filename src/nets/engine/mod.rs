@@ -1,0 +1,389 @@
+//! The inference engine: both networks of a [`Model`] run without burn, at
+//! the CPU's rate.
+//!
+//! It owns the inference path only; training stays on burn's graph, and the
+//! engine is built from the same weights ([`Engine::new`]). What it changes,
+//! all exact up to float rounding:
+//! - BatchNorm (evaluation mode) is folded into each convolution's weights
+//!   and a bias;
+//! - activations are channels-last (`[item][row][channel]`, channels padded
+//!   to a multiple of 32) with zero rows above and below each item, so a
+//!   dilated tap is a shifted view of the same rows and needs no bounds test;
+//! - a row block whose tap reads padding only skips it (for D = 64 and
+//!   dilation 32, one tap in three);
+//! - all items of a batch run layer by layer, the layer's (item, output
+//!   block) tasks spread over the rayon pool; scratch buffers come from a
+//!   pool, so the steady state allocates nothing.
+//!
+//! The arithmetic is one [`Kernel`], picked at run time by CPU features
+//! ([`Kernel::best`]) or by name; every kernel is tested against the burn
+//! networks. `kernels` holds the portable one (the reference) and the
+//! x86 ones.
+
+mod kernels;
+mod layer;
+
+use std::sync::Mutex;
+
+use crate::estimate::{DepthReader, DepthReading};
+use crate::softargmax::{peak, read_index};
+
+use super::Model;
+pub use kernels::Kernel;
+use layer::{Net, Scratch};
+
+/// Both networks of a model, folded and packed for one [`Kernel`].
+pub struct Engine {
+    kernel: Kernel,
+    posenet: Net,
+    jointnet: Net,
+    joints: usize,
+    person_softargmax: crate::config::SoftArgmax,
+    joint_softargmax: crate::config::SoftArgmax,
+    /// Scratch for one forward pass each; a pass takes one and gives it back.
+    pool: Mutex<Vec<Scratch>>,
+}
+
+/// A model whose tensors could not be read for the engine.
+#[derive(Debug, thiserror::Error)]
+#[error("inference engine: {0}")]
+pub struct EngineError(String);
+
+impl Engine {
+    /// Folds and packs `model`'s networks for `kernel`.
+    ///
+    /// # Errors
+    /// If `kernel` cannot run on this CPU, or a tensor is missing or of the
+    /// wrong shape (a model file that loaded has neither).
+    pub fn new(model: &Model, kernel: Kernel) -> Result<Self, EngineError> {
+        if !kernel.is_available() {
+            return Err(EngineError(format!(
+                "the {} kernel needs CPU features this machine lacks (available: {})",
+                kernel.name(),
+                Kernel::available().iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+        let tensors = model
+            .named_tensors(std::path::Path::new("<model>"))
+            .map_err(|e| EngineError(e.to_string()))?;
+        let joints = model.posenet.joints;
+        let hidden = model.posenet.hidden;
+        let posenet = Net::posenet(&tensors, joints, hidden, kernel).map_err(EngineError)?;
+        let jointnet = Net::jointnet(&tensors, joints, hidden, kernel).map_err(EngineError)?;
+        Ok(Engine {
+            kernel,
+            posenet,
+            jointnet,
+            joints,
+            person_softargmax: model.config.person_softargmax,
+            joint_softargmax: model.config.joint_softargmax,
+            pool: Mutex::new(Vec::new()),
+        })
+    }
+
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// Input channels J of both networks.
+    pub fn joints(&self) -> usize {
+        self.joints
+    }
+
+    /// Multiply-adds ×2 of one item through PoseNet at `planes` planes, as
+    /// the model defines it (skipped padding taps still count).
+    pub fn posenet_flops(&self, planes: usize) -> f64 {
+        self.posenet.flops(planes)
+    }
+
+    /// As [`Engine::posenet_flops`], for JointNet.
+    pub fn jointnet_flops(&self, planes: usize) -> f64 {
+        self.jointnet.flops(planes)
+    }
+
+    /// PoseNet logits `[batch, planes]` of score volumes `[batch, J, planes]`.
+    ///
+    /// # Panics
+    /// If `volumes.len()` is not a multiple of `J × planes` (a programming
+    /// error: the estimator sizes its volumes from the model's config).
+    pub fn posenet_logits(&self, volumes: &[f32], planes: usize, out: &mut Vec<f32>) {
+        self.run(&self.posenet, volumes, planes, out);
+    }
+
+    /// JointNet logits `[batch, J, planes]` of score volumes `[batch, J, planes]`.
+    ///
+    /// # Panics
+    /// As [`Engine::posenet_logits`].
+    pub fn jointnet_logits(&self, volumes: &[f32], planes: usize, out: &mut Vec<f32>) {
+        self.run(&self.jointnet, volumes, planes, out);
+    }
+
+    fn run(&self, net: &Net, volumes: &[f32], planes: usize, out: &mut Vec<f32>) {
+        let item = self.joints * planes;
+        assert!(
+            planes > 0 && volumes.len() % item == 0,
+            "score volumes: {} values are not a whole number of {} × {planes} volumes",
+            volumes.len(),
+            self.joints
+        );
+        let batch = volumes.len() / item;
+        out.clear();
+        if batch == 0 {
+            return;
+        }
+        // A poisoned pool only means another pass panicked; its buffers are
+        // still buffers.
+        let taken = self.pool.lock().unwrap_or_else(|e| e.into_inner()).pop();
+        let mut scratch = taken.unwrap_or_default();
+        net.forward(self.kernel, volumes, batch, planes, &mut scratch, out);
+        self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
+    }
+
+    fn readings(
+        &self,
+        logits: &[f32],
+        planes: usize,
+        mode: crate::config::SoftArgmax,
+        out: &mut Vec<DepthReading>,
+    ) {
+        out.clear();
+        let mut probs = vec![0.0f32; planes];
+        for row in logits.chunks_exact(planes) {
+            softmax_into(row, &mut probs);
+            out.push(DepthReading { index: read_index(&probs, mode), peak: peak(&probs) });
+        }
+    }
+}
+
+/// `probs = softmax(logits)`, computed with the max subtracted.
+fn softmax_into(logits: &[f32], probs: &mut [f32]) {
+    let max = logits.iter().fold(f32::NEG_INFINITY, |m, v| m.max(*v));
+    let mut sum = 0.0;
+    for (p, l) in probs.iter_mut().zip(logits) {
+        *p = (l - max).exp();
+        sum += *p;
+    }
+    for p in probs.iter_mut() {
+        *p /= sum;
+    }
+}
+
+impl DepthReader for Engine {
+    fn person_depths(
+        &self,
+        volumes: &[f32],
+        _joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        let mut logits = Vec::new();
+        self.posenet_logits(volumes, planes, &mut logits);
+        self.readings(&logits, planes, self.person_softargmax, out);
+    }
+
+    fn relative_depths(
+        &self,
+        volumes: &[f32],
+        _joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        let mut logits = Vec::new();
+        self.jointnet_logits(volumes, planes, &mut logits);
+        self.readings(&logits, planes, self.joint_softargmax, out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::nets::tests::{fixed_volumes, scrambled_model};
+    use burn::prelude::*;
+
+    fn burn_logits(
+        forward: impl FnOnce(Tensor<3>) -> Tensor<3>,
+        input: &[f32],
+        shape: [usize; 3],
+    ) -> Vec<f32> {
+        let x = Tensor::<3>::from_data(TensorData::new(input.to_vec(), shape), &Device::flex());
+        forward(x).into_data().try_into_vec::<f32>().expect("f32 logits")
+    }
+
+    /// The largest difference, relative to the largest reference value.
+    fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        let scale = b.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max) / scale
+    }
+
+    /// Every kernel this CPU has gives burn's logits, for both networks, at
+    /// batch sizes that leave partial row blocks and odd task counts, and
+    /// at a plane count that is not a multiple of any row block.
+    #[test]
+    fn every_kernel_matches_the_burn_networks() {
+        let model = scrambled_model(42);
+        for kernel in Kernel::available() {
+            let engine = Engine::new(&model, kernel).expect("available kernel");
+            // Relative to the largest logit. fp32 kernels sum in another
+            // order than burn (measured ~5e-7); bf16 rounds activations and
+            // weights to 8 significant bits (measured ~5e-3).
+            let tol = if kernel.is_bf16() { 2e-2 } else { 5e-6 };
+            for (batch, planes) in [(1, 64), (3, 64), (2, 37)] {
+                let input = fixed_volumes(batch, 17, planes);
+                let shape = [batch, 17, planes];
+                let want = burn_logits(|x| model.posenet.forward(x), &input, shape);
+                let mut got = Vec::new();
+                engine.posenet_logits(&input, planes, &mut got);
+                let d = max_abs_diff(&got, &want);
+                assert!(d < tol, "{} posenet b{batch} d{planes}: {d}", kernel.name());
+                let want = burn_logits(|x| model.jointnet.forward(x), &input, shape);
+                engine.jointnet_logits(&input, planes, &mut got);
+                let d = max_abs_diff(&got, &want);
+                assert!(d < tol, "{} jointnet b{batch} d{planes}: {d}", kernel.name());
+            }
+        }
+    }
+
+    #[test]
+    fn repeated_passes_with_other_shapes_reuse_scratch_correctly() {
+        // Scratch buffers are pooled: a pass at another plane count or batch
+        // size must not see a previous pass's rows.
+        let model = scrambled_model(7);
+        let engine = Engine::new(&model, Kernel::Portable).expect("portable runs anywhere");
+        let a = fixed_volumes(4, 17, 64);
+        let b = fixed_volumes(1, 17, 40);
+        let (mut first, mut other, mut again) = (Vec::new(), Vec::new(), Vec::new());
+        engine.jointnet_logits(&a, 64, &mut first);
+        engine.jointnet_logits(&b, 40, &mut other);
+        engine.jointnet_logits(&a, 64, &mut again);
+        assert_eq!(first, again);
+        let mut alone = Vec::new();
+        engine.jointnet_logits(&b, 40, &mut alone);
+        assert_eq!(other, alone);
+    }
+
+    #[test]
+    fn the_engine_reads_the_same_depths_as_the_model() {
+        let model = scrambled_model(9);
+        let engine = Engine::new(&model, Kernel::best()).expect("best is available");
+        let input = fixed_volumes(5, 17, 64);
+        let (mut want, mut got) = (Vec::new(), Vec::new());
+        model.relative_depths(&input, 17, 64, &mut want);
+        engine.relative_depths(&input, 17, 64, &mut got);
+        assert_eq!(want.len(), got.len());
+        let tol = if Kernel::best().is_bf16() { 0.5 } else { 1e-3 };
+        for (w, g) in want.iter().zip(&got) {
+            assert!((w.index - g.index).abs() < tol, "{w:?} vs {g:?}");
+        }
+        model.person_depths(&input, 17, 64, &mut want);
+        engine.person_depths(&input, 17, 64, &mut got);
+        for (w, g) in want.iter().zip(&got) {
+            assert!((w.index - g.index).abs() < tol, "{w:?} vs {g:?}");
+        }
+    }
+
+    #[test]
+    fn an_empty_batch_gives_no_logits() {
+        let engine = Engine::new(&scrambled_model(1), Kernel::Portable).expect("portable");
+        let mut out = vec![1.0];
+        engine.posenet_logits(&[], 64, &mut out);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn flops_match_the_architecture() {
+        let engine = Engine::new(&scrambled_model(1), Kernel::Portable).expect("portable");
+        // JointNet: (2·J·H + 14·3·H²) MACs per plane; 88.6 MFLOP at D = 64.
+        let want = 2.0 * 64.0 * (2.0 * 17.0 * 128.0 + 14.0 * 3.0 * 128.0 * 128.0);
+        assert_eq!(engine.jointnet_flops(64), want);
+        assert!((want / 1e6 - 88.6).abs() < 0.1);
+        let want = 2.0 * 64.0 * (17.0 * 128.0 + 2.0 * 3.0 * 128.0 * 128.0 + 128.0);
+        assert_eq!(engine.posenet_flops(64), want);
+    }
+
+    #[test]
+    fn kernel_names_round_trip() {
+        for k in Kernel::ALL {
+            assert_eq!(Kernel::from_name(k.name()), Some(k));
+        }
+        assert_eq!(Kernel::from_name("nope"), None);
+        assert!(Kernel::available().contains(&Kernel::Portable));
+        assert!(Kernel::best().is_available());
+    }
+
+    /// Conv (no bias), then BN and ReLU if `bn`, in f64; `x` is `[channel][plane]`.
+    fn reference_layer(
+        t: &crate::nets::layers::NamedTensors,
+        prefix: &str,
+        x: &[Vec<f64>],
+        dil: usize,
+        bn: bool,
+    ) -> Vec<Vec<f64>> {
+        let (shape, w) = &t[&format!("{prefix}.conv.weight")];
+        let (co, ci, k) = (shape[0], shape[1], shape[2]);
+        let d = x[0].len();
+        let half = (k as isize - 1) / 2;
+        let mut y = vec![vec![0.0; d]; co];
+        for o in 0..co {
+            for p in 0..d {
+                let mut s = 0.0;
+                for i in 0..ci {
+                    for tt in 0..k {
+                        let q = p as isize + (tt as isize - half) * dil as isize;
+                        if q >= 0 && (q as usize) < d {
+                            s += w[(o * ci + i) * k + tt] as f64 * x[i][q as usize];
+                        }
+                    }
+                }
+                y[o][p] = s;
+            }
+        }
+        if bn {
+            let g = |n: &str| t[&format!("{prefix}.bn.{n}")].1.clone();
+            let (ga, be, me, va) = (g("gamma"), g("beta"), g("running_mean"), g("running_var"));
+            for o in 0..co {
+                for p in 0..d {
+                    let v = (y[o][p] - me[o] as f64) / (va[o] as f64 + 1e-5).sqrt() * ga[o] as f64
+                        + be[o] as f64;
+                    y[o][p] = v.max(0.0);
+                }
+            }
+        }
+        y
+    }
+
+    /// Burn and the engine against JointNet written out from its tensors in
+    /// f64, without folding: both within float rounding of it.
+    #[test]
+    fn burn_and_the_engine_match_an_f64_reference() {
+        let model = scrambled_model(42);
+        let t = model.named_tensors(std::path::Path::new("x")).unwrap();
+        let input = fixed_volumes(1, 17, 64);
+        let x0: Vec<Vec<f64>> =
+            input.chunks(64).map(|r| r.iter().map(|v| *v as f64).collect()).collect();
+        let mut x = reference_layer(&t, "jointnet.input", &x0, 1, true);
+        let dil = [1, 2, 4, 8, 16, 32, 1];
+        for u in 0..2 {
+            let mut y = x.clone();
+            for (b, d) in dil.iter().enumerate() {
+                y = reference_layer(&t, &format!("jointnet.res.{u}.block.{b}"), &y, *d, true);
+            }
+            for (xc, yc) in x.iter_mut().zip(&y) {
+                for (a, b) in xc.iter_mut().zip(yc) {
+                    *a += b;
+                }
+            }
+        }
+        let out = reference_layer(&t, "jointnet.output", &x, 1, false);
+        let want: Vec<f32> = out.iter().flatten().map(|v| *v as f32).collect();
+        let xb =
+            Tensor::<3>::from_data(TensorData::new(input.clone(), [1, 17, 64]), &Device::flex());
+        let burn: Vec<f32> = model.jointnet.forward(xb).into_data().try_into_vec::<f32>().unwrap();
+        let engine = Engine::new(&model, Kernel::Portable).unwrap();
+        let mut got = Vec::new();
+        engine.jointnet_logits(&input, 64, &mut got);
+        // Measured: 1.6e-7 (burn) and 1.3e-7 (engine) on logits up to 0.4.
+        assert!(max_abs_diff(&burn, &want) < 2e-6);
+        assert!(max_abs_diff(&got, &want) < 2e-6);
+    }
+}
