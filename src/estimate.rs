@@ -45,6 +45,28 @@ pub trait DepthReader {
     );
 }
 
+/// A borrowed reader reads as its referent does (one engine, many estimators).
+impl<R: DepthReader + ?Sized> DepthReader for &R {
+    fn person_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        (**self).person_depths(volumes, joints, planes, out)
+    }
+    fn relative_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        (**self).relative_depths(volumes, joints, planes, out)
+    }
+}
+
 /// The learning-free reader: person depth at the argmax of the joint-summed
 /// score volume, each joint's relative depth at the argmax of its row, both
 /// refined by a parabola through the peak.
@@ -116,8 +138,8 @@ pub struct Estimator<'a, R: DepthReader> {
 /// Per-frame work buffers, reused across frames (one per thread).
 #[derive(Default)]
 pub struct Workspace {
-    sweeper: Sweeper,
-    depths: Vec<f64>,
+    /// A sweeper and plane depths per chunk of targets swept in parallel.
+    sweepers: Vec<(Sweeper, Vec<f64>)>,
     volumes: Vec<f32>,
     readings: Vec<DepthReading>,
     targets: Vec<(usize, usize)>,
@@ -188,33 +210,10 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 }
             }
         }
-        let references = |t: usize| -> Vec<ReferenceView<'_>> {
-            frame
-                .views
-                .iter()
-                .enumerate()
-                .filter(|(v, _)| *v != t)
-                .map(|(v, poses)| ReferenceView { camera: &self.rig.cameras[v], poses })
-                .collect()
-        };
-
         // Stage 1: person depth.
         let person = self.params(self.config.pose_sigma_px);
-        ws.volumes.clear();
-        ws.volumes.resize(ws.targets.len() * joints * d, 0.0);
-        for (b, &(t, n)) in ws.targets.iter().enumerate() {
-            self.person_planes[t].fill(&mut ws.depths);
-            let refs = references(t);
-            let out = &mut ws.volumes[b * joints * d..(b + 1) * joints * d];
-            ws.sweeper.score_volume(
-                &self.rig.cameras[t],
-                &frame.views[t][n],
-                &refs,
-                &ws.depths,
-                &person,
-                out,
-            );
-        }
+        let person_planes = &self.person_planes;
+        self.fill_volumes(frame, ws, d, &person, |t, _, depths| person_planes[t].fill(depths));
         self.reader.person_depths(&ws.volumes, joints, d, &mut ws.readings);
         let person_depths: Vec<f64> = ws
             .targets
@@ -225,22 +224,10 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
 
         // Stage 2: joint depths relative to it.
         let joint = self.params(self.config.joint_sigma_px);
-        ws.volumes.clear();
-        ws.volumes.resize(ws.targets.len() * joints * d_rel, 0.0);
-        for (b, &(t, n)) in ws.targets.iter().enumerate() {
-            Planes::relative(person_depths[b], self.config.relative_range_mm, d_rel)
-                .fill(&mut ws.depths);
-            let refs = references(t);
-            let out = &mut ws.volumes[b * joints * d_rel..(b + 1) * joints * d_rel];
-            ws.sweeper.score_volume(
-                &self.rig.cameras[t],
-                &frame.views[t][n],
-                &refs,
-                &ws.depths,
-                &joint,
-                out,
-            );
-        }
+        let relative = self.config.relative_range_mm;
+        self.fill_volumes(frame, ws, d_rel, &joint, |_, b, depths| {
+            Planes::relative(person_depths[b], relative, d_rel).fill(depths)
+        });
         self.reader.relative_depths(&ws.volumes, joints, d_rel, &mut ws.readings);
 
         ws.targets
@@ -270,6 +257,67 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 ViewPose { camera: t, pose: Pose3d { keypoints, score, track_id: None }, support }
             })
             .collect()
+    }
+
+    /// Writes the score volume of every target of `ws.targets` into
+    /// `ws.volumes` (`[target, J, planes]`), at the plane depths
+    /// `depths(camera, target index, out)` gives. Targets are split in
+    /// contiguous chunks over the rayon pool, one sweeper each, so one frame
+    /// uses every core.
+    fn fill_volumes(
+        &self,
+        frame: &Frame,
+        ws: &mut Workspace,
+        planes: usize,
+        params: &SweepParams,
+        depths: impl Fn(usize, usize, &mut Vec<f64>) + Sync,
+    ) {
+        use rayon::prelude::*;
+        let joints = 17;
+        let volume = joints * planes;
+        let (targets, rig) = (&ws.targets, self.rig);
+        ws.volumes.clear();
+        ws.volumes.resize(targets.len() * volume, 0.0);
+        let chunks = rayon::current_num_threads().clamp(1, targets.len().max(1));
+        let per_chunk = targets.len().div_ceil(chunks).max(1);
+        if ws.sweepers.len() < chunks {
+            ws.sweepers.resize_with(chunks, Default::default);
+        }
+        let sweep = |(c, (out, (sweeper, plane_depths))): (
+            usize,
+            (&mut [f32], &mut (Sweeper, Vec<f64>)),
+        )| {
+            for (i, out) in out.chunks_exact_mut(volume).enumerate() {
+                let b = c * per_chunk + i;
+                let (t, n) = targets[b];
+                depths(t, b, plane_depths);
+                let references: Vec<ReferenceView<'_>> = frame
+                    .views
+                    .iter()
+                    .enumerate()
+                    .filter(|(v, _)| *v != t)
+                    .map(|(v, poses)| ReferenceView { camera: &rig.cameras[v], poses })
+                    .collect();
+                sweeper.score_volume(
+                    &rig.cameras[t],
+                    &frame.views[t][n],
+                    &references,
+                    plane_depths,
+                    params,
+                    out,
+                );
+            }
+        };
+        let work = ws.volumes.par_chunks_mut(per_chunk * volume).zip(ws.sweepers.par_iter_mut());
+        if chunks > 1 {
+            work.enumerate().for_each(sweep);
+        } else {
+            ws.volumes
+                .chunks_mut(per_chunk * volume)
+                .zip(ws.sweepers.iter_mut())
+                .enumerate()
+                .for_each(sweep);
+        }
     }
 
     /// The cameras whose detections agree with a 3D pose estimated in target

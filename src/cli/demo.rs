@@ -29,8 +29,8 @@ const CLIPS: [(&str, &str); 2] = [
     ("13_11.bvh", include_str!("../../assets/demo/13_11.bvh")),
     ("13_39.bvh", include_str!("../../assets/demo/13_39.bvh")),
 ];
-const MODEL_NAME: &str = "models/shelf.safetensors";
-const MODEL: &[u8] = include_bytes!("../../models/shelf.safetensors");
+pub(super) const MODEL_NAME: &str = "models/shelf.safetensors";
+pub(super) const MODEL: &[u8] = include_bytes!("../../models/shelf.safetensors");
 
 /// The clips are 120 fps; the demo runs at 30.
 const CLIP_STRIDE: usize = 4;
@@ -162,7 +162,8 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         rig.len()
     ));
     let config = model.config.clone();
-    let mut runs = vec![run_method(model_name, &rig, model, config, &detections, &truth, out)?];
+    let engine = super::engine_for(&model)?;
+    let mut runs = vec![run_method(model_name, &rig, engine, config, &detections, &truth, out)?];
     runs.push(run_method(
         "learning-free".into(),
         &rig,

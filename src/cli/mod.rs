@@ -1,6 +1,7 @@
 //! Command-line interface: one file per subcommand. Only this layer prints
 //! and chooses exit codes; errors reach the user as one line each.
 
+mod bench;
 mod cameras;
 mod demo;
 mod detections;
@@ -47,6 +48,8 @@ enum Command {
     Render(render::Args),
     /// Draw a training log as curves (PNG).
     Plot(plot::Args),
+    /// Measure the inference engine per kernel, and whole frames.
+    Bench(bench::Args),
 }
 
 /// Settled once: whether messages go to stderr.
@@ -94,6 +97,7 @@ pub fn main() -> ExitCode {
         Command::Stream(args) => stream::run(args, out),
         Command::Render(args) => render::run(args, out),
         Command::Plot(args) => plot::run(args, out),
+        Command::Bench(args) => bench::run(args, out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -236,8 +240,18 @@ fn parse_sigmas(s: &str) -> Result<[f64; 2], String> {
 /// The depth reader chosen on the command line, as one type so that the
 /// subcommands build one kind of `Estimator`.
 pub enum Reader {
-    Model(Box<sweeppose::nets::Model>),
+    /// A model's networks, on the inference engine.
+    Engine(Box<sweeppose::nets::Engine>),
     LearningFree,
+}
+
+impl Reader {
+    fn inner(&self) -> &dyn DepthReader {
+        match self {
+            Reader::Engine(e) => e.as_ref(),
+            Reader::LearningFree => &sweeppose::estimate::LearningFree,
+        }
+    }
 }
 
 impl DepthReader for Reader {
@@ -248,12 +262,7 @@ impl DepthReader for Reader {
         planes: usize,
         out: &mut Vec<sweeppose::estimate::DepthReading>,
     ) {
-        match self {
-            Reader::Model(m) => m.person_depths(volumes, joints, planes, out),
-            Reader::LearningFree => {
-                sweeppose::estimate::LearningFree.person_depths(volumes, joints, planes, out)
-            }
-        }
+        self.inner().person_depths(volumes, joints, planes, out)
     }
 
     fn relative_depths(
@@ -263,13 +272,34 @@ impl DepthReader for Reader {
         planes: usize,
         out: &mut Vec<sweeppose::estimate::DepthReading>,
     ) {
-        match self {
-            Reader::Model(m) => m.relative_depths(volumes, joints, planes, out),
-            Reader::LearningFree => {
-                sweeppose::estimate::LearningFree.relative_depths(volumes, joints, planes, out)
-            }
-        }
+        self.inner().relative_depths(volumes, joints, planes, out)
     }
+}
+
+/// The engine's kernel: `SWEEPPOSE_KERNEL` (portable, avx2, avx512,
+/// avx512bf16) if set, else the fastest fp32 kernel this CPU has.
+pub fn kernel_from_env() -> anyhow::Result<sweeppose::nets::Kernel> {
+    use sweeppose::nets::Kernel;
+    let Ok(name) = std::env::var("SWEEPPOSE_KERNEL") else {
+        return Ok(Kernel::best());
+    };
+    let kernel = Kernel::from_name(name.trim()).ok_or_else(|| {
+        anyhow::anyhow!(
+            "SWEEPPOSE_KERNEL={name}: unknown kernel (kernels: {})",
+            Kernel::ALL.map(|k| k.name()).join(", ")
+        )
+    })?;
+    anyhow::ensure!(
+        kernel.is_available(),
+        "SWEEPPOSE_KERNEL={name}: this CPU lacks the features it needs (available: {})",
+        Kernel::available().iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
+    );
+    Ok(kernel)
+}
+
+/// A model's networks on the engine with the kernel `kernel_from_env` picks.
+pub fn engine_for(model: &sweeppose::nets::Model) -> anyhow::Result<sweeppose::nets::Engine> {
+    Ok(sweeppose::nets::Engine::new(model, kernel_from_env()?)?)
 }
 
 impl MethodArgs {
@@ -287,7 +317,7 @@ impl MethodArgs {
                     sweeppose::nets::Model::load(path)?
                 };
                 let config = model.config.clone();
-                (Reader::Model(Box::new(model)), config)
+                (Reader::Engine(Box::new(engine_for(&model)?)), config)
             }
             (None, true) => (Reader::LearningFree, sweeppose::config::SweepConfig::default()),
             (None, false) if self.triangulate => {

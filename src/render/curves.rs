@@ -234,3 +234,58 @@ mod tests {
         assert_eq!(running_mean(&[2.0, 4.0, 6.0, 8.0], 2), vec![2.0, 3.0, 5.0, 7.0]);
     }
 }
+
+/// Cost scaling as a 1100 x 450 PNG: milliseconds per frame against persons
+/// (left) and against cameras (right).
+pub fn cost_curves_png(
+    persons: &[(usize, f64)],
+    cameras: &[(usize, f64)],
+    kernel: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    super::register_font()?;
+    let (w, h) = (1100u32, 450u32);
+    let mut data = vec![255u8; 3 * (w * h) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
+        let (left, right) = root.split_horizontally(w / 2);
+        let series = [
+            (persons, "persons in the frame (5 cameras)", &left),
+            (cameras, "cameras in the rig (4 persons)", &right),
+        ];
+        for (points, label, area) in series {
+            let x_max = points.iter().map(|p| p.0).max().unwrap_or(1) as f64;
+            let y_max = points.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-3) * 1.15;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("ms per frame, one frame at a time ({kernel})"),
+                    ("sans-serif", 15).into_font(),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(52)
+                .build_cartesian_2d(0.0..x_max + 1.0, 0.0..y_max)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(label)
+                .y_desc("ms per frame")
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+            let line: Vec<(f64, f64)> = points.iter().map(|&(x, y)| (x as f64, y)).collect();
+            let colour = RGBColor(31, 119, 180);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    colour.stroke_width(2),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(line.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+}

@@ -32,6 +32,10 @@ use super::Model;
 pub use kernels::Kernel;
 use layer::{Net, Scratch};
 
+/// Items per pass through a network: more gains nothing (measured: batch 64
+/// runs at the rate of batch 15) and costs scratch.
+const MAX_BATCH: usize = 64;
+
 /// Both networks of a model, folded and packed for one [`Kernel`].
 pub struct Engine {
     kernel: Kernel,
@@ -135,7 +139,13 @@ impl Engine {
         // still buffers.
         let taken = self.pool.lock().unwrap_or_else(|e| e.into_inner()).pop();
         let mut scratch = taken.unwrap_or_default();
-        net.forward(self.kernel, volumes, batch, planes, &mut scratch, out);
+        let mut part = Vec::new();
+        // Passes of at most MAX_BATCH items keep the scratch bounded (a
+        // 16-camera, 16-person frame has 256 targets) and in cache.
+        for chunk in volumes.chunks(MAX_BATCH * item) {
+            net.forward(self.kernel, chunk, chunk.len() / item, planes, &mut scratch, &mut part);
+            out.extend_from_slice(&part);
+        }
         self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
     }
 

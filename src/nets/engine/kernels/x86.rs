@@ -73,12 +73,14 @@ unsafe fn avx2_rows<const MR: usize>(b: &Block) {
     }
 }
 
-/// Bias, ReLU, residual and store of an 8-row × 32-channel AVX-512 block.
-#[target_feature(enable = "avx512f")]
-unsafe fn store512<const MR: usize>(b: &Block, acc: &[[__m512; 2]; MR]) {
-    unsafe {
+/// Bias, ReLU, residual and store of an AVX-512 `MR × 32` block. A macro,
+/// not a function: passing the accumulators by reference would keep them in
+/// memory instead of registers (measured: 2.4x slower).
+macro_rules! store512 {
+    ($b:expr, $acc:expr) => {{
+        let b = $b;
         let zero = _mm512_setzero_ps();
-        for (r, acc) in acc.iter().enumerate() {
+        for (r, acc) in $acc.iter().enumerate() {
             for (v, a) in acc.iter().enumerate() {
                 let mut y = _mm512_add_ps(*a, _mm512_loadu_ps(b.bias.add(16 * v)));
                 if b.relu {
@@ -91,7 +93,7 @@ unsafe fn store512<const MR: usize>(b: &Block, acc: &[[__m512; 2]; MR]) {
                 _mm512_storeu_ps(b.dst.add(at), y);
             }
         }
-    }
+    }};
 }
 
 #[target_feature(enable = "avx512f")]
@@ -112,7 +114,7 @@ unsafe fn avx512_rows<const MR: usize>(b: &Block) {
                 }
             }
         }
-        store512::<MR>(b, &acc);
+        store512!(b, acc);
     }
 }
 
@@ -137,7 +139,7 @@ unsafe fn bf16_rows<const MR: usize>(b: &Block) {
                 }
             }
         }
-        store512::<MR>(b, &acc);
+        store512!(b, acc);
     }
 }
 
