@@ -107,6 +107,10 @@ struct SyntheticArgs {
     /// Use only these cameras of the rig (names, comma separated).
     #[arg(long, value_delimiter = ',')]
     cameras: Vec<String>,
+    /// Also run the model on this engine kernel (e.g. avx512bf16) and report
+    /// how far its per-view joints move from the default kernel's.
+    #[arg(long)]
+    compare_kernel: Option<String>,
 }
 
 #[derive(clap::Args)]
@@ -219,6 +223,80 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
         score.pcp_percent(),
         score.ghosts_per_frame(),
         score.frames as f64 / elapsed.max(1e-9)
+    );
+    if let Some(name) = &a.compare_kernel {
+        let Some(path) = &a.method.model else {
+            bail!("--compare-kernel compares a model's engine kernels; give --model");
+        };
+        compare_kernels(path, name, &a.method, &cal.rig, &set)?;
+    }
+    Ok(())
+}
+
+/// Runs the test set through the model on the default kernel and on
+/// `other`, and prints how far each per-view joint (before fusion) moved,
+/// with both kernels' scores after fusion.
+fn compare_kernels(
+    path: &std::path::Path,
+    other: &str,
+    method: &super::MethodArgs,
+    rig: &sweeppose::rig::Rig,
+    set: &[sweeppose::eval::synthetic::SyntheticFrame],
+) -> anyhow::Result<()> {
+    use sweeppose::estimate::{Estimator, Workspace};
+    use sweeppose::nets::{Engine, Kernel};
+    let model = if path.extension().is_some_and(|e| e == "ckpt") {
+        sweeppose::train::step::Trainer::load_checkpoint(path)?.model()
+    } else {
+        sweeppose::nets::Model::load(path)?
+    };
+    let base = super::kernel_from_env()?;
+    let other = Kernel::from_name(other)
+        .filter(|k| k.is_available())
+        .ok_or_else(|| anyhow::anyhow!("--compare-kernel {other}: not a kernel this CPU has"))?;
+    let (_, config) = method.reader_and_config()?;
+    let a = Estimator::new(rig, config.clone(), Engine::new(&model, base)?)?;
+    let b = Estimator::new(rig, config, Engine::new(&model, other)?)?;
+    let (mut ws_a, mut ws_b) = (Workspace::default(), Workspace::default());
+    let mut moves = Vec::new();
+    let (mut score_a, mut score_b) = (SyntheticScore::default(), SyntheticScore::default());
+    for f in set {
+        let (va, vb) = (a.view_poses(&f.frame, &mut ws_a), b.view_poses(&f.frame, &mut ws_b));
+        for (pa, pb) in va.iter().zip(&vb) {
+            for (ka, kb) in pa.pose.keypoints.iter().zip(&pb.pose.keypoints) {
+                if ka.confidence > 0.0 {
+                    let d = ((ka.x - kb.x).powi(2) + (ka.y - kb.y).powi(2) + (ka.z - kb.z).powi(2))
+                        .sqrt();
+                    moves.push(d);
+                }
+            }
+        }
+        score_a.add_frame(&f.people, &a.estimate(&f.frame, &mut ws_a).poses);
+        score_b.add_frame(&f.people, &b.estimate(&f.frame, &mut ws_b).poses);
+    }
+    println!();
+    moves.sort_by(f64::total_cmp);
+    let n = moves.len().max(1);
+    let quantile = |q: f64| moves.get(((n - 1) as f64 * q) as usize).copied().unwrap_or(0.0);
+    let over = moves.iter().filter(|d| **d > 0.5).count();
+    println!(
+        "| kernels | per-view joints | mean move (mm) | 99th / 99.9th percentile (mm) | max (mm) | over 0.5 mm | MPJPE (mm) | PCP (%) |"
+    );
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!(
+        "| {} → {} | {} | {:.4} | {:.3} / {:.3} | {:.3} | {over} ({:.2} %) | {:.2} → {:.2} | {:.1} → {:.1} |",
+        base.name(),
+        other.name(),
+        moves.len(),
+        moves.iter().sum::<f64>() / n as f64,
+        quantile(0.99),
+        quantile(0.999),
+        quantile(1.0),
+        100.0 * over as f64 / n as f64,
+        score_a.mpjpe_mm(),
+        score_b.mpjpe_mm(),
+        score_a.pcp_percent(),
+        score_b.pcp_percent()
     );
     Ok(())
 }

@@ -292,6 +292,39 @@ mod tests {
         }
     }
 
+    /// The shipped Shelf model on a synthetic Shelf frame: every per-view
+    /// joint the engine places is within 0.01 mm of burn's (fp32 kernels).
+    #[test]
+    fn every_fp32_kernel_places_joints_where_the_training_graph_does() {
+        use crate::estimate::tests::{shelf_people, shelf_rig};
+        use crate::estimate::{Estimator, Workspace};
+        use rand::SeedableRng;
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors");
+        let model = Model::load(&path).expect("the shipped Shelf model loads");
+        let rig = shelf_rig();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let params = crate::synth::ObserveParams { noise_px: 1.0 };
+        let (frame, _) = crate::synth::observe(&rig, &shelf_people(), &params, 0, &mut rng);
+        let config = model.config.clone();
+        let burn = Estimator::new(&rig, config.clone(), &model).expect("rig has overlap");
+        let want = burn.view_poses(&frame, &mut Workspace::default());
+        assert!(want.len() >= 10);
+        for kernel in Kernel::available().into_iter().filter(|k| !k.is_bf16()) {
+            let engine = Engine::new(&model, kernel).expect("available");
+            let est = Estimator::new(&rig, config.clone(), engine).expect("rig has overlap");
+            let got = est.view_poses(&frame, &mut Workspace::default());
+            assert_eq!(got.len(), want.len());
+            for (g, w) in got.iter().zip(&want) {
+                for (a, b) in g.pose.keypoints.iter().zip(&w.pose.keypoints) {
+                    let d =
+                        ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
+                    assert!(d < 0.01, "{}: a joint moved {d} mm", kernel.name());
+                }
+            }
+        }
+    }
+
     #[test]
     fn an_empty_batch_gives_no_logits() {
         let engine = Engine::new(&scrambled_model(1), Kernel::Portable).expect("portable");
