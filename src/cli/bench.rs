@@ -52,6 +52,29 @@ pub struct Args {
     /// depend on the weights).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Only time one frame of CAMERAS cameras in a ring and PERSONS people,
+    /// and print the process's peak memory (run it alone to read that).
+    #[arg(long, value_name = "CAMERAS,PERSONS", value_parser = parse_frame)]
+    frame: Option<(usize, usize)>,
+}
+
+fn parse_frame(s: &str) -> Result<(usize, usize), String> {
+    let (c, p) = s.split_once(',').ok_or_else(|| format!("'{s}' is not CAMERAS,PERSONS"))?;
+    let c: usize = c.trim().parse().map_err(|_| format!("'{c}' is not a camera count"))?;
+    let p: usize = p.trim().parse().map_err(|_| format!("'{p}' is not a person count"))?;
+    if (2..=64).contains(&c) && (1..=64).contains(&p) {
+        Ok((c, p))
+    } else {
+        Err("cameras must be 2-64 and persons 1-64".into())
+    }
+}
+
+/// Peak resident memory of this process, MiB (Linux; None elsewhere).
+fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 /// Wraps a reader and adds up the time spent in each network.
@@ -252,19 +275,29 @@ struct Curves {
     cameras: Vec<(usize, f64)>,
 }
 
+/// Milliseconds per frame, one frame at a time, on a ring of `cameras`
+/// cameras with `persons` people.
+fn frame_ms(
+    engine: &Engine,
+    model: &Model,
+    cameras: usize,
+    persons: usize,
+    seconds: f64,
+) -> anyhow::Result<f64> {
+    let rig = ring_rig(cameras);
+    let frames = synthetic_frames(&rig, &grid_people(persons), 4);
+    let est = Estimator::new(&rig, model.config.clone(), engine)?;
+    let mut ws = Workspace::default();
+    let mut i = 0;
+    let fps = rate(seconds, || {
+        std::hint::black_box(est.estimate(&frames[i % frames.len()], &mut ws));
+        i += 1;
+    });
+    Ok(1000.0 / fps)
+}
+
 fn curves(engine: &Engine, model: &Model, seconds: f64) -> anyhow::Result<Curves> {
-    let ms = |cameras: usize, persons: usize| -> anyhow::Result<f64> {
-        let rig = ring_rig(cameras);
-        let frames = synthetic_frames(&rig, &grid_people(persons), 4);
-        let est = Estimator::new(&rig, model.config.clone(), engine)?;
-        let mut ws = Workspace::default();
-        let mut i = 0;
-        let fps = rate(seconds, || {
-            std::hint::black_box(est.estimate(&frames[i % frames.len()], &mut ws));
-            i += 1;
-        });
-        Ok(1000.0 / fps)
-    };
+    let ms = |cameras, persons| frame_ms(engine, model, cameras, persons, seconds);
     let persons = [1, 2, 4, 8, 12, 16]
         .into_iter()
         .map(|p| Ok((p, ms(5, p)?)))
@@ -310,6 +343,19 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         "bench needs a COCO-17 model with {PLANES} depth planes"
     );
     let default = super::kernel_from_env()?;
+    if let Some((cameras, persons)) = args.frame {
+        let before = peak_rss_mib();
+        let ms = frame_ms(&Engine::new(&model, default)?, &model, cameras, persons, args.seconds)?;
+        let peak = peak_rss_mib();
+        let mib = |m: Option<f64>| m.map_or("unknown".into(), |m| format!("{m:.1} MiB"));
+        println!(
+            "{cameras} cameras, {persons} persons, {} kernel: {ms:.2} ms per frame; peak resident memory {} (before the frame: {})",
+            default.name(),
+            mib(peak),
+            mib(before)
+        );
+        return Ok(());
+    }
     let rigs = rigs()?;
     let mut figures = Vec::new();
     for kernel in kernels(&args)? {
@@ -334,7 +380,17 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     if args.json {
         let mut kernels = serde_json::Map::new();
         for f in &figures {
-            let fps = |x: &FrameFigures| serde_json::json!({"stream": x.stream_fps.round(), "batched": x.batched_fps.round()});
+            let fps = |x: &FrameFigures| {
+                let [volumes, posenet, jointnet, fusion] = x.shares;
+                serde_json::json!({
+                    "stream": x.stream_fps.round(),
+                    "batched": x.batched_fps.round(),
+                    "stream_shares": {
+                        "score_volumes": volumes, "posenet": posenet,
+                        "jointnet": jointnet, "fusion": fusion,
+                    },
+                })
+            };
             kernels.insert(
                 f.kernel.name().into(),
                 serde_json::json!({
