@@ -283,10 +283,8 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
         if ws.sweepers.len() < chunks {
             ws.sweepers.resize_with(chunks, Default::default);
         }
-        let sweep = |(c, (out, (sweeper, plane_depths))): (
-            usize,
-            (&mut [f32], &mut (Sweeper, Vec<f64>)),
-        )| {
+        type Chunk<'c> = (usize, (&'c mut [f32], &'c mut (Sweeper, Vec<f64>)));
+        let sweep = |(c, (out, (sweeper, plane_depths))): Chunk<'_>| {
             for (i, out) in out.chunks_exact_mut(volume).enumerate() {
                 let b = c * per_chunk + i;
                 let (t, n) = targets[b];

@@ -196,45 +196,6 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
     super::write_png(path, &super::RgbImage { width: w, height: h, data })
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn logs_read_and_draw() {
-        let dir = tempfile::tempdir().unwrap();
-        let csv = dir.path().join("log.csv");
-        let mut text =
-            String::from("step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500\n");
-        for s in 1..=40u64 {
-            let val = match s {
-                20 => "NaN,0".to_string(),
-                _ if s % 10 == 0 => format!("{:.1},0.9", 100.0 / s as f64),
-                _ => ",".into(),
-            };
-            text.push_str(&format!("{s},{},{},{val}\n", 500.0 / s as f64, 50.0 / s as f64));
-        }
-        std::fs::write(&csv, text).unwrap();
-        let log = read_training_log(&csv).unwrap();
-        assert_eq!(log.losses.len(), 40);
-        assert_eq!(log.validation.len(), 4);
-        assert_eq!(log.validation[0], (10, 10.0, 0.9));
-        assert!(log.validation[1].1.is_nan() && log.validation[1].2 == 0.0);
-        let png = dir.path().join("log.png");
-        training_curves_png(&log, "test", &png).unwrap();
-        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
-
-        std::fs::write(&csv, "step,a,b,c,d\n1,2,x,,\n").unwrap();
-        let e = read_training_log(&csv).unwrap_err().to_string();
-        assert!(e.contains("line 2") && e.contains("'x'"), "{e}");
-    }
-
-    #[test]
-    fn running_mean_is_over_the_window() {
-        assert_eq!(running_mean(&[2.0, 4.0, 6.0, 8.0], 2), vec![2.0, 3.0, 5.0, 7.0]);
-    }
-}
-
 /// Cost scaling as a 1100 x 450 PNG: milliseconds per frame against persons
 /// (left) and against cameras (right).
 pub fn cost_curves_png(
@@ -288,4 +249,43 @@ pub fn cost_curves_png(
         root.present().map_err(err)?;
     }
     super::write_png(path, &super::RgbImage { width: w, height: h, data })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn logs_read_and_draw() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("log.csv");
+        let mut text =
+            String::from("step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500\n");
+        for s in 1..=40u64 {
+            let val = match s {
+                20 => "NaN,0".to_string(),
+                _ if s % 10 == 0 => format!("{:.1},0.9", 100.0 / s as f64),
+                _ => ",".into(),
+            };
+            text.push_str(&format!("{s},{},{},{val}\n", 500.0 / s as f64, 50.0 / s as f64));
+        }
+        std::fs::write(&csv, text).unwrap();
+        let log = read_training_log(&csv).unwrap();
+        assert_eq!(log.losses.len(), 40);
+        assert_eq!(log.validation.len(), 4);
+        assert_eq!(log.validation[0], (10, 10.0, 0.9));
+        assert!(log.validation[1].1.is_nan() && log.validation[1].2 == 0.0);
+        let png = dir.path().join("log.png");
+        training_curves_png(&log, "test", &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+
+        std::fs::write(&csv, "step,a,b,c,d\n1,2,x,,\n").unwrap();
+        let e = read_training_log(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("'x'"), "{e}");
+    }
+
+    #[test]
+    fn running_mean_is_over_the_window() {
+        assert_eq!(running_mean(&[2.0, 4.0, 6.0, 8.0], 2), vec![2.0, 3.0, 5.0, 7.0]);
+    }
 }

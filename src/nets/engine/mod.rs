@@ -125,7 +125,7 @@ impl Engine {
     fn run(&self, net: &Net, volumes: &[f32], planes: usize, out: &mut Vec<f32>) {
         let item = self.joints * planes;
         assert!(
-            planes > 0 && volumes.len() % item == 0,
+            planes > 0 && volumes.len().is_multiple_of(item),
             "score volumes: {} values are not a whole number of {} × {planes} volumes",
             volumes.len(),
             self.joints
@@ -355,6 +355,7 @@ mod tests {
     }
 
     /// Conv (no bias), then BN and ReLU if `bn`, in f64; `x` is `[channel][plane]`.
+    #[allow(clippy::needless_range_loop)] // index form mirrors the formula
     fn reference_layer(
         t: &crate::nets::layers::NamedTensors,
         prefix: &str,
