@@ -203,7 +203,8 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
         let joints = 17;
         let (d, d_rel) = (self.config.depth_planes, self.config.relative_planes);
         ws.targets.clear();
-        for (t, poses) in frame.views.iter().enumerate() {
+        // Views beyond the rig's cameras belong to no camera: ignored.
+        for (t, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
             for (n, pose) in poses.iter().enumerate() {
                 if pose.keypoints.len() == joints && pose.present_count() > 0 {
                     ws.targets.push((t, n));
@@ -293,6 +294,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                     .views
                     .iter()
                     .enumerate()
+                    .take(rig.len())
                     .filter(|(v, _)| *v != t)
                     .map(|(v, poses)| ReferenceView { camera: &rig.cameras[v], poses })
                     .collect();
@@ -324,7 +326,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
     fn support(&self, frame: &Frame, t: usize, keypoints: &[Keypoint3d]) -> Vec<usize> {
         let mut support = vec![t];
         let mut errors: Vec<f64> = Vec::with_capacity(keypoints.len());
-        for (v, poses) in frame.views.iter().enumerate() {
+        for (v, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
             if v == t || poses.is_empty() {
                 continue;
             }

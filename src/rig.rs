@@ -9,6 +9,9 @@ use crate::camera::Camera;
 use nalgebra::Point3;
 use serde::Serialize;
 
+/// Camera centres closer than this are "at one spot" ([`Rig::warnings`]).
+pub const MIN_BASELINE_MM: f64 = 10.0;
+
 /// The cameras of one calibration, in file order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rig {
@@ -47,6 +50,26 @@ impl Rig {
         let sum =
             self.cameras.iter().fold(nalgebra::Vector3::zeros(), |acc, c| acc + c.center.coords);
         Point3::from(sum / n)
+    }
+
+    /// What about this rig makes depth ill-posed, in words: cameras whose
+    /// centres are within [`MIN_BASELINE_MM`] of each other see the scene
+    /// from one spot, so their views add no depth. Nothing is refused: the
+    /// estimator still runs, and relies on the other cameras.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        for (i, a) in self.cameras.iter().enumerate() {
+            for b in &self.cameras[i + 1..] {
+                let d = (a.center - b.center).norm();
+                if d < MIN_BASELINE_MM {
+                    out.push(format!(
+                        "cameras \"{}\" and \"{}\" are {d:.1} mm apart: depth between them is ill-posed",
+                        a.name, b.name
+                    ));
+                }
+            }
+        }
+        out
     }
 
     /// The summary that `sweeppose cameras` prints.

@@ -120,3 +120,70 @@ fn outputs_are_written_as_frames_arrive() {
     drop(stdin);
     assert!(child.wait().unwrap().success());
 }
+
+/// A malformed line of one of several kinds, for line `n`.
+fn malformed(n: usize, good: &str) -> Vec<u8> {
+    match n % 6 {
+        0 => good.as_bytes()[..good.len() / 2].to_vec(), // cut short
+        1 => vec![b'{', 0xff, 0xfe, b'}'],               // not UTF-8
+        2 => br#"{"frame": "seven", "views": {}}"#.to_vec(),
+        3 => br#"{"frame": 1, "views": {"no such camera": []}}"#.to_vec(),
+        4 => br#"{"frame": 1, "views": {"0": [{"keypoints": [[1, 2]]}]}}"#.to_vec(),
+        _ => b"[1, 2, 3]".to_vec(),
+    }
+}
+
+#[test]
+fn under_load_every_good_frame_is_answered_and_every_bad_line_reported() {
+    // 400 lines, every 20th malformed (5 %), fed from another thread so that
+    // neither pipe can fill while the other waits.
+    let rig = read_calibration(&data("calibration_shelf.json"), &CalibrationOptions::default())
+        .unwrap()
+        .rig;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+    let frames: Vec<_> = (0..400)
+        .map(|f| observe(&rig, &people(f % 20), &ObserveParams { noise_px: 0.5 }, f, &mut rng).0)
+        .collect();
+    let mut buf = Vec::new();
+    sweeppose::io::detections::jsonl::write(&mut buf, &rig, &frames).unwrap();
+    let text = String::from_utf8(buf).unwrap();
+    let mut input = Vec::new();
+    let (mut good, mut bad) = (Vec::new(), Vec::new());
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        if line_no % 20 == 7 {
+            input.extend(malformed(line_no / 20, line));
+            bad.push(line_no);
+        } else {
+            input.extend(line.as_bytes());
+            good.push(i as u64);
+        }
+        input.push(b'\n');
+    }
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
+        .args(["stream", "--no-model", "--calibration"])
+        .arg(data("calibration_shelf.json"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let feeder = std::thread::spawn(move || stdin.write_all(&input).unwrap());
+    let out = child.wait_with_output().unwrap();
+    feeder.join().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let answered: Vec<u64> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["frame"].as_u64().unwrap())
+        .collect();
+    assert_eq!(answered, good, "every good frame, in order, once");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(errors.len(), bad.len(), "{stderr}");
+    for (e, n) in errors.iter().zip(&bad) {
+        assert!(e.contains(&format!("line {n}")), "line {n} reported as: {e}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}

@@ -84,3 +84,45 @@ fn a_resumed_run_ends_where_an_uninterrupted_one_does() {
     assert_eq!(outputs(&straight), outputs(&resumed));
     assert_eq!(losses(&dir.path().join("resumed.safetensors.csv")).len(), 12, "the log continues");
 }
+
+#[test]
+fn a_run_killed_with_sigkill_and_resumed_ends_where_an_uninterrupted_one_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let straight = dir.path().join("straight.safetensors");
+    train(&straight, 30, &[]);
+    let killed = dir.path().join("killed.safetensors");
+    let ckpt = dir.path().join("killed.safetensors.ckpt");
+    // Far more steps than it gets to do: it is killed (SIGKILL, no chance to
+    // clean up) soon after its first checkpoint is on disk.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
+        .args(["--quiet", "train", "--calibration"])
+        .arg(data("calibration_shelf.json"))
+        .arg("--mocap")
+        .arg(data("mocap"))
+        .arg("--out")
+        .arg(&killed)
+        .args(["--steps", "100000", "--batch", "16", "--hidden", "16"])
+        .args(["--validate-every", "0", "--validation-frames", "2"])
+        .args(["--depth-range", "1000..8000", "--checkpoint-every", "5"])
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !ckpt.exists() {
+        assert!(started.elapsed().as_secs() < 120, "no checkpoint after 2 minutes");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(150));
+    child.kill().unwrap(); // SIGKILL on Unix
+    child.wait().unwrap();
+    assert!(!killed.exists(), "the killed run never finished, so wrote no model");
+    // Where it stopped is up to the scheduler; it must be before step 30.
+    let logged = losses(&dir.path().join("killed.safetensors.csv")).len();
+    assert!(logged < 30, "the run got to step {logged} before it was killed");
+    train(&killed, 30, &["--resume"]);
+    assert_eq!(outputs(&straight), outputs(&killed));
+    assert_eq!(
+        losses(&dir.path().join("killed.safetensors.csv")),
+        losses(&dir.path().join("straight.safetensors.csv")),
+        "the log holds each step once, as the uninterrupted run's does"
+    );
+}

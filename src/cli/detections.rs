@@ -42,6 +42,9 @@ pub struct DetectionArgs {
     /// Frames A..B (inclusive).
     #[arg(long, value_parser = parse_range)]
     pub frames: Option<std::ops::RangeInclusive<u64>>,
+    /// A view with more 2D poses than this in one frame is refused.
+    #[arg(long, default_value_t = sweeppose::io::detections::DEFAULT_MAX_PERSONS)]
+    pub max_persons: usize,
 }
 
 impl DetectionArgs {
@@ -52,6 +55,7 @@ impl DetectionArgs {
             camera_map: self.camera_map.clone(),
             coco_pattern: self.coco_pattern.clone(),
             frames: self.frames.clone(),
+            max_persons: self.max_persons,
         }
     }
 }

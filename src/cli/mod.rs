@@ -120,6 +120,9 @@ pub struct CalibrationArgs {
     /// Panoptic: keep the file's y-down axes instead of the release's z-up swap.
     #[arg(long)]
     pub panoptic_keep_axes: bool,
+    /// A calibration with more cameras than this is refused.
+    #[arg(long, default_value_t = sweeppose::io::calibration::DEFAULT_MAX_CAMERAS)]
+    pub max_cameras: usize,
     /// OpenCV YAML: the file's length unit (m, cm, mm).
     #[arg(long, default_value = "m", value_parser = parse_unit)]
     pub yaml_unit: f64,
@@ -136,6 +139,7 @@ impl CalibrationArgs {
             panoptic_z_up: !self.panoptic_keep_axes,
             yaml_mm_per_unit: self.yaml_unit,
             image_size: self.image_size,
+            max_cameras: self.max_cameras,
         }
     }
 }
@@ -419,8 +423,11 @@ pub fn method_name(method: &MethodArgs) -> String {
     }
 }
 
-/// Prints the person depth planes each target camera uses.
+/// Prints the rig's warnings and the person depth planes each target camera uses.
 pub fn note_planes<R: DepthReader>(estimator: &sweeppose::estimate::Estimator<'_, R>, out: Output) {
+    for w in estimator.rig().warnings() {
+        out.note(&format!("warning: {w}"));
+    }
     for (cam, planes) in estimator.rig().cameras.iter().zip(estimator.person_planes()) {
         out.note(&format!(
             "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",

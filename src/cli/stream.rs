@@ -48,6 +48,9 @@ pub struct Args {
     /// Input camera names to rig camera names: name=rig_name,...
     #[arg(long, value_delimiter = ',', value_parser = parse_pair)]
     camera_map: Vec<(String, String)>,
+    /// A line with more 2D poses than this in one view is refused (a bad line).
+    #[arg(long, default_value_t = sweeppose::io::detections::DEFAULT_MAX_PERSONS)]
+    max_persons: usize,
     #[command(flatten)]
     tracking: TrackArgs,
     /// Output format on stdout.
@@ -81,6 +84,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let options = DetectionOptions {
         skeleton: args.skeleton,
         camera_map: args.camera_map.clone(),
+        max_persons: args.max_persons,
         ..DetectionOptions::default()
     };
     let mut parser = LineParser::new(rig, &options);

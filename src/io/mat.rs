@@ -16,6 +16,13 @@
 
 use super::ReadError;
 use flate2::read::ZlibDecoder;
+
+/// The most a compressed element may inflate to. Benchmark ground truth is
+/// a few MB; this bounds what a crafted zlib stream can make us allocate.
+pub const MAX_INFLATED_BYTES: u64 = 512 << 20;
+/// How deeply cell arrays may nest (actorsGT nests 2 deep); beyond it a
+/// crafted file would exhaust the stack.
+pub const MAX_CELL_DEPTH: usize = 16;
 use std::io::Read;
 use std::path::Path;
 
@@ -162,9 +169,18 @@ impl<'a> Reader<'a> {
         match el.kind {
             MI_COMPRESSED => {
                 let mut inflated = Vec::new();
-                ZlibDecoder::new(el.data).read_to_end(&mut inflated).map_err(|e| {
+                ZlibDecoder::new(el.data)
+                    .take(MAX_INFLATED_BYTES + 1)
+                    .read_to_end(&mut inflated)
+                    .map_err(|e| {
                     self.err(el.offset, format!("compressed element does not inflate: {e}"))
                 })?;
+                if inflated.len() as u64 > MAX_INFLATED_BYTES {
+                    return Err(self.err(
+                        el.offset,
+                        format!("compressed element inflates past {MAX_INFLATED_BYTES} bytes"),
+                    ));
+                }
                 let mut inner = Reader { path: self.path, bytes: &inflated, pos: 0, base: 0 };
                 let inner_el = inner
                     .element()
@@ -173,12 +189,12 @@ impl<'a> Reader<'a> {
                     return Ok(None);
                 }
                 let (name, array) = inner
-                    .matrix(inner_el.data, inner_el.offset)
+                    .matrix(inner_el.data, inner_el.offset, 0)
                     .map_err(|e| self.err(el.offset, format!("inside compressed element: {e}")))?;
                 Ok(Some((name, array)))
             }
             MI_MATRIX => {
-                let (name, array) = self.matrix(el.data, el.offset)?;
+                let (name, array) = self.matrix(el.data, el.offset, 0)?;
                 Ok(Some((name, array)))
             }
             // Other top-level elements (e.g. subsystem data) are not variables.
@@ -186,7 +202,15 @@ impl<'a> Reader<'a> {
         }
     }
 
-    fn matrix(&self, data: &'a [u8], offset: usize) -> Result<(String, MatArray), ReadError> {
+    fn matrix(
+        &self,
+        data: &'a [u8],
+        offset: usize,
+        depth: usize,
+    ) -> Result<(String, MatArray), ReadError> {
+        if depth > MAX_CELL_DEPTH {
+            return Err(self.err(offset, format!("cells nest deeper than {MAX_CELL_DEPTH}")));
+        }
         if data.is_empty() {
             return Ok((String::new(), MatArray::Numeric { dims: vec![0, 0], data: Vec::new() }));
         }
@@ -200,18 +224,30 @@ impl<'a> Reader<'a> {
         let dims_el = r.element()?;
         let dims: Vec<usize> =
             numbers(&r, &dims_el)?.into_iter().map(|d| d.max(0.0) as usize).collect();
-        let count: usize = dims.iter().product();
+        let count = dims
+            .iter()
+            .try_fold(1usize, |n, d| n.checked_mul(*d))
+            .ok_or_else(|| r.err(dims_el.offset, format!("dimensions {dims:?} overflow")))?;
         let name_el = r.element()?;
         let name = String::from_utf8_lossy(name_el.data).into_owned();
         match class {
             MX_CELL => {
+                // Every cell is an element of at least a tag (8 bytes): a
+                // claim beyond what is left is a bad file, not an allocation.
+                let left = r.bytes.len().saturating_sub(r.pos);
+                if count > left / 8 {
+                    return Err(r.err(
+                        dims_el.offset,
+                        format!("claims {count} cells but only {left} bytes follow"),
+                    ));
+                }
                 let mut cells = Vec::with_capacity(count);
                 for _ in 0..count {
                     let el = r.element()?;
                     if el.kind != MI_MATRIX {
                         return Err(r.err(el.offset, format!("cell of variable \"{name}\" is not an array")));
                     }
-                    cells.push(r.matrix(el.data, el.offset)?.1);
+                    cells.push(r.matrix(el.data, el.offset, depth + 1)?.1);
                 }
                 Ok((name, MatArray::Cell { dims, cells }))
             }
@@ -274,6 +310,65 @@ mod tests {
     use super::*;
 
     use crate::testutil::shared;
+
+    /// A MAT-file of `elements` after a scipy-style header.
+    fn mat_file(elements: &[u8]) -> Vec<u8> {
+        let mut b = b"MATLAB 5.0 MAT-file".to_vec();
+        b.resize(124, b' ');
+        b.extend([0x00, 0x01, b'I', b'M']);
+        b.extend(elements);
+        b
+    }
+
+    /// A data element: tag, data, padding to 8 bytes.
+    fn element(kind: u32, data: &[u8]) -> Vec<u8> {
+        let mut b = kind.to_le_bytes().to_vec();
+        b.extend((data.len() as u32).to_le_bytes());
+        b.extend(data);
+        b.resize(b.len().div_ceil(8) * 8, 0);
+        b
+    }
+
+    /// An miMATRIX of class `class` with these dimensions and `body` after
+    /// its name.
+    fn matrix(class: u8, dims: &[i32], body: &[u8]) -> Vec<u8> {
+        let mut m = element(MI_UINT32, &[class, 0, 0, 0, 0, 0, 0, 0]);
+        let d: Vec<u8> = dims.iter().flat_map(|d| d.to_le_bytes()).collect();
+        m.extend(element(5, &d)); // miINT32
+        m.extend(element(1, b"x")); // miINT8 name
+        m.extend(body);
+        element(MI_MATRIX, &m)
+    }
+
+    #[test]
+    fn a_cell_array_claiming_more_cells_than_bytes_is_an_error_not_an_allocation() {
+        let bytes = mat_file(&matrix(MX_CELL, &[1_000_000_000, 1], &[]));
+        let err = parse_mat(Path::new("huge.mat"), &bytes).unwrap_err().to_string();
+        assert!(err.contains("claims 1000000000 cells"), "{err}");
+    }
+
+    #[test]
+    fn dimensions_whose_product_overflows_are_an_error() {
+        let bytes = mat_file(&matrix(MX_CELL, &[i32::MAX, i32::MAX, i32::MAX], &[]));
+        let err = parse_mat(Path::new("overflow.mat"), &bytes).unwrap_err().to_string();
+        assert!(err.contains("overflow"), "{err}");
+    }
+
+    #[test]
+    fn cells_nested_too_deep_are_an_error_not_a_stack_overflow() {
+        let mut inner = matrix(MX_CELL, &[0, 0], &[]);
+        for _ in 0..(MAX_CELL_DEPTH + 4) {
+            inner = matrix(MX_CELL, &[1, 1], &inner);
+        }
+        let err = parse_mat(Path::new("deep.mat"), &mat_file(&inner)).unwrap_err().to_string();
+        assert!(err.contains("nest deeper"), "{err}");
+        // Within the cap it reads.
+        let mut ok = matrix(MX_CELL, &[0, 0], &[]);
+        for _ in 0..3 {
+            ok = matrix(MX_CELL, &[1, 1], &ok);
+        }
+        assert!(parse_mat(Path::new("ok.mat"), &mat_file(&ok)).is_ok());
+    }
 
     fn actor3d(vars: &[(String, MatArray)]) -> &MatArray {
         &vars.iter().find(|(n, _)| n == "actor3D").expect("actor3D").1

@@ -112,6 +112,33 @@ fn append_log(path: &Path, line: &str, header: bool) -> Result<(), RunError> {
     writeln!(f, "{line}").map_err(wrap)
 }
 
+/// Cuts the log back to the steps the trainer has done: a run killed after
+/// its last checkpoint logged steps the resumed run will do again, and may
+/// have left half a line. A fresh run (step 0) starts a fresh log.
+fn trim_log(path: &Path, steps_done: u64) -> Result<(), RunError> {
+    let wrap = |source| RunError::Log { path: path.to_path_buf(), source };
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(wrap(e)),
+    };
+    let mut kept = String::with_capacity(text.len());
+    for (i, line) in text.split_inclusive('\n').enumerate() {
+        // Only whole lines, and only steps done.
+        let whole = line.ends_with('\n');
+        let step = line.split(',').next().and_then(|s| s.trim().parse::<u64>().ok());
+        if whole && (i == 0 && step.is_none() || step.is_some_and(|s| s <= steps_done)) {
+            kept.push_str(line);
+        }
+    }
+    if kept.len() == text.len() {
+        return Ok(());
+    }
+    let tmp = path.with_extension("csv.tmp");
+    std::fs::write(&tmp, kept).map_err(wrap)?;
+    std::fs::rename(&tmp, path).map_err(wrap)
+}
+
 /// Trains from the trainer's current step up to `options.steps`.
 pub fn run(
     trainer: &mut Trainer,
@@ -125,6 +152,9 @@ pub fn run(
     }
     let val_pool = if pools.validation.is_empty() { &pools.train } else { &pools.validation };
     let val_set = maker.validation_set(val_pool, options.seed, options.validation_frames);
+    if let Some(log) = &options.log {
+        trim_log(log, trainer.steps_done())?;
+    }
     while trainer.steps_done() < options.steps {
         let step = trainer.steps_done();
         let batch = maker.batch(&pools.train, options.seed, step, options.batch_size);

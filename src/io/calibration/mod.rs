@@ -87,7 +87,13 @@ pub struct CalibrationOptions {
     /// Image size `(width, height)` for every camera, for formats that lack it
     /// (VoxelPose JSON, EasyMocap YAML without `H_`/`W_`), or to override.
     pub image_size: Option<(u32, u32)>,
+    /// More cameras than this is an error ([`DEFAULT_MAX_CAMERAS`]): the sweep's
+    /// cost grows with the square of the camera count.
+    pub max_cameras: usize,
 }
+
+/// The default cap on cameras per rig; raise it with `--max-cameras`.
+pub const DEFAULT_MAX_CAMERAS: usize = 1000;
 
 impl Default for CalibrationOptions {
     fn default() -> Self {
@@ -97,6 +103,7 @@ impl Default for CalibrationOptions {
             panoptic_z_up: true,
             yaml_mm_per_unit: 1000.0,
             image_size: None,
+            max_cameras: DEFAULT_MAX_CAMERAS,
         }
     }
 }
@@ -132,6 +139,17 @@ pub fn read_calibration(
             cam.width = w;
             cam.height = h;
         }
+    }
+    if calibration.rig.len() > options.max_cameras {
+        return Err(ReadError::format(
+            path,
+            "cameras",
+            format!(
+                "{} cameras; the cap is {} (--max-cameras raises it)",
+                calibration.rig.len(),
+                options.max_cameras
+            ),
+        ));
     }
     check_rig(path, &calibration.rig)?;
     snap_rotations(&mut calibration);

@@ -189,6 +189,10 @@ impl<'a> LineParser<'a> {
             }
             let poses: Vec<InPose> = serde_json::from_value(value)
                 .map_err(|e| ReadError::format(path, place(""), bare_message(&e)))?;
+            if poses.len() > options.max_persons {
+                let n = poses.len();
+                return Err(super::too_many_persons(path, place(""), n, options.max_persons));
+            }
             let mut out = Vec::with_capacity(poses.len());
             for (p, pose) in poses.iter().enumerate() {
                 let place = place(&format!(", person {p}"));

@@ -74,8 +74,12 @@ impl FromStr for DetectionFormat {
     }
 }
 
+/// The default cap on 2D poses in one view of one frame; raise it with
+/// `--max-persons`.
+pub const DEFAULT_MAX_PERSONS: usize = 1000;
+
 /// Reader options.
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DetectionOptions {
     pub format: DetectionFormat,
     /// The detector's joint set; inferred from the joint count only when
@@ -88,6 +92,31 @@ pub struct DetectionOptions {
     pub coco_pattern: Option<String>,
     /// Keep only these frame numbers.
     pub frames: Option<RangeInclusive<u64>>,
+    /// More poses than this in one view of one frame is an error
+    /// ([`DEFAULT_MAX_PERSONS`]): matching costs grow with its square.
+    pub max_persons: usize,
+}
+
+impl Default for DetectionOptions {
+    fn default() -> Self {
+        DetectionOptions {
+            format: DetectionFormat::default(),
+            skeleton: None,
+            camera_map: Vec::new(),
+            coco_pattern: None,
+            frames: None,
+            max_persons: DEFAULT_MAX_PERSONS,
+        }
+    }
+}
+
+/// The error for a view with more poses than `max`.
+pub(crate) fn too_many_persons(path: &Path, place: String, count: usize, max: usize) -> ReadError {
+    ReadError::format(
+        path,
+        place,
+        format!("{count} poses in one view; the cap is {max} (--max-persons raises it)"),
+    )
 }
 
 /// Reads detections for a rig.
@@ -109,6 +138,15 @@ pub fn read_detections(
     };
     if let Some(range) = &options.frames {
         detections.frames.retain(|f| range.contains(&f.number));
+    }
+    for frame in &detections.frames {
+        for (c, view) in frame.views.iter().enumerate() {
+            if view.len() > options.max_persons {
+                let camera = rig.cameras.get(c).map_or("?", |cam| cam.name.as_str());
+                let place = format!("frame {}, camera \"{camera}\"", frame.number);
+                return Err(too_many_persons(path, place, view.len(), options.max_persons));
+            }
+        }
     }
     Ok(detections)
 }

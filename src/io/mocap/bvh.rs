@@ -383,7 +383,8 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
         })?;
 
     let width = next_channel;
-    let mut frames = Vec::with_capacity(n_frames);
+    // `Frames:` is a claim: reserve no more than the lines that follow.
+    let mut frames = Vec::with_capacity(n_frames.min(lines.len().saturating_sub(at)));
     for (i, line) in lines.iter().enumerate().skip(at) {
         if line.trim().is_empty() {
             continue;
@@ -845,6 +846,14 @@ mod tests {
         let f1 = b.pose(1).unwrap();
         assert!((f1[1].position - Vector3::new(-9.0, 2.0, 3.0)).norm() < 1e-9);
         assert!((b.end_site(&f1, 1).unwrap() - Vector3::new(-9.0, -3.0, 3.0)).norm() < 1e-9);
+    }
+
+    #[test]
+    fn a_huge_frame_count_claim_reserves_nothing_and_is_an_error() {
+        let text = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Zrotation Xrotation Yrotation\n\
+End Site\n{\nOFFSET 0 0 1\n}\n}\nMOTION\nFrames: 1000000000000000\nFrame Time: 0.1\n90 90 90\n";
+        let err = parse(Path::new("claims.bvh"), text).unwrap_err().to_string();
+        assert!(err.contains("claims.bvh"), "{err}");
     }
 
     #[test]

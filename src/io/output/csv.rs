@@ -66,6 +66,9 @@ impl<W: Write> PoseWriter for CsvWriter<W> {
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
         self.header()?;
         let names = skeleton.joint_names();
+        // A frame's rows go out in one write: a buffered writer then only
+        // flushes at row ends, so a crash leaves whole rows.
+        let mut rows = String::new();
         for (p, pose) in frame.poses.iter().enumerate() {
             let track = pose.track_id.map(|t| t.to_string()).unwrap_or_default();
             let score = num(pose.score);
@@ -77,9 +80,13 @@ impl<W: Write> PoseWriter for CsvWriter<W> {
                     Default::default()
                 };
                 let c = num(k.confidence.max(0.0));
-                writeln!(self.out, "{},{p},{track},{name},{x},{y},{z},{c},{score}", frame.number)?;
+                rows.push_str(&format!(
+                    "{},{p},{track},{name},{x},{y},{z},{c},{score}\n",
+                    frame.number
+                ));
             }
         }
+        self.out.write_all(rows.as_bytes())?;
         if self.flush_each_frame {
             self.out.flush()?;
         }

@@ -79,7 +79,11 @@ impl<W: Write> JsonlWriter<W> {
 
 impl<W: Write> PoseWriter for JsonlWriter<W> {
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
-        writeln!(self.out, "{}", frame_to_line(frame, skeleton))?;
+        // One write of the whole line: a buffered writer then only ever
+        // flushes at line ends, so a crash leaves whole lines (a valid prefix).
+        let mut line = frame_to_line(frame, skeleton);
+        line.push('\n');
+        self.out.write_all(line.as_bytes())?;
         if self.flush_each_line {
             self.out.flush()?;
         }

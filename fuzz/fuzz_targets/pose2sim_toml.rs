@@ -1,0 +1,9 @@
+#![no_main]
+//! Pose2Sim / Anipose calibration TOML.
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    let path = sweeppose_fuzz::file("Calib.toml", data);
+    let opts = sweeppose::io::calibration::CalibrationOptions::default();
+    let _ = sweeppose::io::calibration::pose2sim_toml::read(&path, &opts);
+});
