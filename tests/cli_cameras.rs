@@ -115,3 +115,15 @@ fn broken_files_fail_cleanly() {
     assert!(stderr.contains("camera \"00_99\""), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn a_rig_with_more_cameras_than_the_cap_is_a_clear_error() {
+    let cal = data("calibration_shelf.json");
+    let out = sweeppose(&["cameras", cal.to_str().unwrap(), "--max-cameras", "3"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("calibration_shelf.json") && stderr.contains("5 cameras; the cap is 3"),
+        "{stderr}"
+    );
+}

@@ -124,3 +124,17 @@ fn broken_inputs_fail_cleanly() {
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
 }
+
+#[test]
+fn a_view_with_more_poses_than_the_cap_is_a_clear_error() {
+    // The Shelf fixture has up to 5 poses in a view; a cap of 2 refuses it.
+    let out = detections(
+        &data("shelf_pred.pkl"),
+        &data("calibration_shelf.json"),
+        &["--max-persons", "2"],
+    );
+    let stderr = text(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("shelf_pred.pkl") && stderr.contains("the cap is 2"), "{stderr}");
+    assert!(stderr.contains("frame ") && stderr.contains("camera "), "{stderr}");
+}
