@@ -9,9 +9,10 @@ fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
 }
 
-fn train(out: &Path, steps: u64, extra: &[&str]) {
-    let status = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
-        .arg("--quiet")
+/// The tiny training command every test runs, writing `out`.
+fn train_command(out: &Path, steps: u64, extra: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_sweeppose"));
+    c.arg("--quiet")
         .arg("train")
         .arg("--calibration")
         .arg(data("calibration_shelf.json"))
@@ -31,10 +32,12 @@ fn train(out: &Path, steps: u64, extra: &[&str]) {
             "2",
         ])
         .args(["--depth-range", "1000..8000", "--checkpoint-every", "5"])
-        .args(extra)
-        .status()
-        .unwrap();
-    assert!(status.success());
+        .args(extra);
+    c
+}
+
+fn train(out: &Path, steps: u64, extra: &[&str]) {
+    assert!(train_command(out, steps, extra).status().unwrap().success());
 }
 
 fn losses(log: &Path) -> Vec<f64> {
@@ -94,18 +97,7 @@ fn a_run_killed_with_sigkill_and_resumed_ends_where_an_uninterrupted_one_does() 
     let ckpt = dir.path().join("killed.safetensors.ckpt");
     // Far more steps than it gets to do: it is killed (SIGKILL, no chance to
     // clean up) soon after its first checkpoint is on disk.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
-        .args(["--quiet", "train", "--calibration"])
-        .arg(data("calibration_shelf.json"))
-        .arg("--mocap")
-        .arg(data("mocap"))
-        .arg("--out")
-        .arg(&killed)
-        .args(["--steps", "100000", "--batch", "16", "--hidden", "16"])
-        .args(["--validate-every", "0", "--validation-frames", "2"])
-        .args(["--depth-range", "1000..8000", "--checkpoint-every", "5"])
-        .spawn()
-        .unwrap();
+    let mut child = train_command(&killed, 100_000, &[]).spawn().unwrap();
     let started = std::time::Instant::now();
     while !ckpt.exists() {
         assert!(started.elapsed().as_secs() < 120, "no checkpoint after 2 minutes");

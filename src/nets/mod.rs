@@ -233,7 +233,8 @@ pub(crate) mod tests {
         assert!(max > 0.99 * bound && mean.abs() < 0.01 * bound);
     }
 
-    fn logits(
+    /// burn's logits of `forward` on `input` (`shape`), as plain values.
+    pub(crate) fn logits(
         forward: impl FnOnce(Tensor<3>) -> Tensor<3>,
         input: &[f32],
         shape: [usize; 3],

@@ -207,17 +207,8 @@ impl DepthReader for Engine {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::nets::tests::{fixed_volumes, scrambled_model};
+    use crate::nets::tests::{fixed_volumes, logits as burn_logits, scrambled_model};
     use burn::prelude::*;
-
-    fn burn_logits(
-        forward: impl FnOnce(Tensor<3>) -> Tensor<3>,
-        input: &[f32],
-        shape: [usize; 3],
-    ) -> Vec<f32> {
-        let x = Tensor::<3>::from_data(TensorData::new(input.to_vec(), shape), &Device::flex());
-        forward(x).into_data().try_into_vec::<f32>().expect("f32 logits")
-    }
 
     /// The largest difference, relative to the largest reference value.
     fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
