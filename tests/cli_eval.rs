@@ -214,3 +214,21 @@ fn trc_comparison_agrees_with_pose2sim_on_its_demo() {
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(!o.status.success() || row(&stdout)[4].parse::<f64>().unwrap() > 300.0, "{stdout}");
 }
+
+#[test]
+fn panoptic_runs_end_to_end_on_the_mmpose_fixture_folders() {
+    for seq in ["160906_band1", "160906_band2"] {
+        let Some(dir) = shared(&format!("mmpose-testdata/panoptic_body3d/{seq}")) else { return };
+        let out = sweeppose(&["eval", "panoptic", "--data", dir.to_str().unwrap(), "--no-model"]);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let r = row(&stdout);
+        // | seq | cameras | method | frames | bodies | AP25 | AP50 | AP100 | AP150 | MPJPE | recall | fps |
+        assert_eq!(r[1], seq, "{stdout}");
+        assert_eq!(r[4], "2", "two frame files: {stdout}");
+        let bodies: usize = r[5].parse().unwrap();
+        assert!(bodies >= 2, "{stdout}");
+        let ap150: f64 = r[9].parse().unwrap();
+        assert!(ap150 > 90.0, "projected ground truth is found: {stdout}");
+    }
+}

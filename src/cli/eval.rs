@@ -30,6 +30,9 @@ enum What {
     Campus(Box<BenchmarkArgs>),
     /// Run a method on Shelf as downloaded (a folder) and print its PCP table.
     Shelf(Box<BenchmarkArgs>),
+    /// Run a method on a CMU Panoptic sequence (projected ground truth plus
+    /// noise as detections) and print AP, MPJPE and recall.
+    Panoptic(Box<super::eval_panoptic::PanopticArgs>),
 }
 
 #[derive(clap::Args)]
@@ -459,6 +462,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::Campus(a) => run_benchmark(Dataset::Campus, *a, out),
         What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, out),
         What::Synthetic(a) => run_synthetic(*a, out),
+        What::Panoptic(a) => super::eval_panoptic::run(*a, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;

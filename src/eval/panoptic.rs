@@ -16,6 +16,55 @@ type P3 = [f64; 3];
 /// confidence is at most 0.1.
 pub type GroundTruthBody = [Option<P3>; 14];
 
+/// The evaluation joints of a body as the Panoptic reader gives it
+/// (COCO-17, mm, z up, with validity): the neck is the mid of the shoulders
+/// when both are valid, the rest are its Unified-13 joints.
+pub fn ground_truth_body(body: &crate::io::mocap::panoptic::Body) -> GroundTruthBody {
+    use crate::skeleton::{UNIFIED13_FROM_COCO17, coco};
+    let at = |i: usize| {
+        let p = &body.joints[i];
+        body.valid[i].then_some([p.x, p.y, p.z])
+    };
+    let mut out = [None; 14];
+    if let (Some(l), Some(r)) = (at(coco::LEFT_SHOULDER), at(coco::RIGHT_SHOULDER)) {
+        out[0] = Some([(l[0] + r[0]) / 2.0, (l[1] + r[1]) / 2.0, (l[2] + r[2]) / 2.0]);
+    }
+    for (o, &i) in out[1..].iter_mut().zip(UNIFIED13_FROM_COCO17.iter()) {
+        *o = at(i);
+    }
+    out
+}
+
+/// AP at the four thresholds, MPJPE and recall of a whole sequence.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PanopticReport {
+    /// AP at 25, 50, 100 and 150 mm.
+    pub ap: [f64; 4],
+    pub mpjpe_mm: f64,
+    pub recall_500: f64,
+    pub bodies: usize,
+}
+
+/// The thresholds of [`PanopticReport::ap`], mm.
+pub const AP_THRESHOLDS_MM: [f64; 4] = [25.0, 50.0, 100.0, 150.0];
+
+/// Scores every frame's predictions against its bodies.
+pub fn evaluate(frames: &[(Vec<Pose3d>, Vec<GroundTruthBody>)]) -> PanopticReport {
+    let mut scored = Vec::new();
+    let mut first = 0;
+    for (predictions, bodies) in frames {
+        scored.extend(score_frame(predictions, bodies, first));
+        first += bodies.len();
+    }
+    let (mpjpe_mm, recall_500) = mpjpe_and_recall(&scored, first);
+    PanopticReport {
+        ap: AP_THRESHOLDS_MM.map(|t| average_precision(&scored, first, t)),
+        mpjpe_mm,
+        recall_500,
+        bodies: first,
+    }
+}
+
 /// One prediction, paired with the nearest ground truth of its frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Scored {
@@ -118,6 +167,38 @@ pub fn mpjpe_and_recall(scored: &[Scored], gt_count: usize) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_body_becomes_its_evaluation_joints_with_validity() {
+        use crate::io::mocap::panoptic::Body;
+        use crate::skeleton::coco;
+        let mut body = Body {
+            id: 0,
+            joints: std::array::from_fn(|i| nalgebra::Point3::new(i as f64, 0.0, 10.0)),
+            valid: [true; 17],
+        };
+        let gt = ground_truth_body(&body);
+        let (l, r) = (coco::LEFT_SHOULDER as f64, coco::RIGHT_SHOULDER as f64);
+        assert_eq!(gt[0], Some([(l + r) / 2.0, 0.0, 10.0]));
+        assert_eq!(gt[1], Some([0.0, 0.0, 10.0]), "Unified-13 starts at the nose");
+        body.valid[coco::LEFT_SHOULDER] = false;
+        let gt = ground_truth_body(&body);
+        assert_eq!(gt[0], None, "no neck without both shoulders");
+        assert_eq!(gt[2], None, "the left shoulder itself");
+        // A perfect prediction scores AP 1 at every threshold.
+        let pose = crate::pose::Pose3d {
+            keypoints: body
+                .joints
+                .iter()
+                .map(|p| crate::pose::Keypoint3d { x: p.x, y: p.y, z: p.z, confidence: 1.0 })
+                .collect(),
+            score: 1.0,
+            track_id: None,
+        };
+        let report = evaluate(&[(vec![pose], vec![gt])]);
+        assert!(report.ap.iter().all(|ap| (ap - 1.0).abs() < 1e-6), "{:?}", report.ap);
+        assert_eq!((report.mpjpe_mm, report.recall_500, report.bodies), (0.0, 1.0, 1));
+    }
 
     fn s(gt: usize, mpjpe_mm: f64, score: f64) -> Scored {
         Scored { gt, mpjpe_mm, score }
