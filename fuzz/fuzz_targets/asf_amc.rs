@@ -1,12 +1,20 @@
 #![no_main]
 //! ASF skeletons, and AMC motions on the CMU fixture skeleton.
 use libfuzzer_sys::fuzz_target;
+use std::sync::OnceLock;
+use sweeppose::io::mocap::asf_amc::{Skeleton, parse_amc, parse_asf};
+
+/// The fixture skeleton, parsed once (not per input).
+fn skeleton() -> &'static Skeleton {
+    static SKELETON: OnceLock<Skeleton> = OnceLock::new();
+    SKELETON.get_or_init(|| {
+        let asf = include_str!("../../tests/data/mocap/11.asf");
+        parse_asf(std::path::Path::new("11.asf"), asf).expect("fixture")
+    })
+}
 
 fuzz_target!(|data: &[u8]| {
     let Ok(text) = std::str::from_utf8(data) else { return };
-    let path = std::path::Path::new("fuzz.asf");
-    let _ = sweeppose::io::mocap::asf_amc::parse_asf(path, text);
-    let asf = include_str!("../../tests/data/mocap/11.asf");
-    let skeleton = sweeppose::io::mocap::asf_amc::parse_asf(path, asf).expect("fixture");
-    let _ = sweeppose::io::mocap::asf_amc::parse_amc(std::path::Path::new("fuzz.amc"), text, &skeleton);
+    let _ = parse_asf(std::path::Path::new("fuzz.asf"), text);
+    let _ = parse_amc(std::path::Path::new("fuzz.amc"), text, skeleton());
 });
