@@ -149,13 +149,18 @@ impl Engine {
         self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
     }
 
-    fn readings(
+    /// `net`'s depth readings of `volumes`: softmax over planes, then the
+    /// model's soft-argmax and the peak.
+    fn depths(
         &self,
-        logits: &[f32],
+        net: &Net,
+        volumes: &[f32],
         planes: usize,
         mode: crate::config::SoftArgmax,
         out: &mut Vec<DepthReading>,
     ) {
+        let mut logits = Vec::new();
+        self.run(net, volumes, planes, &mut logits);
         out.clear();
         let mut probs = vec![0.0f32; planes];
         for row in logits.chunks_exact(planes) {
@@ -186,9 +191,7 @@ impl DepthReader for Engine {
         planes: usize,
         out: &mut Vec<DepthReading>,
     ) {
-        let mut logits = Vec::new();
-        self.posenet_logits(volumes, planes, &mut logits);
-        self.readings(&logits, planes, self.person_softargmax, out);
+        self.depths(&self.posenet, volumes, planes, self.person_softargmax, out);
     }
 
     fn relative_depths(
@@ -198,9 +201,7 @@ impl DepthReader for Engine {
         planes: usize,
         out: &mut Vec<DepthReading>,
     ) {
-        let mut logits = Vec::new();
-        self.jointnet_logits(volumes, planes, &mut logits);
-        self.readings(&logits, planes, self.joint_softargmax, out);
+        self.depths(&self.jointnet, volumes, planes, self.joint_softargmax, out);
     }
 }
 
