@@ -80,6 +80,7 @@ fn sweep(c: &mut Criterion) {
         score_function: config.score_function,
         matching: config.matching,
         undistortion: sweeppose::camera::Undistortion::Exact,
+        simd: sweeppose::sweep::Simd::best(),
     };
     let refs: Vec<ReferenceView<'_>> = (1..rig.len())
         .map(|v| ReferenceView { camera: &rig.cameras[v], poses: &frame.views[v] })

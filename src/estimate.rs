@@ -13,7 +13,7 @@ use crate::fuse::{ViewPose, fuse};
 use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
 use crate::rig::Rig;
 use crate::softargmax::argmax_refined;
-use crate::sweep::{Planes, ReferenceView, SweepParams, Sweeper, derive_depth_range};
+use crate::sweep::{Planes, ReferenceView, Simd, SweepParams, Sweeper, derive_depth_range};
 use nalgebra::Point2;
 
 /// A depth read off one distribution: fractional plane index and confidence.
@@ -133,6 +133,7 @@ pub struct Estimator<'a, R: DepthReader> {
     reader: R,
     person_planes: Vec<Planes>,
     undistortion: Undistortion,
+    simd: Simd,
 }
 
 /// Per-frame work buffers, reused across frames (one per thread).
@@ -166,12 +167,26 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
             }
             person_planes.push(Planes::new(lo, hi, config.depth_planes));
         }
-        Ok(Estimator { rig, config, reader, person_planes, undistortion: Undistortion::Exact })
+        Ok(Estimator {
+            rig,
+            config,
+            reader,
+            person_planes,
+            undistortion: Undistortion::Exact,
+            simd: Simd::best(),
+        })
     }
 
     /// Uses the release's one-step undistortion (parity runs).
     pub fn with_undistortion(mut self, undistortion: Undistortion) -> Self {
         self.undistortion = undistortion;
+        self
+    }
+
+    /// Runs the plane sweep's loops at this vector width (the widest this
+    /// CPU has by default; a level it lacks runs portable).
+    pub fn with_simd(mut self, simd: Simd) -> Self {
+        self.simd = simd;
         self
     }
 
@@ -195,6 +210,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
             score_function: self.config.score_function,
             matching: self.config.matching,
             undistortion: self.undistortion,
+            simd: self.simd,
         }
     }
 

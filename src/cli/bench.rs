@@ -147,7 +147,8 @@ fn frame_figures(
     seconds: f64,
 ) -> anyhow::Result<FrameFigures> {
     let timed = Timed { inner: engine, person_ns: AtomicU64::new(0), joint_ns: AtomicU64::new(0) };
-    let est = Estimator::new(rig, config.clone(), &timed)?;
+    let simd = engine.kernel().simd();
+    let est = Estimator::new(rig, config.clone(), &timed)?.with_simd(simd);
     let mut ws = Workspace::default();
     let (mut sweep_ns, mut fuse_ns, mut count) = (0u128, 0u128, 0u64);
     let mut i = 0;
@@ -170,7 +171,7 @@ fn frame_figures(
     let total = volumes + person + joint + fuse_ns as f64;
     let shares = [volumes / total, person / total, joint / total, fuse_ns as f64 / total];
     let _ = count;
-    let est = Estimator::new(rig, config.clone(), engine)?;
+    let est = Estimator::new(rig, config.clone(), engine)?.with_simd(simd);
     let batched_fps = frames.len() as f64
         * rate(seconds, || {
             let out: Vec<_> = frames
@@ -286,7 +287,7 @@ fn frame_ms(
 ) -> anyhow::Result<f64> {
     let rig = ring_rig(cameras);
     let frames = synthetic_frames(&rig, &grid_people(persons), 4);
-    let est = Estimator::new(&rig, model.config.clone(), engine)?;
+    let est = Estimator::new(&rig, model.config.clone(), engine)?.with_simd(engine.kernel().simd());
     let mut ws = Workspace::default();
     let mut i = 0;
     let fps = rate(seconds, || {

@@ -9,7 +9,7 @@ use anyhow::Context;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
-use sweeppose::estimate::{DepthReader, Estimator, LearningFree};
+use sweeppose::estimate::{DepthReader, LearningFree};
 use sweeppose::eval::synthetic::SyntheticScore;
 use sweeppose::io::calibration::{CalibrationOptions, voxelpose};
 use sweeppose::io::mocap::bvh;
@@ -120,7 +120,7 @@ fn run_method<R: DepthReader + Sync>(
     truth: &[Vec<[nalgebra::Point3<f64>; 17]>],
     out: Output,
 ) -> anyhow::Result<MethodRun> {
-    let estimator = Estimator::new(rig, config, reader)?;
+    let estimator = super::estimator(rig, config, reader)?;
     let started = std::time::Instant::now();
     let frames = super::estimate_all(&estimator, detections, out);
     let seconds = started.elapsed().as_secs_f64();

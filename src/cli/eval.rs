@@ -258,8 +258,8 @@ fn compare_kernels(
         .filter(|k| k.is_available())
         .ok_or_else(|| anyhow::anyhow!("--compare-kernel {other}: not a kernel this CPU has"))?;
     let (_, config) = method.reader_and_config()?;
-    let a = Estimator::new(rig, config.clone(), Engine::new(&model, base)?)?;
-    let b = Estimator::new(rig, config, Engine::new(&model, other)?)?;
+    let a = Estimator::new(rig, config.clone(), Engine::new(&model, base)?)?.with_simd(base.simd());
+    let b = Estimator::new(rig, config, Engine::new(&model, other)?)?.with_simd(other.simd());
     let (mut ws_a, mut ws_b) = (Workspace::default(), Workspace::default());
     let mut moves = Vec::new();
     let (mut score_a, mut score_b) = (SyntheticScore::default(), SyntheticScore::default());

@@ -302,6 +302,18 @@ pub fn kernel_from_env() -> anyhow::Result<sweeppose::nets::Kernel> {
     Ok(kernel)
 }
 
+/// An estimator whose plane sweep runs at the vector width of the kernel
+/// `kernel_from_env` picks (learning-free too), so that forcing a kernel
+/// measures the whole pipeline as that CPU would run it.
+pub fn estimator<R: sweeppose::estimate::DepthReader>(
+    rig: &sweeppose::rig::Rig,
+    config: sweeppose::config::SweepConfig,
+    reader: R,
+) -> anyhow::Result<sweeppose::estimate::Estimator<'_, R>> {
+    let simd = kernel_from_env()?.simd();
+    Ok(sweeppose::estimate::Estimator::new(rig, config, reader)?.with_simd(simd))
+}
+
 /// A model's networks on the engine with the kernel `kernel_from_env` picks.
 pub fn engine_for(model: &sweeppose::nets::Model) -> anyhow::Result<sweeppose::nets::Engine> {
     Ok(sweeppose::nets::Engine::new(model, kernel_from_env()?)?)
@@ -406,7 +418,7 @@ pub fn run_method(
             .collect()
     } else {
         let (reader, config) = method.reader_and_config()?;
-        let estimator = sweeppose::estimate::Estimator::new(rig, config, reader)?;
+        let estimator = estimator(rig, config, reader)?;
         note_planes(&estimator, out);
         let started = std::time::Instant::now();
         let poses = estimate_all(&estimator, frames, out);

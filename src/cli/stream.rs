@@ -17,7 +17,7 @@ use anyhow::Context;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use sweeppose::estimate::{Estimator, Workspace};
+use sweeppose::estimate::Workspace;
 use sweeppose::io::calibration::read_calibration;
 use sweeppose::io::detections::DetectionOptions;
 use sweeppose::io::detections::jsonl::LineParser;
@@ -79,7 +79,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("note: {n}"));
     }
     let rig = &cal.rig;
-    let estimator = Estimator::new(rig, config, reader)?;
+    let estimator = super::estimator(rig, config, reader)?;
     super::note_planes(&estimator, out);
     let options = DetectionOptions {
         skeleton: args.skeleton,

@@ -71,6 +71,15 @@ pub struct Args {
     /// Person-level soft-argmax: fixed (release, 4 windows), sliding (paper), plain.
     #[arg(long, default_value = "fixed", value_parser = parse_softargmax)]
     person_softargmax: SoftArgmax,
+    /// Person depth planes D (the paper's ablation: 16 or 64).
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(2..=1024))]
+    depth_planes: u64,
+    /// Joint-level planes D_rel (the paper's ablation: 16 or 64).
+    #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(2..=1024))]
+    relative_planes: u64,
+    /// Score function: release-gaussian, paper-gaussian, laplacian.
+    #[arg(long, default_value = "release-gaussian", value_parser = super::parse_score_function)]
+    score_function: sweeppose::config::ScoreFunction,
     #[arg(long, default_value_t = DEFAULT_HIDDEN)]
     hidden: usize,
     /// Adam learning rate (the release: 1e-4).
@@ -124,6 +133,9 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
         joint_sigma_px: args.joint_sigma,
         sigma_unit: args.sigma_unit,
         person_softargmax: args.person_softargmax,
+        depth_planes: args.depth_planes as usize,
+        relative_planes: args.relative_planes as usize,
+        score_function: args.score_function,
         ..SweepConfig::default()
     };
     let rigs = match &args.calibration {

@@ -11,7 +11,9 @@
 //! `joint_sigma_px`).
 
 pub mod planes;
+pub mod simd;
 mod volume;
 
 pub use planes::{DerivedRange, Planes, derive_depth_range};
+pub use simd::Simd;
 pub use volume::{MATCH_GATE_PX2, ReferenceView, SweepParams, Sweeper};

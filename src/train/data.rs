@@ -240,6 +240,7 @@ impl BatchMaker {
             score_function: self.sweep.score_function,
             matching: self.sweep.matching,
             undistortion: crate::camera::Undistortion::Exact,
+            simd: crate::sweep::Simd::best(),
         }
     }
 

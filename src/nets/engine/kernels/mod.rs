@@ -97,6 +97,17 @@ impl Kernel {
     pub const ALL: [Kernel; 4] =
         [Kernel::Portable, Kernel::Avx2, Kernel::Avx512, Kernel::Avx512Bf16];
 
+    /// The plane sweep's vector width on the CPU this kernel assumes, so
+    /// that forcing a kernel forces the whole pipeline to that CPU.
+    pub fn simd(self) -> crate::sweep::Simd {
+        use crate::sweep::Simd;
+        match self {
+            Kernel::Portable => Simd::Portable,
+            Kernel::Avx2 => Simd::Avx2,
+            Kernel::Avx512 | Kernel::Avx512Bf16 => Simd::Avx512,
+        }
+    }
+
     /// The name `SWEEPPOSE_KERNEL` and `bench` use.
     pub fn name(self) -> &'static str {
         match self {
