@@ -164,6 +164,11 @@ impl Net {
         self.layers.iter().map(|l| 2.0 * (l.taps.len() * l.cin * l.cout * planes) as f64).sum()
     }
 
+    /// Logits per item: the channels of its output.
+    pub fn outputs(&self) -> usize {
+        self.outputs
+    }
+
     /// Logits `[batch, outputs, planes]` of volumes `[batch, inputs, planes]`.
     pub fn forward(
         &self,
@@ -172,8 +177,9 @@ impl Net {
         batch: usize,
         planes: usize,
         scratch: &mut Scratch,
-        out: &mut Vec<f32>,
+        out: &mut [f32],
     ) {
+        assert_eq!(out.len(), batch * self.outputs * planes, "logits buffer has the wrong size");
         let rows = planes + 2 * self.pad;
         if scratch.layout != (planes, self.pad) {
             // Another layout (plane count, or the other network): the zero
@@ -218,7 +224,6 @@ impl Net {
         }
         let cout = self.channels[Buf::Out.index()];
         let logits = &scratch.bufs[Buf::Out.index()];
-        out.resize(batch * self.outputs * planes, 0.0);
         for item in 0..batch {
             for j in 0..self.outputs {
                 for d in 0..planes {

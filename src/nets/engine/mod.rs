@@ -11,9 +11,11 @@
 //!   dilated tap is a shifted view of the same rows and needs no bounds test;
 //! - a row block whose tap reads padding only skips it (for D = 64 and
 //!   dilation 32, one tap in three);
-//! - all items of a batch run layer by layer, the layer's (item, output
-//!   block) tasks spread over the rayon pool; scratch buffers come from a
-//!   pool, so the steady state allocates nothing.
+//! - items run in passes of up to 16, layer by layer, so that a pass's
+//!   activations stay in L2; several passes spread over the rayon pool
+//!   whole, and one pass spreads its layers' (item, output block) tasks;
+//!   scratch buffers come from a pool, so the steady state allocates
+//!   nothing.
 //!
 //! The arithmetic is one [`Kernel`], picked at run time by CPU features
 //! ([`Kernel::best`]) or by name; every kernel is tested against the burn
@@ -32,9 +34,10 @@ use super::Model;
 pub use kernels::Kernel;
 use layer::{Net, Scratch};
 
-/// Items per pass through a network: more gains nothing (measured: batch 64
-/// runs at the rate of batch 15) and costs scratch.
-const MAX_BATCH: usize = 64;
+/// Items per pass through a network. A pass runs layer by layer, so its
+/// activations should stay in L2: at 64 items JointNet ran 18 % (AVX2) and
+/// 6 % (AVX-512) slower per pose than at 15 on one core of this machine.
+const PASS: usize = 16;
 
 /// Both networks of a model, folded and packed for one [`Kernel`].
 pub struct Engine {
@@ -135,18 +138,23 @@ impl Engine {
         if batch == 0 {
             return;
         }
-        // A poisoned pool only means another pass panicked; its buffers are
-        // still buffers.
-        let taken = self.pool.lock().unwrap_or_else(|e| e.into_inner()).pop();
-        let mut scratch = taken.unwrap_or_default();
-        let mut part = Vec::new();
-        // Passes of at most MAX_BATCH items keep the scratch bounded (a
-        // 16-camera, 16-person frame has 256 targets) and in cache.
-        for chunk in volumes.chunks(MAX_BATCH * item) {
-            net.forward(self.kernel, chunk, chunk.len() / item, planes, &mut scratch, &mut part);
-            out.extend_from_slice(&part);
+        let logits = net.outputs() * planes;
+        out.resize(batch * logits, 0.0);
+        let pass = |(volumes, out): (&[f32], &mut [f32])| {
+            // A poisoned pool only means another pass panicked; its buffers
+            // are still buffers.
+            let taken = self.pool.lock().unwrap_or_else(|e| e.into_inner()).pop();
+            let mut scratch = taken.unwrap_or_default();
+            net.forward(self.kernel, volumes, volumes.len() / item, planes, &mut scratch, out);
+            self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
+        };
+        if batch > PASS && rayon::current_num_threads() > 1 {
+            // Whole passes on separate cores: no hand-over between layers.
+            use rayon::prelude::*;
+            volumes.par_chunks(PASS * item).zip(out.par_chunks_mut(PASS * logits)).for_each(pass);
+        } else {
+            volumes.chunks(PASS * item).zip(out.chunks_mut(PASS * logits)).for_each(pass);
         }
-        self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
     }
 
     /// `net`'s depth readings of `volumes`: softmax over planes, then the
@@ -242,6 +250,25 @@ mod tests {
                 engine.jointnet_logits(&input, planes, &mut got);
                 let d = max_abs_diff(&got, &want);
                 assert!(d < tol, "{} jointnet b{batch} d{planes}: {d}", kernel.name());
+            }
+        }
+    }
+
+    /// A batch of several passes (spread over the pool, the last one short)
+    /// gives each item what it gets alone.
+    #[test]
+    fn a_batch_of_many_passes_gives_each_item_its_own_logits() {
+        let model = scrambled_model(3);
+        let batch = 2 * PASS + 5;
+        let input = fixed_volumes(batch, 17, 64);
+        for kernel in Kernel::available() {
+            let engine = Engine::new(&model, kernel).expect("available kernel");
+            let mut all = Vec::new();
+            engine.jointnet_logits(&input, 64, &mut all);
+            let mut one = Vec::new();
+            for (item, volume) in input.chunks_exact(17 * 64).enumerate() {
+                engine.jointnet_logits(volume, 64, &mut one);
+                assert_eq!(one, all[item * 17 * 64..(item + 1) * 17 * 64], "{}", kernel.name());
             }
         }
     }
