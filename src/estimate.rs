@@ -136,6 +136,16 @@ pub struct Estimator<'a, R: DepthReader> {
     simd: Simd,
 }
 
+/// One target detection's person depth ([`Estimator::person_depths`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PersonDepth {
+    /// The target view (rig index) and the detection's index in it.
+    pub camera: usize,
+    pub detection: usize,
+    /// Camera z of the person, mm.
+    pub depth_mm: f64,
+}
+
 /// Per-frame work buffers, reused across frames (one per thread).
 #[derive(Default)]
 pub struct Workspace {
@@ -214,10 +224,21 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
         }
     }
 
-    /// The 3D pose of every 2D detection of every target view.
-    pub fn view_poses(&self, frame: &Frame, ws: &mut Workspace) -> Vec<ViewPose> {
+    /// The person depth (target camera z, mm) of every 2D detection of
+    /// every target view: the networks' first stage alone, for measuring it.
+    pub fn person_depths(&self, frame: &Frame, ws: &mut Workspace) -> Vec<PersonDepth> {
+        self.collect_targets(frame, ws);
+        let depths = self.person_stage(frame, ws);
+        ws.targets
+            .iter()
+            .zip(depths)
+            .map(|(&(camera, detection), depth_mm)| PersonDepth { camera, detection, depth_mm })
+            .collect()
+    }
+
+    /// Sets `ws.targets` to the (view, detection) pairs to sweep.
+    fn collect_targets(&self, frame: &Frame, ws: &mut Workspace) {
         let joints = 17;
-        let (d, d_rel) = (self.config.depth_planes, self.config.relative_planes);
         ws.targets.clear();
         // Views beyond the rig's cameras belong to no camera: ignored.
         for (t, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
@@ -227,17 +248,28 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 }
             }
         }
-        // Stage 1: person depth.
+    }
+
+    /// Person depths of `ws.targets`, in their order.
+    fn person_stage(&self, frame: &Frame, ws: &mut Workspace) -> Vec<f64> {
+        let (joints, d) = (17, self.config.depth_planes);
         let person = self.params(self.config.pose_sigma_px);
         let person_planes = &self.person_planes;
         self.fill_volumes(frame, ws, d, &person, |t, _, depths| person_planes[t].fill(depths));
         self.reader.person_depths(&ws.volumes, joints, d, &mut ws.readings);
-        let person_depths: Vec<f64> = ws
-            .targets
+        ws.targets
             .iter()
             .zip(&ws.readings)
             .map(|(&(t, _), r)| self.person_planes[t].depth_at(r.index))
-            .collect();
+            .collect()
+    }
+
+    /// The 3D pose of every 2D detection of every target view.
+    pub fn view_poses(&self, frame: &Frame, ws: &mut Workspace) -> Vec<ViewPose> {
+        let (joints, d_rel) = (17, self.config.relative_planes);
+        // Stage 1: person depth.
+        self.collect_targets(frame, ws);
+        let person_depths = self.person_stage(frame, ws);
 
         // Stage 2: joint depths relative to it.
         let joint = self.params(self.config.joint_sigma_px);

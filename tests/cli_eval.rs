@@ -1,5 +1,6 @@
-//! End-to-end tests of `sweeppose eval synthetic`: a test set from the shipped
-//! MoCap clip on the shipped Shelf rig, scored through the binary.
+//! End-to-end tests of `sweeppose eval`: synthetic test sets from the shipped
+//! MoCap clip on the shipped Shelf rig, scored through the binary, and the
+//! benchmark folders where ../shared has them.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -65,6 +66,61 @@ fn bad_region_and_empty_pool_fail_cleanly() {
     let o = sweeppose(&args);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("matching --hold-out"));
+}
+
+/// The shipped Shelf model reads person depth far better than the
+/// learning-free argmax; the table has a row per method and the PNG is drawn.
+#[test]
+fn depth_recall_compares_methods_and_draws_the_curve() {
+    let cal = data("calibration_shelf.json");
+    let mocap = data("mocap");
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors");
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("recall.png");
+    let o = sweeppose(&[
+        "--quiet",
+        "eval",
+        "depth-recall",
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--mocap",
+        mocap.to_str().unwrap(),
+        "--frames",
+        "10",
+        "--region=-1000..2000,-1600..1600",
+        "--models",
+        model.to_str().unwrap(),
+        "--names",
+        "shelf",
+        "--learning-free",
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: Vec<Vec<String>> = stdout
+        .lines()
+        .skip(2)
+        .map(|l| l.split('|').map(|c| c.trim().trim_end_matches(" %").to_string()).collect())
+        .collect();
+    // | method | detections | <=25 | <=50 | <=100 | <=200 | <=500 | median |
+    assert_eq!(rows.len(), 2, "{stdout}");
+    assert_eq!((rows[0][1].as_str(), rows[1][1].as_str()), ("shelf", "learning-free"));
+    assert_eq!(rows[0][2], rows[1][2], "same detections for both");
+    let at_100 = |r: &Vec<String>| r[5].parse::<f64>().unwrap();
+    assert!(at_100(&rows[0]) > 90.0 && at_100(&rows[0]) > at_100(&rows[1]), "{stdout}");
+    assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+
+    let o = sweeppose(&[
+        "eval",
+        "depth-recall",
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--mocap",
+        mocap.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--learning-free"));
 }
 
 /// `../shared/data/<rel>`, or `None` (with a note) when this clone has none.

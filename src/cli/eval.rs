@@ -33,6 +33,9 @@ enum What {
     /// Run a method on a CMU Panoptic sequence (projected ground truth plus
     /// noise as detections) and print AP, MPJPE and recall.
     Panoptic(Box<super::eval_panoptic::PanopticArgs>),
+    /// How often the person depth (the first stage) lands within a threshold
+    /// of the truth, per model, on synthetic scenes; a table and a PNG curve.
+    DepthRecall(Box<super::eval_depth::DepthRecallArgs>),
 }
 
 #[derive(clap::Args)]
@@ -70,8 +73,10 @@ struct BenchmarkArgs {
     out: Option<PathBuf>,
 }
 
+/// Synthetic scenes of held-out MoCap people in a rig (shared by the
+/// commands that score on them).
 #[derive(clap::Args)]
-struct SyntheticArgs {
+pub(super) struct SceneArgs {
     /// The rig to place people in.
     #[arg(long)]
     calibration: PathBuf,
@@ -84,8 +89,6 @@ struct SyntheticArgs {
     /// training); without it every motion is used.
     #[arg(long, num_args = 1..)]
     hold_out: Vec<String>,
-    #[command(flatten)]
-    method: MethodArgs,
     #[arg(long, default_value_t = 200)]
     frames: usize,
     #[arg(long, default_value_t = 0)]
@@ -110,6 +113,14 @@ struct SyntheticArgs {
     /// Use only these cameras of the rig (names, comma separated).
     #[arg(long, value_delimiter = ',')]
     cameras: Vec<String>,
+}
+
+#[derive(clap::Args)]
+struct SyntheticArgs {
+    #[command(flatten)]
+    scene: SceneArgs,
+    #[command(flatten)]
+    method: MethodArgs,
     /// Also run the model on this engine kernel (e.g. avx512bf16) and report
     /// how far its per-view joints move from the default kernel's.
     #[arg(long)]
@@ -132,17 +143,18 @@ struct PcpArgs {
     frames: Option<std::ops::RangeInclusive<u64>>,
 }
 
-fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
+/// The rig (cut to `--cameras`) and the seeded test set the scene
+/// arguments describe.
+pub(super) fn scene_set(
+    a: &SceneArgs,
+    out: Output,
+) -> anyhow::Result<(sweeppose::rig::Rig, Vec<sweeppose::eval::synthetic::SyntheticFrame>)> {
     if a.frames == 0 {
         bail!("--frames must be positive");
     }
     if !(a.noise >= 0.0 && a.noise.is_finite()) {
         bail!("--noise must be a non-negative number of pixels");
     }
-    if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
-        bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
-    }
-    let method = super::method_name(&a.method);
     let mut cal = read_calibration(&a.calibration, &a.calib.options())?;
     if !a.cameras.is_empty() {
         let mut kept = Vec::with_capacity(a.cameras.len());
@@ -198,26 +210,37 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
         ..base
     };
     let set = test_set(&cal.rig, pool, &scene, a.frames, a.seed)?;
+    Ok((cal.rig, set))
+}
+
+/// The name `--calibration` (and `--cameras`) give the rig in tables.
+fn rig_name(a: &SceneArgs) -> String {
+    let file = a
+        .calibration
+        .file_name()
+        .map_or_else(|| a.calibration.display().to_string(), |n| n.to_string_lossy().into_owned());
+    if a.cameras.is_empty() { file } else { format!("{file} [{}]", a.cameras.join(",")) }
+}
+
+fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
+    if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
+        bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
+    }
+    let method = super::method_name(&a.method);
+    let (rig, set) = scene_set(&a.scene, out)?;
     let frames: Vec<_> = set.iter().map(|f| f.frame.clone()).collect();
-    let (estimates, elapsed) = super::run_method(&a.method, &cal.rig, &frames, out)?;
+    let (estimates, elapsed) = super::run_method(&a.method, &rig, &frames, out)?;
     let mut score = SyntheticScore::default();
     for (f, e) in set.iter().zip(&estimates) {
         score.add_frame(&f.people, &e.poses);
     }
-    let rig_name = {
-        let file = a.calibration.file_name().map_or_else(
-            || a.calibration.display().to_string(),
-            |n| n.to_string_lossy().into_owned(),
-        );
-        if a.cameras.is_empty() { file } else { format!("{file} [{}]", a.cameras.join(",")) }
-    };
     println!(
         "| rig | method | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame | frames/s |"
     );
     println!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
     println!(
         "| {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} | {:.2} | {:.1} |",
-        rig_name,
+        rig_name(&a.scene),
         method,
         score.frames,
         score.people,
@@ -231,7 +254,7 @@ fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
         let Some(path) = &a.method.model else {
             bail!("--compare-kernel compares a model's engine kernels; give --model");
         };
-        compare_kernels(path, name, &a.method, &cal.rig, &set)?;
+        compare_kernels(path, name, &a.method, &rig, &set)?;
     }
     Ok(())
 }
@@ -463,6 +486,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, out),
         What::Synthetic(a) => run_synthetic(*a, out),
         What::Panoptic(a) => super::eval_panoptic::run(*a, out),
+        What::DepthRecall(a) => super::eval_depth::run(*a, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;

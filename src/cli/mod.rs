@@ -6,6 +6,7 @@ mod cameras;
 mod demo;
 mod detections;
 mod eval;
+mod eval_depth;
 mod eval_panoptic;
 mod infer;
 mod plot;

@@ -8,10 +8,12 @@
 //! either side is a miss or a ghost. PCP uses the 10 TUM-14 parts with the
 //! Shelf head rule on both sides (truth and prediction are both COCO-17).
 
+use crate::estimate::{DepthReader, Estimator, Workspace};
 use crate::eval::pcp::{ActorScore, correct_parts};
 use crate::pose::{Frame, Pose3d};
 use crate::rig::Rig;
 use crate::skeleton::{HeadRule, coco17_to_tum14};
+use crate::synth::person_depth;
 use crate::synth::scene::{SceneConfig, derive_ground_region, observe_scene, sample_people};
 use nalgebra::Point3;
 use rand::SeedableRng;
@@ -27,6 +29,8 @@ pub const MATCH_MM: f64 = 500.0;
 pub struct SyntheticFrame {
     pub frame: Frame,
     pub people: Vec<Joints>,
+    /// Per camera and detection: the person it shows (`None`: a false positive).
+    pub who: Vec<Vec<Option<usize>>>,
 }
 
 /// Why a test set cannot be made.
@@ -68,7 +72,7 @@ pub fn test_set(
             continue;
         }
         let observed = observe_scene(rig, &people, scene, out.len() as u64, &mut rng);
-        out.push(SyntheticFrame { frame: observed.frame, people });
+        out.push(SyntheticFrame { frame: observed.frame, people, who: observed.who });
     }
     Ok(out)
 }
@@ -191,6 +195,41 @@ impl SyntheticScore {
     }
 }
 
+/// How far the first stage's person depth lands from the truth (camera z
+/// of the hips' midpoint, as training defines it), in mm, for every
+/// detection of a real person in `set`; false positives have no truth and
+/// are left out.
+pub fn person_depth_errors<R: DepthReader + Sync>(
+    estimator: &Estimator<'_, R>,
+    set: &[SyntheticFrame],
+) -> Vec<f64> {
+    use rayon::prelude::*;
+    let rig = estimator.rig();
+    let per_frame: Vec<Vec<f64>> = set
+        .par_iter()
+        .map_init(Workspace::default, |ws, f| {
+            estimator
+                .person_depths(&f.frame, ws)
+                .into_iter()
+                .filter_map(|d| {
+                    let who = f.who.get(d.camera)?.get(d.detection).copied().flatten()?;
+                    let truth = person_depth(rig, d.camera, &f.people[who]);
+                    Some((d.depth_mm - truth).abs())
+                })
+                .collect()
+        })
+        .collect();
+    per_frame.concat()
+}
+
+/// The fraction of `errors` at or below `threshold` (0 when there are none).
+pub fn recall_at(errors: &[f64], threshold: f64) -> f64 {
+    if errors.is_empty() {
+        return 0.0;
+    }
+    errors.iter().filter(|&&e| e <= threshold).count() as f64 / errors.len() as f64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -240,5 +279,46 @@ mod tests {
         assert_eq!(a.len(), 4);
         assert!(a.iter().all(|f| !f.people.is_empty() && f.frame.views.len() == rig.len()));
         assert_eq!(test_set(&rig, &[], &scene, 4, 7), Err(SyntheticError::EmptyPool));
+    }
+
+    #[test]
+    fn recall_counts_errors_at_or_below_the_threshold() {
+        let errors = [10.0, 50.0, 50.0, 120.0];
+        assert_eq!(recall_at(&errors, 49.9), 0.25);
+        assert_eq!(recall_at(&errors, 50.0), 0.75);
+        assert_eq!(recall_at(&errors, 1000.0), 1.0);
+        assert_eq!(recall_at(&[], 50.0), 0.0);
+    }
+
+    /// Learning-free person depths of clean scenes mostly land within about
+    /// a plane of the truth (Shelf planes are ~120 mm apart; a flat pose is
+    /// a coarse reading, which is why PoseNet exists), and false positives
+    /// are left out.
+    #[test]
+    fn person_depth_errors_cover_real_people_only() {
+        use crate::config::SweepConfig;
+        use crate::estimate::LearningFree;
+        let rig = shelf_rig();
+        let pool = shelf_people();
+        let clean = SceneConfig {
+            persons: [2, 3],
+            missed_joint_rate: 0.0,
+            missed_person_rate: 0.0,
+            swap_rate: 0.0,
+            false_positives: 0.0,
+            ..SceneConfig::default()
+        };
+        let set = test_set(&rig, &pool, &clean, 6, 3).expect("set");
+        let est = Estimator::new(&rig, SweepConfig::default(), LearningFree).expect("overlap");
+        let errors = person_depth_errors(&est, &set);
+        let detections: usize = set.iter().flat_map(|f| &f.who).flatten().count();
+        assert_eq!(errors.len(), detections);
+        assert!(recall_at(&errors, 150.0) > 0.5, "{errors:?}");
+
+        let mut with_ghosts = set.clone();
+        let ghost = with_ghosts[0].frame.views[0][0].clone();
+        with_ghosts[0].frame.views[0].push(ghost);
+        with_ghosts[0].who[0].push(None);
+        assert_eq!(person_depth_errors(&est, &with_ghosts).len(), detections);
     }
 }

@@ -251,6 +251,69 @@ pub fn cost_curves_png(
     super::write_png(path, &super::RgbImage { width: w, height: h, data })
 }
 
+/// Person-level depth recall as a 700 x 450 PNG: for each named method,
+/// the fraction of detections whose person depth error is at most the
+/// threshold, thresholds 0 to `max_mm`.
+pub fn depth_recall_png(
+    series: &[(String, Vec<f64>)],
+    max_mm: f64,
+    caption: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    super::register_font()?;
+    let (w, h) = (700u32, 450u32);
+    let mut data = vec![255u8; 3 * (w * h) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 15).into_font())
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0.0..max_mm, 0.0..1.02)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("person depth error threshold (mm)")
+            .y_desc("recall")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        for (i, (name, errors)) in series.iter().enumerate() {
+            let mut sorted = errors.clone();
+            sorted.sort_by(f64::total_cmp);
+            let n = sorted.len().max(1) as f64;
+            // A step per error: the empirical distribution, drawn exactly.
+            let mut points = vec![(0.0, 0.0)];
+            for (k, &e) in sorted.iter().enumerate().take_while(|(_, e)| **e <= max_mm) {
+                points.push((e, k as f64 / n));
+                points.push((e, (k + 1) as f64 / n));
+            }
+            let last = points.last().map_or(0.0, |p| p.1);
+            points.push((max_mm, last));
+            let [r, g, b] = super::PALETTE[i % super::PALETTE.len()];
+            let colour = RGBColor(r, g, b);
+            chart
+                .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
+                .map_err(err)?
+                .label(name.as_str())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,5 +350,15 @@ mod tests {
     #[test]
     fn running_mean_is_over_the_window() {
         assert_eq!(running_mean(&[2.0, 4.0, 6.0, 8.0], 2), vec![2.0, 3.0, 5.0, 7.0]);
+    }
+
+    #[test]
+    fn depth_recall_draws() {
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("recall.png");
+        let series =
+            vec![("a".to_string(), vec![5.0, 20.0, 80.0, 900.0]), ("b".to_string(), Vec::new())];
+        depth_recall_png(&series, 500.0, "test", &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
     }
 }

@@ -119,7 +119,7 @@ pub struct Rendered {
 
 /// Distinct, saturated colours that read on white and on light grey; grey itself
 /// is left out because it marks the 2D detections.
-const PALETTE: [[u8; 3]; 10] = [
+pub(crate) const PALETTE: [[u8; 3]; 10] = [
     [31, 119, 180],
     [255, 127, 14],
     [44, 160, 44],
