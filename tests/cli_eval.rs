@@ -13,6 +13,20 @@ fn sweeppose(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sweeppose")).args(args).output().expect("runs")
 }
 
+/// `sweeppose --quiet eval <what>` on the shipped Shelf rig and MoCap clip,
+/// then `extra`.
+fn eval_on_shelf(what: &str, extra: &[&str]) -> std::process::Output {
+    let (cal, mocap) = (data("calibration_shelf.json"), data("mocap"));
+    let mut args = vec!["--quiet", "eval", what, "--calibration", cal.to_str().unwrap()];
+    args.extend(["--mocap", mocap.to_str().unwrap()]);
+    args.extend(extra);
+    sweeppose(&args)
+}
+
+fn shelf_model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors")
+}
+
 /// The numbers of the table's one result row.
 fn row(stdout: &str) -> Vec<String> {
     let line = stdout.lines().last().expect("a row");
@@ -21,23 +35,10 @@ fn row(stdout: &str) -> Vec<String> {
 
 #[test]
 fn learning_free_scores_the_shelf_region_well() {
-    let cal = data("calibration_shelf.json");
-    let mocap = data("mocap");
-    let o = sweeppose(&[
-        "--quiet",
-        "eval",
+    let o = eval_on_shelf(
         "synthetic",
-        "--calibration",
-        cal.to_str().unwrap(),
-        "--mocap",
-        mocap.to_str().unwrap(),
-        "--no-model",
-        "--frames",
-        "12",
-        "--persons",
-        "2..3",
-        "--region=-1000..2000,-1600..1600",
-    ]);
+        &["--no-model", "--frames", "12", "--persons", "2..3", "--region=-1000..2000,-1600..1600"],
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r = row(&stdout);
@@ -53,17 +54,10 @@ fn learning_free_scores_the_shelf_region_well() {
 
 #[test]
 fn bad_region_and_empty_pool_fail_cleanly() {
-    let cal = data("calibration_shelf.json");
-    let mocap = data("mocap");
-    let base = ["eval", "synthetic", "--calibration", cal.to_str().unwrap(), "--no-model"];
-    let mut args = base.to_vec();
-    args.extend(["--mocap", mocap.to_str().unwrap(), "--region=5..1,0..1"]);
-    let o = sweeppose(&args);
+    let o = eval_on_shelf("synthetic", &["--no-model", "--region=5..1,0..1"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("X0..X1,Y0..Y1"));
-    let mut args = base.to_vec();
-    args.extend(["--mocap", mocap.to_str().unwrap(), "--hold-out", "no-such-motion"]);
-    let o = sweeppose(&args);
+    let o = eval_on_shelf("synthetic", &["--no-model", "--hold-out", "no-such-motion"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("matching --hold-out"));
 }
@@ -72,30 +66,24 @@ fn bad_region_and_empty_pool_fail_cleanly() {
 /// learning-free argmax; the table has a row per method and the PNG is drawn.
 #[test]
 fn depth_recall_compares_methods_and_draws_the_curve() {
-    let cal = data("calibration_shelf.json");
-    let mocap = data("mocap");
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors");
+    let model = shelf_model();
     let dir = tempfile::tempdir().unwrap();
     let png = dir.path().join("recall.png");
-    let o = sweeppose(&[
-        "--quiet",
-        "eval",
+    let o = eval_on_shelf(
         "depth-recall",
-        "--calibration",
-        cal.to_str().unwrap(),
-        "--mocap",
-        mocap.to_str().unwrap(),
-        "--frames",
-        "10",
-        "--region=-1000..2000,-1600..1600",
-        "--models",
-        model.to_str().unwrap(),
-        "--names",
-        "shelf",
-        "--learning-free",
-        "--png",
-        png.to_str().unwrap(),
-    ]);
+        &[
+            "--frames",
+            "10",
+            "--region=-1000..2000,-1600..1600",
+            "--models",
+            model.to_str().unwrap(),
+            "--names",
+            "shelf",
+            "--learning-free",
+            "--png",
+            png.to_str().unwrap(),
+        ],
+    );
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rows: Vec<Vec<String>> = stdout
@@ -111,14 +99,7 @@ fn depth_recall_compares_methods_and_draws_the_curve() {
     assert!(at_100(&rows[0]) > 90.0 && at_100(&rows[0]) > at_100(&rows[1]), "{stdout}");
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 
-    let o = sweeppose(&[
-        "eval",
-        "depth-recall",
-        "--calibration",
-        cal.to_str().unwrap(),
-        "--mocap",
-        mocap.to_str().unwrap(),
-    ]);
+    let o = eval_on_shelf("depth-recall", &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--learning-free"));
 }
@@ -188,38 +169,15 @@ fn a_dataset_folder_without_detections_is_a_clear_error() {
 
 #[test]
 fn camera_subsets_and_shape_flags_are_checked() {
-    let cal = data("calibration_shelf.json");
-    let mocap = data("mocap");
-    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors");
-    let base = [
-        "eval",
-        "synthetic",
-        "--calibration",
-        cal.to_str().unwrap(),
-        "--mocap",
-        mocap.to_str().unwrap(),
-    ];
-    let run = |extra: &[&str]| {
-        let mut args = base.to_vec();
-        args.extend(extra);
-        sweeppose(&args)
-    };
+    let model = shelf_model();
+    let run = |extra: &[&str]| eval_on_shelf("synthetic", extra);
     let o = run(&["--no-model", "--cameras", "0,9"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no camera \"9\""));
     let o = run(&["--model", model.to_str().unwrap(), "--depth-planes", "16"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("fixed by the model"));
-    let o = run(&[
-        "--quiet",
-        "--no-model",
-        "--cameras",
-        "0,1,2",
-        "--frames",
-        "3",
-        "--depth-planes",
-        "16",
-    ]);
+    let o = run(&["--no-model", "--cameras", "0,1,2", "--frames", "3", "--depth-planes", "16"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("calibration_shelf.json [0,1,2]"));
 }
