@@ -13,8 +13,8 @@ png=${2:-docs/depth_recall.png}
 BIN=$BIN scripts/train_ablations.sh "$out"
 scene=(--calibration tests/data/calibration_shelf.json --mocap "$MOCAP" --hold-out 13_
        --frames "$FRAMES" --region=-1000..2000,-1600..1600 --detector-failures)
-variants=(base d16 drel16 sliding plain)
-labels=("D 64, D_rel 64, fixed windows" "D 16" "D_rel 16" "sliding window (paper)" "plain soft-argmax")
+variants=(base d16 drel16 sliding plain laplacian)
+labels=("D 64, D_rel 64, fixed windows, release Gaussian" "D 16" "D_rel 16" "sliding window (paper)" "plain soft-argmax" "Laplacian score")
 echo "| variant | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame |"
 echo "|---|---:|---:|---:|---:|---:|---:|"
 for i in "${!variants[@]}"; do
@@ -26,5 +26,5 @@ echo
 models=(); for v in "${variants[@]}"; do models+=("$out/$v.safetensors"); done
 "$BIN" eval depth-recall --quiet "${scene[@]}" \
   --models "${models[@]}" models/shelf.safetensors models/generic.safetensors \
-  --names "D 64 D_rel 64 (1000 steps),D 16,D_rel 16,sliding window,plain soft-argmax,shipped Shelf (5000 steps),shipped generic" \
+  --names "D 64 D_rel 64 (1000 steps),D 16,D_rel 16,sliding window,plain soft-argmax,Laplacian,shipped Shelf (5000 steps),shipped generic" \
   --learning-free --png "$png"

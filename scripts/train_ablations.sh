@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Trains the network ablations of docs/results.md: the same short recipe on the
-# Shelf rig with one thing changed per model (D, D_rel, person soft-argmax).
+# Shelf rig with one thing changed per model (D, D_rel, person soft-argmax,
+# score function).
 # They are short runs (STEPS, default 1000), so compare them with each other,
 # not with the shipped 5000-step models.
 # Usage: scripts/train_ablations.sh OUT_DIR   (from the project root, release build)
@@ -23,3 +24,4 @@ train d16 --depth-planes 16
 train drel16 --relative-planes 16
 train sliding --person-softargmax sliding
 train plain --person-softargmax plain
+train laplacian --score-function laplacian
