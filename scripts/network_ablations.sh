@@ -27,4 +27,4 @@ models=(); for v in "${variants[@]}"; do models+=("$out/$v.safetensors"); done
 "$BIN" eval depth-recall --quiet "${scene[@]}" \
   --models "${models[@]}" models/shelf.safetensors models/generic.safetensors \
   --names "D 64 D_rel 64 (1000 steps),D 16,D_rel 16,sliding window,plain soft-argmax,Laplacian,shipped Shelf (5000 steps),shipped generic" \
-  --learning-free --png "$png"
+  --learning-free --png "$png" --max-mm 200
