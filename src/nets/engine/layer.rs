@@ -49,6 +49,8 @@ pub(super) struct Layer {
 /// One network: its layers, the channels of each buffer and the zero rows
 /// kept above and below each item (the widest tap reach).
 pub(super) struct Net {
+    /// The kernel its weights are packed for.
+    kernel: Kernel,
     layers: Vec<Layer>,
     channels: [usize; BUFS],
     pad: usize,
@@ -156,7 +158,7 @@ impl Net {
             pad = pad.max(layer.taps.iter().map(|t| t.unsigned_abs()).max().unwrap_or(0));
             layers.push(layer);
         }
-        Ok(Net { layers, channels, pad, inputs, outputs })
+        Ok(Net { kernel, layers, channels, pad, inputs, outputs })
     }
 
     /// Multiply-adds ×2 per item at `planes` planes.
@@ -172,7 +174,6 @@ impl Net {
     /// Logits `[batch, outputs, planes]` of volumes `[batch, inputs, planes]`.
     pub fn forward(
         &self,
-        kernel: Kernel,
         volumes: &[f32],
         batch: usize,
         planes: usize,
@@ -220,7 +221,7 @@ impl Net {
             let residual = layer.residual.map(|r| bufs[r.index()].as_ptr());
             let dst = bufs[layer.dst.index()].as_mut_ptr();
             debug_assert!(layer.src != layer.dst);
-            kernel.conv(&job, src, residual, dst, &mut scratch.bf16);
+            self.kernel.conv(&job, src, residual, dst, &mut scratch.bf16);
         }
         let cout = self.channels[Buf::Out.index()];
         let logits = &scratch.bufs[Buf::Out.index()];

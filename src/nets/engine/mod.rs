@@ -41,6 +41,7 @@ const PASS: usize = 16;
 
 /// Both networks of a model, folded and packed for one [`Kernel`].
 pub struct Engine {
+    /// The kernel asked for: JointNet's, and PoseNet's unless it is bf16.
     kernel: Kernel,
     posenet: Net,
     jointnet: Net,
@@ -75,7 +76,12 @@ impl Engine {
             .map_err(|e| EngineError(e.to_string()))?;
         let joints = model.posenet.joints;
         let hidden = model.posenet.hidden;
-        let posenet = Net::posenet(&tensors, joints, hidden, kernel).map_err(EngineError)?;
+        // PoseNet's depth is read in a window chosen by argmax, so a bf16
+        // rounding can tip a person onto the next plane window; it is a
+        // tenth of JointNet's work, so it stays fp32.
+        let posenet_kernel = if kernel.is_bf16() { Kernel::Avx512 } else { kernel };
+        let posenet =
+            Net::posenet(&tensors, joints, hidden, posenet_kernel).map_err(EngineError)?;
         let jointnet = Net::jointnet(&tensors, joints, hidden, kernel).map_err(EngineError)?;
         Ok(Engine {
             kernel,
@@ -145,7 +151,7 @@ impl Engine {
             // are still buffers.
             let taken = self.pool.lock().unwrap_or_else(|e| e.into_inner()).pop();
             let mut scratch = taken.unwrap_or_default();
-            net.forward(self.kernel, volumes, volumes.len() / item, planes, &mut scratch, out);
+            net.forward(volumes, volumes.len() / item, planes, &mut scratch, out);
             self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
         };
         if batch > PASS && rayon::current_num_threads() > 1 {
@@ -236,8 +242,9 @@ mod tests {
             let engine = Engine::new(&model, kernel).expect("available kernel");
             // Relative to the largest logit. fp32 kernels sum in another
             // order than burn (measured ~5e-7); bf16 rounds activations and
-            // weights to 8 significant bits (measured ~5e-3).
-            let tol = if kernel.is_bf16() { 2e-2 } else { 5e-6 };
+            // weights to 8 significant bits (measured ~5e-3). PoseNet is
+            // fp32 under every kernel.
+            let (posenet_tol, tol) = (5e-6, if kernel.is_bf16() { 2e-2 } else { 5e-6 });
             for (batch, planes) in [(1, 64), (3, 64), (2, 37)] {
                 let input = fixed_volumes(batch, 17, planes);
                 let shape = [batch, 17, planes];
@@ -245,7 +252,7 @@ mod tests {
                 let mut got = Vec::new();
                 engine.posenet_logits(&input, planes, &mut got);
                 let d = max_abs_diff(&got, &want);
-                assert!(d < tol, "{} posenet b{batch} d{planes}: {d}", kernel.name());
+                assert!(d < posenet_tol, "{} posenet b{batch} d{planes}: {d}", kernel.name());
                 let want = burn_logits(|x| model.jointnet.forward(x), &input, shape);
                 engine.jointnet_logits(&input, planes, &mut got);
                 let d = max_abs_diff(&got, &want);

@@ -29,7 +29,8 @@ pub enum Kernel {
     /// AVX-512F, fp32: 16 lanes, 8 × 32 register blocks.
     Avx512,
     /// AVX512-BF16 (`vdpbf16ps`): weights and activations rounded to bf16,
-    /// products accumulated in fp32; 8 × 32 register blocks.
+    /// products accumulated in fp32; 8 × 32 register blocks. The engine
+    /// runs JointNet on it and PoseNet on `Avx512` (see `Engine::new`).
     Avx512Bf16,
 }
 
