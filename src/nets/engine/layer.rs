@@ -33,6 +33,8 @@ impl Buf {
 /// One convolution with BatchNorm folded in: `dst = relu?(conv(src) + bias)
 /// (+ residual)`.
 pub(super) struct Layer {
+    /// The kernel its weights are packed for.
+    pub kernel: Kernel,
     pub cin: usize,
     pub cout: usize,
     /// Row offset of each tap: `dilation × (t − (k−1)/2)`.
@@ -49,8 +51,6 @@ pub(super) struct Layer {
 /// One network: its layers, the channels of each buffer and the zero rows
 /// kept above and below each item (the widest tap reach).
 pub(super) struct Net {
-    /// The kernel its weights are packed for.
-    kernel: Kernel,
     layers: Vec<Layer>,
     channels: [usize; BUFS],
     pad: usize,
@@ -153,12 +153,17 @@ impl Net {
         channels[Buf::Out.index()] = round_up(outputs, CHANNEL_BLOCK);
         let mut layers = Vec::with_capacity(specs.len());
         let mut pad = 0;
-        for spec in specs {
+        for (i, spec) in specs.iter().enumerate() {
+            // Under bf16, the first and last layers stay fp32: they read the
+            // score volumes and write the logits, and are a small part of
+            // the work.
+            let ends = i == 0 || i + 1 == specs.len();
+            let kernel = if kernel.is_bf16() && ends { Kernel::Avx512 } else { kernel };
             let layer = spec.fold(tensors, channels, kernel)?;
             pad = pad.max(layer.taps.iter().map(|t| t.unsigned_abs()).max().unwrap_or(0));
             layers.push(layer);
         }
-        Ok(Net { kernel, layers, channels, pad, inputs, outputs })
+        Ok(Net { layers, channels, pad, inputs, outputs })
     }
 
     /// Multiply-adds ×2 per item at `planes` planes.
@@ -221,7 +226,7 @@ impl Net {
             let residual = layer.residual.map(|r| bufs[r.index()].as_ptr());
             let dst = bufs[layer.dst.index()].as_mut_ptr();
             debug_assert!(layer.src != layer.dst);
-            self.kernel.conv(&job, src, residual, dst, &mut scratch.bf16);
+            layer.kernel.conv(&job, src, residual, dst, &mut scratch.bf16);
         }
         let cout = self.channels[Buf::Out.index()];
         let logits = &scratch.bufs[Buf::Out.index()];
@@ -318,6 +323,7 @@ impl<'a> Spec<'a> {
         let half = (k as isize - 1) / 2;
         let taps = (0..k as isize).map(|t| (t - half) * self.dilation as isize).collect();
         Ok(Layer {
+            kernel,
             cin,
             cout,
             taps,

@@ -319,9 +319,12 @@ mod tests {
     }
 
     /// The shipped Shelf model on a synthetic Shelf frame: every per-view
-    /// joint the engine places is within 0.01 mm of burn's (fp32 kernels).
+    /// joint the engine places is within 0.01 mm of burn's with the fp32
+    /// kernels. bf16 meets the speed issue's mean bound (0.1 mm) but not its
+    /// 0.5 mm max (this frame: 0.68 mm; docs/performance.md), so its max
+    /// here is a guard against regressions at 1 mm, not that bound.
     #[test]
-    fn every_fp32_kernel_places_joints_where_the_training_graph_does() {
+    fn every_kernel_places_joints_where_the_training_graph_does() {
         use crate::estimate::tests::{shelf_people, shelf_rig};
         use crate::estimate::{Estimator, Workspace};
         use rand::SeedableRng;
@@ -336,18 +339,23 @@ mod tests {
         let burn = Estimator::new(&rig, config.clone(), &model).expect("rig has overlap");
         let want = burn.view_poses(&frame, &mut Workspace::default());
         assert!(want.len() >= 10);
-        for kernel in Kernel::available().into_iter().filter(|k| !k.is_bf16()) {
+        for kernel in Kernel::available() {
             let engine = Engine::new(&model, kernel).expect("available");
             let est = Estimator::new(&rig, config.clone(), engine).expect("rig has overlap");
             let got = est.view_poses(&frame, &mut Workspace::default());
             assert_eq!(got.len(), want.len());
+            let (max_mm, mean_mm) = if kernel.is_bf16() { (1.0, 0.1) } else { (0.01, 0.01) };
+            let mut moves = Vec::new();
             for (g, w) in got.iter().zip(&want) {
                 for (a, b) in g.pose.keypoints.iter().zip(&w.pose.keypoints) {
                     let d =
                         ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
-                    assert!(d < 0.01, "{}: a joint moved {d} mm", kernel.name());
+                    assert!(d < max_mm, "{}: a joint moved {d} mm", kernel.name());
+                    moves.push(d);
                 }
             }
+            let mean = moves.iter().sum::<f64>() / moves.len() as f64;
+            assert!(mean < mean_mm, "{}: joints moved {mean} mm on average", kernel.name());
         }
     }
 

@@ -30,7 +30,8 @@ pub enum Kernel {
     Avx512,
     /// AVX512-BF16 (`vdpbf16ps`): weights and activations rounded to bf16,
     /// products accumulated in fp32; 8 × 32 register blocks. The engine
-    /// runs JointNet on it and PoseNet on `Avx512` (see `Engine::new`).
+    /// runs JointNet's hidden layers on it, and PoseNet and JointNet's
+    /// first and last layers on `Avx512` (see `Engine::new`, `Net::build`).
     Avx512Bf16,
 }
 
