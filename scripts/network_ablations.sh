@@ -23,8 +23,15 @@ for i in "${!variants[@]}"; do
   echo "$r" | awk -F'|' -v l="${labels[$i]}" '{printf "| %s |%s|%s|%s|%s|%s|%s|\n", l, $4, $5, $6, $7, $8, $9}'
 done
 echo
-models=(); for v in "${variants[@]}"; do models+=("$out/$v.safetensors"); done
+echo "| seed 2 | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame |"
+echo "|---|---:|---:|---:|---:|---:|---:|"
+for v in base-seed2 laplacian-seed2; do
+  r=$("$BIN" eval synthetic --quiet "${scene[@]}" --model "$out/$v.safetensors" | tail -1)
+  echo "$r" | awk -F'|' -v l="$v" '{printf "| %s |%s|%s|%s|%s|%s|%s|\n", l, $4, $5, $6, $7, $8, $9}'
+done
+echo
+models=(); for v in "${variants[@]}" base-seed2 laplacian-seed2; do models+=("$out/$v.safetensors"); done
 "$BIN" eval depth-recall --quiet "${scene[@]}" \
   --models "${models[@]}" models/shelf.safetensors models/generic.safetensors \
-  --names "D 64 D_rel 64 (1000 steps),D 16,D_rel 16,sliding window,plain soft-argmax,Laplacian,shipped Shelf (5000 steps),shipped generic" \
+  --names "D 64 D_rel 64 (1000 steps),D 16,D_rel 16,sliding window,plain soft-argmax,Laplacian,base seed 2,Laplacian seed 2,shipped Shelf (5000 steps),shipped generic" \
   --learning-free --png "$png" --max-mm 200

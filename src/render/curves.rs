@@ -291,7 +291,11 @@ pub fn depth_recall_png(
             }
             let last = points.last().map_or(0.0, |p| p.1);
             points.push((max_mm, last));
-            let [r, g, b] = super::PALETTE[i % super::PALETTE.len()];
+            // Past the palette: black, then greys, so that no two curves share a colour.
+            let [r, g, b] = super::PALETTE.get(i).copied().unwrap_or_else(|| {
+                let grey = (((i - super::PALETTE.len()) * 60) % 200) as u8;
+                [grey, grey, grey]
+            });
             let colour = RGBColor(r, g, b);
             chart
                 .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
