@@ -236,12 +236,17 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
             .collect()
     }
 
+    /// The frame's views that have a camera: views beyond the rig's cameras
+    /// belong to none and are ignored.
+    fn rig_views<'f>(&self, frame: &'f Frame) -> &'f [Vec<crate::pose::Pose2d>] {
+        &frame.views[..frame.views.len().min(self.rig.len())]
+    }
+
     /// Sets `ws.targets` to the (view, detection) pairs to sweep.
     fn collect_targets(&self, frame: &Frame, ws: &mut Workspace) {
         let joints = 17;
         ws.targets.clear();
-        // Views beyond the rig's cameras belong to no camera: ignored.
-        for (t, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
+        for (t, poses) in self.rig_views(frame).iter().enumerate() {
             for (n, pose) in poses.iter().enumerate() {
                 if pose.keypoints.len() == joints && pose.present_count() > 0 {
                     ws.targets.push((t, n));
@@ -324,7 +329,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
         use rayon::prelude::*;
         let joints = 17;
         let volume = joints * planes;
-        let (targets, rig) = (&ws.targets, self.rig);
+        let (targets, rig, views) = (&ws.targets, self.rig, self.rig_views(frame));
         ws.volumes.clear();
         ws.volumes.resize(targets.len() * volume, 0.0);
         let chunks = rayon::current_num_threads().clamp(1, targets.len().max(1));
@@ -338,11 +343,9 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
                 let b = c * per_chunk + i;
                 let (t, n) = targets[b];
                 depths(t, b, plane_depths);
-                let references: Vec<ReferenceView<'_>> = frame
-                    .views
+                let references: Vec<ReferenceView<'_>> = views
                     .iter()
                     .enumerate()
-                    .take(rig.len())
                     .filter(|(v, _)| *v != t)
                     .map(|(v, poses)| ReferenceView { camera: &rig.cameras[v], poses })
                     .collect();
@@ -374,7 +377,7 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
     fn support(&self, frame: &Frame, t: usize, keypoints: &[Keypoint3d]) -> Vec<usize> {
         let mut support = vec![t];
         let mut errors: Vec<f64> = Vec::with_capacity(keypoints.len());
-        for (v, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
+        for (v, poses) in self.rig_views(frame).iter().enumerate() {
             if v == t || poses.is_empty() {
                 continue;
             }
