@@ -339,16 +339,20 @@ impl<'a, R: DepthReader> Estimator<'a, R> {
         }
         type Chunk<'c> = (usize, (&'c mut [f32], &'c mut (Sweeper, Vec<f64>)));
         let sweep = |(c, (out, (sweeper, plane_depths))): Chunk<'_>| {
+            // One buffer per chunk, refilled per target.
+            let mut references: Vec<ReferenceView<'_>> = Vec::with_capacity(views.len());
             for (i, out) in out.chunks_exact_mut(volume).enumerate() {
                 let b = c * per_chunk + i;
                 let (t, n) = targets[b];
                 depths(t, b, plane_depths);
-                let references: Vec<ReferenceView<'_>> = views
-                    .iter()
-                    .enumerate()
-                    .filter(|(v, _)| *v != t)
-                    .map(|(v, poses)| ReferenceView { camera: &rig.cameras[v], poses })
-                    .collect();
+                references.clear();
+                references.extend(
+                    views
+                        .iter()
+                        .enumerate()
+                        .filter(|(v, _)| *v != t)
+                        .map(|(v, poses)| ReferenceView { camera: &rig.cameras[v], poses }),
+                );
                 sweeper.score_volume(
                     &rig.cameras[t],
                     &frame.views[t][n],

@@ -5,6 +5,7 @@
 
 use super::RenderError;
 use crate::io::ReadError;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -76,13 +77,31 @@ fn err<E: std::fmt::Debug>(e: E) -> RenderError {
     RenderError::Draw(format!("{e:?}"))
 }
 
-/// Draws `log` as a 1200 x 450 PNG at `path`.
-pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Result<(), RenderError> {
+/// A white `w x h` canvas that `draw` fills, written to `path` as a PNG.
+fn png(
+    path: &Path,
+    (w, h): (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), RenderError>,
+) -> Result<(), RenderError> {
     super::register_font()?;
-    let (w, h) = (1200u32, 450u32);
     let mut data = vec![255u8; 3 * (w * h) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(err)?;
+    }
+    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+}
+
+/// A legend's sample of a 2-pixel line in `colour`.
+fn legend_line(colour: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+}
+
+/// Draws `log` as a 1200 x 450 PNG at `path`.
+pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Result<(), RenderError> {
+    let (w, h) = (1200u32, 450u32);
+    png(path, (w, h), |root| {
         let (top, body) = root.split_vertically(30);
         top.draw_text(title, &("sans-serif", 18).into_font().color(&BLACK), (10, 6))
             .map_err(err)?;
@@ -126,9 +145,7 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
                 .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
                 .map_err(err)?
                 .label(name)
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                });
+                .legend(legend_line(colour));
         }
         chart
             .configure_series_labels()
@@ -172,17 +189,13 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
             .draw_series(std::iter::once(PathElement::new(mpjpe.clone(), blue.stroke_width(2))))
             .map_err(err)?
             .label("MPJPE")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], blue.stroke_width(2))
-            });
+            .legend(legend_line(blue));
         chart.draw_series(mpjpe.iter().map(|&p| Circle::new(p, 3, blue.filled()))).map_err(err)?;
         chart
             .draw_secondary_series(std::iter::once(PathElement::new(recall, green.stroke_width(2))))
             .map_err(err)?
             .label("found")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], green.stroke_width(2))
-            });
+            .legend(legend_line(green));
         chart
             .configure_series_labels()
             .position(SeriesLabelPosition::MiddleRight)
@@ -191,9 +204,8 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
             .label_font(("sans-serif", 12))
             .draw()
             .map_err(err)?;
-        root.present().map_err(err)?;
-    }
-    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+        Ok(())
+    })
 }
 
 /// Cost scaling as a 1100 x 450 PNG: milliseconds per frame against persons
@@ -204,11 +216,8 @@ pub fn cost_curves_png(
     kernel: &str,
     path: &Path,
 ) -> Result<(), RenderError> {
-    super::register_font()?;
     let (w, h) = (1100u32, 450u32);
-    let mut data = vec![255u8; 3 * (w * h) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
+    png(path, (w, h), |root| {
         let (left, right) = root.split_horizontally(w / 2);
         let series = [
             (persons, "persons in the frame (5 cameras)", &left),
@@ -246,9 +255,8 @@ pub fn cost_curves_png(
                 .draw_series(line.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
                 .map_err(err)?;
         }
-        root.present().map_err(err)?;
-    }
-    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+        Ok(())
+    })
 }
 
 /// Person-level depth recall as a 700 x 450 PNG: for each named method,
@@ -260,12 +268,9 @@ pub fn depth_recall_png(
     caption: &str,
     path: &Path,
 ) -> Result<(), RenderError> {
-    super::register_font()?;
     let (w, h) = (700u32, 450u32);
-    let mut data = vec![255u8; 3 * (w * h) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
-        let mut chart = ChartBuilder::on(&root)
+    png(path, (w, h), |root| {
+        let mut chart = ChartBuilder::on(root)
             .caption(caption, ("sans-serif", 15).into_font())
             .margin(12)
             .x_label_area_size(36)
@@ -301,9 +306,7 @@ pub fn depth_recall_png(
                 .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
                 .map_err(err)?
                 .label(name.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                });
+                .legend(legend_line(colour));
         }
         chart
             .configure_series_labels()
@@ -313,9 +316,8 @@ pub fn depth_recall_png(
             .label_font(("sans-serif", 12))
             .draw()
             .map_err(err)?;
-        root.present().map_err(err)?;
-    }
-    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+        Ok(())
+    })
 }
 
 #[cfg(test)]

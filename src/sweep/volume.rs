@@ -149,28 +149,24 @@ impl Sweeper {
     ) {
         #[cfg(target_arch = "x86_64")]
         {
-            #[target_feature(enable = "avx512f,avx512dq,avx512vl,avx2,fma")]
-            fn avx512(
-                s: &mut Sweeper,
-                cam: &Camera,
-                a: Vector3<f64>,
-                poses: &[Pose2d],
-                depths: &[f64],
-                params: &SweepParams,
-            ) {
-                s.view(cam, a, poses, depths, params);
+            /// `Sweeper::view` compiled with these target features.
+            macro_rules! compiled_with {
+                ($name:ident, $features:literal) => {
+                    #[target_feature(enable = $features)]
+                    fn $name(
+                        s: &mut Sweeper,
+                        cam: &Camera,
+                        a: Vector3<f64>,
+                        poses: &[Pose2d],
+                        depths: &[f64],
+                        params: &SweepParams,
+                    ) {
+                        s.view(cam, a, poses, depths, params);
+                    }
+                };
             }
-            #[target_feature(enable = "avx2,fma")]
-            fn avx2(
-                s: &mut Sweeper,
-                cam: &Camera,
-                a: Vector3<f64>,
-                poses: &[Pose2d],
-                depths: &[f64],
-                params: &SweepParams,
-            ) {
-                s.view(cam, a, poses, depths, params);
-            }
+            compiled_with!(avx512, "avx512f,avx512dq,avx512vl,avx2,fma");
+            compiled_with!(avx2, "avx2,fma");
             if params.simd != Simd::Portable && params.simd.is_available() {
                 // SAFETY: the CPU has the level's features (checked just above).
                 match params.simd {

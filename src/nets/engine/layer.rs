@@ -92,6 +92,10 @@ impl Net {
         hidden: usize,
         kernel: Kernel,
     ) -> Result<Self, String> {
+        // PoseNet's depth is read in a window chosen by argmax, so a bf16
+        // rounding can tip a person onto the next window; it is a tenth of
+        // JointNet's work, so under bf16 all of it stays fp32.
+        let kernel = if kernel.is_bf16() { Kernel::Avx512 } else { kernel };
         let specs = [
             Spec::block("posenet.input", 1, 1, Buf::In, Buf::X, None),
             Spec::block("posenet.res.0", 3, 1, Buf::X, Buf::A, Some(Buf::X)),

@@ -41,7 +41,7 @@ const PASS: usize = 16;
 
 /// Both networks of a model, folded and packed for one [`Kernel`].
 pub struct Engine {
-    /// The kernel asked for: JointNet's, and PoseNet's unless it is bf16.
+    /// The kernel asked for (under bf16 some layers run fp32: `layer`).
     kernel: Kernel,
     posenet: Net,
     jointnet: Net,
@@ -76,12 +76,7 @@ impl Engine {
             .map_err(|e| EngineError(e.to_string()))?;
         let joints = model.posenet.joints;
         let hidden = model.posenet.hidden;
-        // PoseNet's depth is read in a window chosen by argmax, so a bf16
-        // rounding can tip a person onto the next plane window; it is a
-        // tenth of JointNet's work, so it stays fp32.
-        let posenet_kernel = if kernel.is_bf16() { Kernel::Avx512 } else { kernel };
-        let posenet =
-            Net::posenet(&tensors, joints, hidden, posenet_kernel).map_err(EngineError)?;
+        let posenet = Net::posenet(&tensors, joints, hidden, kernel).map_err(EngineError)?;
         let jointnet = Net::jointnet(&tensors, joints, hidden, kernel).map_err(EngineError)?;
         Ok(Engine {
             kernel,

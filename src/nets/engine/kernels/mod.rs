@@ -31,7 +31,7 @@ pub enum Kernel {
     /// AVX512-BF16 (`vdpbf16ps`): weights and activations rounded to bf16,
     /// products accumulated in fp32; 8 × 32 register blocks. The engine
     /// runs JointNet's hidden layers on it, and PoseNet and JointNet's
-    /// first and last layers on `Avx512` (see `Engine::new`, `Net::build`).
+    /// first and last layers on `Avx512` (see `Net::posenet`, `Net::build`).
     Avx512Bf16,
 }
 
