@@ -7,14 +7,14 @@ use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_m
 use rand::SeedableRng;
 use std::hint::black_box;
 use std::path::Path;
-use sweeppose::estimate::{Estimator, Workspace};
-use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose::nets::{Engine, Kernel, Model};
-use sweeppose::pose::Frame;
-use sweeppose::rig::Rig;
-use sweeppose::sweep::{Planes, ReferenceView, SweepParams, Sweeper};
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::estimate::{Estimator, Workspace};
+use sweeppose_core::nets::{Engine, Kernel, Model};
+use sweeppose_core::pose::Frame;
+use sweeppose_core::rig::Rig;
+use sweeppose_core::sweep::{Planes, ReferenceView, SweepParams, Sweeper};
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::{ObserveParams, observe};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 
 fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -79,8 +79,8 @@ fn sweep(c: &mut Criterion) {
         sigma_unit: config.sigma_unit,
         score_function: config.score_function,
         matching: config.matching,
-        undistortion: sweeppose::camera::Undistortion::Exact,
-        simd: sweeppose::sweep::Simd::best(),
+        undistortion: sweeppose_core::camera::Undistortion::Exact,
+        simd: sweeppose_core::sweep::Simd::best(),
     };
     let refs: Vec<ReferenceView<'_>> = (1..rig.len())
         .map(|v| ReferenceView { camera: &rig.cameras[v], poses: &frame.views[v] })
@@ -109,7 +109,9 @@ fn frame(c: &mut Criterion) {
     });
     let views = est.view_poses(&frame, &mut ws);
     c.bench_function("fuse/shelf_frame", |b| {
-        b.iter(|| black_box(sweeppose::fuse::fuse(&rig, black_box(&views), &model.config.fusion)))
+        b.iter(|| {
+            black_box(sweeppose_core::fuse::fuse(&rig, black_box(&views), &model.config.fusion))
+        })
     });
 }
 

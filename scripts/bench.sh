@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-1}
 ort=${ORT_BASELINE:-../shared/bench/ort_baseline.py}
-cargo build --release --quiet
+cargo build --release --quiet --features train
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 python3 "$ort" > "$tmp/ort.json"

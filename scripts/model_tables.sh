@@ -3,7 +3,7 @@
 # synthetic test sets of the held-out CMU subject 13 (Shelf and Campus rigs,
 # the release's regions), on Campus with real HRNet detections, and against
 # Pose2Sim's own triangulation of its demo. From the project root, after
-# `cargo build --release`, with ../shared/data beside the project.
+# `cargo build --release --features train`, with ../shared/data beside the project.
 set -euo pipefail
 BIN=${BIN:-target/release/sweeppose}
 DATA=${DATA:-../shared/data}

@@ -3,7 +3,7 @@
 # (scripts/train_ablations.sh, skipped where OUT_DIR has them), scores each on
 # the synthetic Shelf test set of scripts/ablations.sh, and draws their person
 # depth recall (with the shipped models and the learning-free reading).
-# Usage: scripts/network_ablations.sh OUT_DIR [PNG]   (from the project root, release build)
+# Usage: scripts/network_ablations.sh OUT_DIR [PNG]   (from the project root, `cargo build --release --features train`)
 set -euo pipefail
 BIN=${BIN:-target/release/sweeppose}
 MOCAP=${MOCAP:-../shared/data/mocap/cmu-more/daz/13}

@@ -5,7 +5,7 @@
 # standing in for detections; every method on the same inputs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
+cargo build --release --quiet --features train
 bin=./target/release/sweeppose
 data=${PANOPTIC:-../shared/data/panoptic}
 for variant in "--noise 1" "--noise 1 --detector-failures" "--noise 3 --detector-failures"; do

@@ -7,7 +7,7 @@
 #   scripts/stream_load.sh [N ...]      (default: 1000 10000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet
+cargo build --release --quiet --features train
 bin=./target/release/sweeppose
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT

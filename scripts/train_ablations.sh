@@ -4,7 +4,7 @@
 # score function), seed 1; the baseline and the Laplacian score also with seed 2.
 # They are short runs (STEPS, default 1000), so compare them with each other,
 # not with the shipped 5000-step models.
-# Usage: scripts/train_ablations.sh OUT_DIR   (from the project root, release build)
+# Usage: scripts/train_ablations.sh OUT_DIR   (from the project root, `cargo build --release --features train`)
 set -euo pipefail
 BIN=${BIN:-target/release/sweeppose}
 M=${MOCAP_ROOT:-../shared/data/mocap}

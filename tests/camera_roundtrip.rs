@@ -7,8 +7,8 @@ use nalgebra::Point2;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, TestRunner};
 use std::path::{Path, PathBuf};
-use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose::{Camera, Undistortion};
+use sweeppose_core::{Camera, Undistortion};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 
 const SHARED: [&str; 8] = [
     "calibration/voxelpose/calibration_shelf.json",

@@ -3,7 +3,7 @@
 //! does not exist or cannot run is a clear error.
 
 use std::process::Command;
-use sweeppose::nets::Kernel;
+use sweeppose_core::nets::Kernel;
 
 fn sweeppose() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_sweeppose"));

@@ -63,8 +63,8 @@ fn out_jsonl_reads_back_equal() {
     assert_eq!(text(&again.stdout), first);
 
     // The same frames through the library, pose for pose.
-    use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-    use sweeppose::io::detections::{DetectionOptions, read_detections};
+    use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+    use sweeppose_io::detections::{DetectionOptions, read_detections};
     let rig = read_calibration(&data("calibration_shelf.json"), &CalibrationOptions::default())
         .unwrap()
         .rig;

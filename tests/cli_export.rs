@@ -5,9 +5,9 @@ use nalgebra::Point3;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::{ObserveParams, observe};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
@@ -33,7 +33,7 @@ fn detections() -> (tempfile::TempDir, PathBuf) {
         .map(|f| observe(&rig, &people(f), &ObserveParams { noise_px: 0.5 }, f, &mut rng).0)
         .collect();
     let mut file = std::fs::File::create(&path).unwrap();
-    sweeppose::io::detections::jsonl::write(&mut file, &rig, &frames).unwrap();
+    sweeppose_io::detections::jsonl::write(&mut file, &rig, &frames).unwrap();
     (dir, path)
 }
 
@@ -58,7 +58,7 @@ fn csv_has_a_row_per_frame_pose_and_joint() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&out_path).unwrap();
     let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
-    assert_eq!(text.lines().next(), Some(sweeppose::io::output::csv::HEADER));
+    assert_eq!(text.lines().next(), Some(sweeppose_io::output::csv::HEADER));
     assert_eq!(rows.len(), 4 * 2 * 17);
     assert!(rows.iter().all(|r| r.len() == 9));
     assert_eq!(rows[0][3], "nose");

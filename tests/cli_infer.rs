@@ -5,10 +5,10 @@ use nalgebra::Point3;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose::io::output::jsonl::read_poses;
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::{ObserveParams, observe};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose_io::output::jsonl::read_poses;
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
@@ -36,7 +36,7 @@ fn learning_free_infer_reconstructs_every_person_within_50_mm() {
         .map(|f| observe(&rig, &people(f), &ObserveParams { noise_px: 1.0 }, 100 + f, &mut rng).0)
         .collect();
     let mut file = std::fs::File::create(&detections).unwrap();
-    sweeppose::io::detections::jsonl::write(&mut file, &rig, &frames).unwrap();
+    sweeppose_io::detections::jsonl::write(&mut file, &rig, &frames).unwrap();
     drop(file);
 
     let out_path = dir.path().join("poses.jsonl");

@@ -4,13 +4,13 @@
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose::io::output::PoseWriter;
-use sweeppose::io::output::jsonl::JsonlWriter;
-use sweeppose::pose::{Frame3d, Keypoint3d, Pose3d};
-use sweeppose::skeleton::Skeleton;
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::pose::{Frame3d, Keypoint3d, Pose3d};
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::{ObserveParams, observe};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose_io::output::PoseWriter;
+use sweeppose_io::output::jsonl::JsonlWriter;
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
@@ -51,7 +51,7 @@ fn write_scene(dir: &Path) -> (PathBuf, PathBuf) {
     w.finish().unwrap();
     let detections = dir.join("detections.jsonl");
     let mut file = std::fs::File::create(&detections).unwrap();
-    sweeppose::io::detections::jsonl::write(&mut file, &rig, &frames2d).unwrap();
+    sweeppose_io::detections::jsonl::write(&mut file, &rig, &frames2d).unwrap();
     (poses, detections)
 }
 

@@ -6,9 +6,9 @@ use rand::SeedableRng;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use sweeppose::io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::{ObserveParams, observe};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
@@ -32,7 +32,7 @@ fn input() -> String {
         .map(|f| observe(&rig, &people(f), &ObserveParams { noise_px: 0.5 }, 10 + f, &mut rng).0)
         .collect();
     let mut buf = Vec::new();
-    sweeppose::io::detections::jsonl::write(&mut buf, &rig, &frames).unwrap();
+    sweeppose_io::detections::jsonl::write(&mut buf, &rig, &frames).unwrap();
     let text = String::from_utf8(buf).unwrap();
     let lines: Vec<&str> = text.lines().collect();
     format!("{}\n{}\n{{\"frame\": 99, \"views\": \n{}\n", lines[0], lines[1], lines[2])
@@ -88,7 +88,7 @@ fn quiet_keeps_only_errors_and_csv_streams_rows() {
     assert!(out.status.success(), "{stderr}");
     assert_eq!(stderr.lines().count(), 1, "only the error line: {stderr}");
     let rows: Vec<&str> = stdout.lines().collect();
-    assert_eq!(rows[0], sweeppose::io::output::csv::HEADER);
+    assert_eq!(rows[0], sweeppose_io::output::csv::HEADER);
     assert_eq!(rows.len(), 1 + 3 * 2 * 17, "3 frames x 2 people x 17 joints");
     assert!(rows[1].starts_with("10,0,,nose,"), "{}", rows[1]);
 }
@@ -145,7 +145,7 @@ fn under_load_every_good_frame_is_answered_and_every_bad_line_reported() {
         .map(|f| observe(&rig, &people(f % 20), &ObserveParams { noise_px: 0.5 }, f, &mut rng).0)
         .collect();
     let mut buf = Vec::new();
-    sweeppose::io::detections::jsonl::write(&mut buf, &rig, &frames).unwrap();
+    sweeppose_io::detections::jsonl::write(&mut buf, &rig, &frames).unwrap();
     let text = String::from_utf8(buf).unwrap();
     let mut input = Vec::new();
     let (mut good, mut bad) = (Vec::new(), Vec::new());

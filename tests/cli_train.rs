@@ -1,9 +1,11 @@
 //! End-to-end tests of `sweeppose train`: a tiny run on the shipped Shelf rig
-//! and MoCap clip, its loss, and exact resumption.
+//! and MoCap clip, its loss, and exact resumption. Training is behind the
+//! binary's `train` feature (`cargo test --features train`).
+#![cfg(feature = "train")]
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use sweeppose::nets::{Model, jointnet_probabilities, posenet_probabilities};
+use sweeppose_train::nets::{BurnModel as Model, jointnet_probabilities, posenet_probabilities};
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)

@@ -7,14 +7,14 @@ use nalgebra::Point3;
 use proptest::prelude::*;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
-use sweeppose::config::SweepConfig;
-use sweeppose::estimate::{Estimator, LearningFree, Workspace};
-use sweeppose::nets::{Engine, Kernel, Model};
-use sweeppose::pose::{Frame, Frame3d, Keypoint2d, Pose2d};
-use sweeppose::rig::Rig;
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::rigs::{RandomRigConfig, random_rig};
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::config::SweepConfig;
+use sweeppose_core::estimate::{Estimator, LearningFree, Workspace};
+use sweeppose_core::nets::{Engine, Kernel, Model};
+use sweeppose_core::pose::{Frame, Frame3d, Keypoint2d, Pose2d};
+use sweeppose_core::rig::Rig;
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::rigs::{RandomRigConfig, random_rig};
+use sweeppose_core::synth::{ObserveParams, observe};
 
 fn rig(cameras: usize, seed: u64) -> Rig {
     let config = RandomRigConfig { cameras: [cameras, cameras], ..Default::default() };

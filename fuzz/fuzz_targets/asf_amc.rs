@@ -2,7 +2,7 @@
 //! ASF skeletons, and AMC motions on the CMU fixture skeleton.
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
-use sweeppose::io::mocap::asf_amc::{Skeleton, parse_amc, parse_asf};
+use sweeppose_io::mocap::asf_amc::{Skeleton, parse_amc, parse_asf};
 
 /// The fixture skeleton, parsed once (not per input).
 fn skeleton() -> &'static Skeleton {

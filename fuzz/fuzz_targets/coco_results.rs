@@ -4,9 +4,9 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let path = sweeppose_fuzz::file("results.json", data);
-    let opts = sweeppose::io::detections::DetectionOptions {
+    let opts = sweeppose_io::detections::DetectionOptions {
         coco_pattern: Some("{camera}/{frame}.jpg".into()),
         ..Default::default()
     };
-    let _ = sweeppose::io::detections::coco::read(&path, sweeppose_fuzz::rig(), &opts);
+    let _ = sweeppose_io::detections::coco::read(&path, sweeppose_fuzz::rig(), &opts);
 });

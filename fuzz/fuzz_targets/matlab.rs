@@ -4,6 +4,6 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let path = sweeppose_fuzz::file("actorsGT.mat", data);
-    let _ = sweeppose::io::mat::parse_mat(&path, data);
-    let _ = sweeppose::eval::benchmark::read_actors_gt(&path);
+    let _ = sweeppose_io::mat::parse_mat(&path, data);
+    let _ = sweeppose_eval::benchmark::read_actors_gt(&path);
 });

@@ -4,5 +4,5 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let path = sweeppose_fuzz::file("body3DScene_00000001.json", data);
-    let _ = sweeppose::io::mocap::panoptic::read_frame(&path);
+    let _ = sweeppose_io::mocap::panoptic::read_frame(&path);
 });

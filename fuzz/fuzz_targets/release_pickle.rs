@@ -4,7 +4,7 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let path = sweeppose_fuzz::file("pred.pkl", data);
-    let opts = sweeppose::io::detections::DetectionOptions::default();
-    let _ = sweeppose::io::detections::release::read(&path, sweeppose_fuzz::rig(), &opts);
-    let _ = sweeppose::io::mocap::release_pickle::read(&path);
+    let opts = sweeppose_io::detections::DetectionOptions::default();
+    let _ = sweeppose_io::detections::release::read(&path, sweeppose_fuzz::rig(), &opts);
+    let _ = sweeppose_io::mocap::release_pickle::read(&path);
 });

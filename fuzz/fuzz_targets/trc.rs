@@ -4,5 +4,5 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let path = sweeppose_fuzz::file("reference.trc", data);
-    let _ = sweeppose::io::output::trc::read_trc(&path);
+    let _ = sweeppose_io::output::trc::read_trc(&path);
 });

@@ -17,14 +17,14 @@ use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
-use sweeppose::estimate::{DepthReader, DepthReading, Estimator, Workspace};
-use sweeppose::io::calibration::{CalibrationOptions, voxelpose};
-use sweeppose::nets::{Engine, Kernel, Model};
-use sweeppose::pose::Frame;
-use sweeppose::rig::Rig;
-use sweeppose::synth::figure::Figure;
-use sweeppose::synth::rigs::{RandomRigConfig, random_rig};
-use sweeppose::synth::{ObserveParams, observe};
+use sweeppose_core::estimate::{DepthReader, DepthReading, Estimator, Workspace};
+use sweeppose_core::nets::{Engine, Kernel, Model};
+use sweeppose_core::pose::Frame;
+use sweeppose_core::rig::Rig;
+use sweeppose_core::synth::figure::Figure;
+use sweeppose_core::synth::rigs::{RandomRigConfig, random_rig};
+use sweeppose_core::synth::{ObserveParams, observe};
+use sweeppose_io::calibration::{CalibrationOptions, voxelpose};
 
 const SHELF: &str = include_str!("../../tests/data/calibration_shelf.json");
 const CAMPUS: &str = include_str!("../../tests/data/calibration_campus.json");
@@ -141,7 +141,7 @@ fn synthetic_frames(rig: &Rig, people: &[[nalgebra::Point3<f64>; 17]], n: usize)
 
 fn frame_figures(
     engine: &Engine,
-    config: &sweeppose::config::SweepConfig,
+    config: &sweeppose_core::config::SweepConfig,
     rig: &Rig,
     frames: &[Frame],
     seconds: f64,
@@ -159,7 +159,7 @@ fn frame_figures(
         let views = est.view_poses(frame, &mut ws);
         let t_views = t.elapsed().as_nanos();
         let t = Instant::now();
-        std::hint::black_box(sweeppose::fuse::fuse(rig, &views, &config.fusion));
+        std::hint::black_box(sweeppose_core::fuse::fuse(rig, &views, &config.fusion));
         fuse_ns += t.elapsed().as_nanos();
         sweep_ns += t_views;
         count += 1;
@@ -340,7 +340,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         None => Model::from_bytes(Path::new(super::demo::MODEL_NAME), super::demo::MODEL)?,
     };
     anyhow::ensure!(
-        model.posenet.joints == JOINTS && model.config.depth_planes == PLANES,
+        model.joints() == JOINTS && model.config.depth_planes == PLANES,
         "bench needs a COCO-17 model with {PLANES} depth planes"
     );
     let default = super::kernel_from_env()?;
@@ -367,7 +367,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         Some(path) => {
             out.note(&format!("bench: cost curves with the {} kernel", default.name()));
             let c = curves(&Engine::new(&model, default)?, &model, args.seconds)?;
-            sweeppose::render::curves::cost_curves_png(
+            sweeppose_render::curves::cost_curves_png(
                 &c.persons,
                 &c.cameras,
                 default.name(),

@@ -3,7 +3,7 @@
 use super::{CalibrationArgs, Output};
 use anyhow::Context;
 use std::path::PathBuf;
-use sweeppose::io::calibration::read_calibration;
+use sweeppose_io::calibration::read_calibration;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -11,7 +11,7 @@ pub struct Args {
     file: PathBuf,
     /// Same as --calibration-format.
     #[arg(long)]
-    format: Option<sweeppose::io::calibration::CalibrationFormat>,
+    format: Option<sweeppose_io::calibration::CalibrationFormat>,
     #[command(flatten)]
     calibration: CalibrationArgs,
 }

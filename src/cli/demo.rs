@@ -9,19 +9,18 @@ use anyhow::Context;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
-use sweeppose::estimate::{DepthReader, LearningFree};
-use sweeppose::eval::synthetic::SyntheticScore;
-use sweeppose::io::calibration::{CalibrationOptions, voxelpose};
-use sweeppose::io::mocap::bvh;
-use sweeppose::io::output::PoseWriter;
-use sweeppose::io::output::jsonl::JsonlWriter;
-use sweeppose::nets::Model;
-use sweeppose::pose::{Frame, Frame3d};
-use sweeppose::rig::Rig;
-use sweeppose::skeleton::Skeleton;
-use sweeppose::synth::scene::{SceneConfig, observe_scene};
-use sweeppose::synth::sequence::place_motion;
-use sweeppose::track::{Tracker, TrackerConfig};
+use sweeppose_core::Pipeline;
+use sweeppose_core::nets::Model;
+use sweeppose_core::pose::{Frame, Frame3d};
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_core::synth::scene::{SceneConfig, observe_scene};
+use sweeppose_core::synth::sequence::place_motion;
+use sweeppose_core::track::{Tracker, TrackerConfig};
+use sweeppose_eval::synthetic::SyntheticScore;
+use sweeppose_io::calibration::{CalibrationOptions, voxelpose};
+use sweeppose_io::mocap::bvh;
+use sweeppose_io::output::PoseWriter;
+use sweeppose_io::output::jsonl::JsonlWriter;
 
 const RIG_NAME: &str = "calibration_shelf.json";
 const RIG: &str = include_str!("../../tests/data/calibration_shelf.json");
@@ -111,19 +110,18 @@ struct MethodRun {
     score: SyntheticScore,
 }
 
-fn run_method<R: DepthReader + Sync>(
+fn run_method(
     name: String,
-    rig: &Rig,
-    reader: R,
-    config: sweeppose::config::SweepConfig,
+    pipeline: &Pipeline,
     detections: &[Frame],
     truth: &[Vec<[nalgebra::Point3<f64>; 17]>],
     out: Output,
 ) -> anyhow::Result<MethodRun> {
-    let estimator = super::estimator(rig, config, reader)?;
+    let bar = out.progress(detections.len() as u64, "frames");
     let started = std::time::Instant::now();
-    let frames = super::estimate_all(&estimator, detections, out);
+    let frames = pipeline.run_with_progress(detections, &|| bar.inc(1))?;
     let seconds = started.elapsed().as_secs_f64();
+    bar.finish_and_clear();
     let mut score = SyntheticScore::default();
     for (f, people) in frames.iter().zip(truth) {
         score.add_frame(people, &f.poses);
@@ -161,18 +159,13 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         args.persons,
         rig.len()
     ));
-    let config = model.config.clone();
-    let engine = super::engine_for(&model)?;
-    let mut runs = vec![run_method(model_name, &rig, engine, config, &detections, &truth, out)?];
-    runs.push(run_method(
-        "learning-free".into(),
-        &rig,
-        LearningFree,
-        sweeppose::config::SweepConfig::default(),
-        &detections,
-        &truth,
-        out,
-    )?);
+    let kernel = super::kernel_from_env()?;
+    let networks = Pipeline::builder(rig.clone()).model(model).kernel(kernel).build()?;
+    let learning_free = Pipeline::builder(rig.clone()).kernel(kernel).build()?;
+    let mut runs = vec![
+        run_method(model_name, &networks, &detections, &truth, out)?,
+        run_method("learning-free".into(), &learning_free, &detections, &truth, out)?,
+    ];
 
     println!("| method | MPJPE (mm) | PCP (%) | people found | ghosts per frame | frames/s |");
     println!("|---|---:|---:|---:|---:|---:|");
@@ -203,17 +196,17 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     w.finish().with_context(|| format!("writing {}", poses_path.display()))?;
     let det_path = args.out.join("detections.jsonl");
     let mut d = create(&det_path)?;
-    sweeppose::io::detections::jsonl::write(&mut d, &rig, &detections)
+    sweeppose_io::detections::jsonl::write(&mut d, &rig, &detections)
         .and_then(|()| std::io::Write::flush(&mut d))
         .with_context(|| format!("writing {}", det_path.display()))?;
     let shown = frames / 2;
     let png = args.out.join(format!("frame_{shown:04}.png"));
-    sweeppose::render::frame_png(
+    sweeppose_render::frame_png(
         &png,
         &rig,
         &poses[shown],
         Some(&detections[shown]),
-        &sweeppose::render::RenderOptions::default(),
+        &sweeppose_render::RenderOptions::default(),
     )?;
     out.note(&format!(
         "wrote {} (tracked), {} and {} in {}",

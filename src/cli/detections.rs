@@ -4,9 +4,9 @@
 use super::{CalibrationArgs, Output};
 use anyhow::Context;
 use std::path::PathBuf;
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::detections::{DetectionFormat, DetectionOptions, read_detections};
-use sweeppose::skeleton::Skeleton;
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::detections::{DetectionFormat, DetectionOptions, read_detections};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -43,7 +43,7 @@ pub struct DetectionArgs {
     #[arg(long, value_parser = parse_range)]
     pub frames: Option<std::ops::RangeInclusive<u64>>,
     /// A view with more 2D poses than this in one frame is refused.
-    #[arg(long, default_value_t = sweeppose::io::detections::DEFAULT_MAX_PERSONS)]
+    #[arg(long, default_value_t = sweeppose_io::detections::DEFAULT_MAX_PERSONS)]
     pub max_persons: usize,
 }
 
@@ -108,7 +108,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         let file =
             std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
         let mut w = std::io::BufWriter::new(file);
-        sweeppose::io::detections::jsonl::write(&mut w, &cal.rig, &det.frames)
+        sweeppose_io::detections::jsonl::write(&mut w, &cal.rig, &det.frames)
             .with_context(|| format!("writing {}", path.display()))?;
         out.note(&format!("wrote {}", path.display()));
     }

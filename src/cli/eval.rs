@@ -3,14 +3,14 @@
 use super::{CalibrationArgs, MethodArgs, Output};
 use anyhow::bail;
 use std::path::PathBuf;
-use sweeppose::eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
-use sweeppose::eval::pcp::{Dataset, evaluate};
-use sweeppose::eval::synthetic::{SyntheticScore, test_set};
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::mocap::read_motion_dir;
-use sweeppose::io::output::jsonl::read_poses;
-use sweeppose::synth::scene::SceneConfig;
-use sweeppose::train::pool::build_pools;
+use sweeppose_core::synth::scene::SceneConfig;
+use sweeppose_eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
+use sweeppose_eval::pcp::{Dataset, evaluate};
+use sweeppose_eval::synthetic::{SyntheticScore, test_set};
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::mocap::pool::build_pools;
+use sweeppose_io::mocap::read_motion_dir;
+use sweeppose_io::output::jsonl::read_poses;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -99,7 +99,7 @@ pub(super) struct SceneArgs {
     /// Floor rectangle people stand in, X0..X1,Y0..Y1 in world mm (default:
     /// the area the rig sees with two cameras).
     #[arg(long, value_parser = super::parse_region)]
-    region: Option<sweeppose::synth::scene::GroundRegion>,
+    region: Option<sweeppose_core::synth::scene::GroundRegion>,
     /// 2D noise, pixels per axis.
     #[arg(long, default_value_t = 1.0)]
     noise: f64,
@@ -148,7 +148,7 @@ struct PcpArgs {
 pub(super) fn scene_set(
     a: &SceneArgs,
     out: Output,
-) -> anyhow::Result<(sweeppose::rig::Rig, Vec<sweeppose::eval::synthetic::SyntheticFrame>)> {
+) -> anyhow::Result<(sweeppose_core::rig::Rig, Vec<sweeppose_eval::synthetic::SyntheticFrame>)> {
     if a.frames == 0 {
         bail!("--frames must be positive");
     }
@@ -168,7 +168,7 @@ pub(super) fn scene_set(
             };
             kept.push(cal.rig.cameras[i].clone());
         }
-        cal.rig = sweeppose::rig::Rig::new(kept);
+        cal.rig = sweeppose_core::rig::Rig::new(kept);
     }
     let mut motions = Vec::new();
     for dir in &a.mocap {
@@ -266,21 +266,17 @@ fn compare_kernels(
     path: &std::path::Path,
     other: &str,
     method: &super::MethodArgs,
-    rig: &sweeppose::rig::Rig,
-    set: &[sweeppose::eval::synthetic::SyntheticFrame],
+    rig: &sweeppose_core::rig::Rig,
+    set: &[sweeppose_eval::synthetic::SyntheticFrame],
 ) -> anyhow::Result<()> {
-    use sweeppose::estimate::{Estimator, Workspace};
-    use sweeppose::nets::{Engine, Kernel};
-    let model = if path.extension().is_some_and(|e| e == "ckpt") {
-        sweeppose::train::step::Trainer::load_checkpoint(path)?.model()
-    } else {
-        sweeppose::nets::Model::load(path)?
-    };
+    use sweeppose_core::estimate::{Estimator, Workspace};
+    use sweeppose_core::nets::{Engine, Kernel};
+    let model = super::load_model(path)?;
     let base = super::kernel_from_env()?;
     let other = Kernel::from_name(other)
         .filter(|k| k.is_available())
         .ok_or_else(|| anyhow::anyhow!("--compare-kernel {other}: not a kernel this CPU has"))?;
-    let (_, config) = method.reader_and_config()?;
+    let config = method.config(rig)?;
     let a = Estimator::new(rig, config.clone(), Engine::new(&model, base)?)?.with_simd(base.simd());
     let b = Estimator::new(rig, config, Engine::new(&model, other)?)?.with_simd(other.simd());
     let (mut ws_a, mut ws_b) = (Workspace::default(), Workspace::default());
@@ -328,7 +324,7 @@ fn compare_kernels(
 }
 
 fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Result<()> {
-    use sweeppose::io::detections::{DetectionOptions, read_detections};
+    use sweeppose_io::detections::{DetectionOptions, read_detections};
     let name = dataset.name().to_lowercase();
     let calibration = a.data.join(format!("calibration_{name}.json"));
     let gt_path = a.data.join("actorsGT.mat");
@@ -374,15 +370,15 @@ fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Res
     if let Some(path) = &a.out {
         let file = std::fs::File::create(path)
             .map_err(|e| anyhow::anyhow!("creating {}: {e}", path.display()))?;
-        let mut w = sweeppose::io::output::jsonl::JsonlWriter::new(std::io::BufWriter::new(file));
+        let mut w = sweeppose_io::output::jsonl::JsonlWriter::new(std::io::BufWriter::new(file));
         for f in &poses {
-            sweeppose::io::output::PoseWriter::write_frame(
+            sweeppose_io::output::PoseWriter::write_frame(
                 &mut w,
                 f,
-                sweeppose::skeleton::Skeleton::Coco17,
+                sweeppose_core::skeleton::Skeleton::Coco17,
             )?;
         }
-        sweeppose::io::output::PoseWriter::finish(&mut w)?;
+        sweeppose_io::output::PoseWriter::finish(&mut w)?;
     }
     let report = evaluate(dataset, &gt, &poses, &ranges, EVALUATED_ACTORS);
     println!(
@@ -396,8 +392,8 @@ fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Res
 }
 
 fn run_trc(a: TrcArgs, out: Output) -> anyhow::Result<()> {
-    use sweeppose::io::output::trc::read_trc;
-    use sweeppose::skeleton::coco17_index_of_marker;
+    use sweeppose_core::skeleton::coco17_index_of_marker;
+    use sweeppose_io::output::trc::read_trc;
     let trc = read_trc(&a.reference)?;
     let pred = read_poses(&a.pred)?;
     let map: Vec<(usize, usize)> = trc
@@ -414,7 +410,7 @@ fn run_trc(a: TrcArgs, out: Output) -> anyhow::Result<()> {
         map.len(),
         map.iter().map(|&(m, _)| trc.markers[m].as_str()).collect::<Vec<_>>().join(", ")
     ));
-    let by_number: std::collections::HashMap<u64, &sweeppose::pose::Frame3d> =
+    let by_number: std::collections::HashMap<u64, &sweeppose_core::pose::Frame3d> =
         pred.iter().map(|f| (f.number, f)).collect();
     let (mut errors, mut unmatched) = (Vec::new(), 0usize);
     for (frame_no, points) in &trc.rows {

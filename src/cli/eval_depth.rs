@@ -5,10 +5,10 @@
 use super::Output;
 use super::eval::{SceneArgs, scene_set};
 use std::path::PathBuf;
-use sweeppose::config::SweepConfig;
-use sweeppose::estimate::LearningFree;
-use sweeppose::eval::synthetic::{person_depth_errors, recall_at};
-use sweeppose::nets::Model;
+use sweeppose_core::config::SweepConfig;
+use sweeppose_core::estimate::LearningFree;
+use sweeppose_core::nets::Model;
+use sweeppose_eval::synthetic::{person_depth_errors, recall_at};
 
 /// Thresholds of the table, mm.
 const THRESHOLDS_MM: [f64; 5] = [25.0, 50.0, 100.0, 200.0, 500.0];
@@ -72,7 +72,7 @@ pub fn run(a: DepthRecallArgs, out: Output) -> anyhow::Result<()> {
     }
     if let Some(png) = &a.png {
         let caption = format!("person depth recall, {} synthetic frames", set.len());
-        sweeppose::render::curves::depth_recall_png(&series, a.max_mm, &caption, png)?;
+        sweeppose_render::curves::depth_recall_png(&series, a.max_mm, &caption, png)?;
         out.note(&format!("wrote {}", png.display()));
     }
     Ok(())

@@ -8,11 +8,11 @@ use super::{CalibrationArgs, MethodArgs, Output};
 use anyhow::{Context, bail};
 use rand::SeedableRng;
 use std::path::PathBuf;
-use sweeppose::eval::panoptic::{AP_THRESHOLDS_MM, evaluate, ground_truth_body};
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::mocap::panoptic::read_sequence;
-use sweeppose::pose::Keypoint2d;
-use sweeppose::synth::scene::{SceneConfig, observe_scene};
+use sweeppose_core::pose::Keypoint2d;
+use sweeppose_core::synth::scene::{SceneConfig, observe_scene};
+use sweeppose_eval::panoptic::{AP_THRESHOLDS_MM, evaluate, ground_truth_body};
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::mocap::panoptic::read_sequence;
 
 #[derive(clap::Args)]
 pub struct PanopticArgs {

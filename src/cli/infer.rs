@@ -5,14 +5,14 @@ use super::detections::DetectionArgs;
 use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::detections::read_detections;
-use sweeppose::io::output::csv::CsvWriter;
-use sweeppose::io::output::jsonl::JsonlWriter;
-use sweeppose::io::output::trc::{TrcOptions, TrcUnits, TrcWriter};
-use sweeppose::io::output::{OutputFormat, PoseWriter};
-use sweeppose::pose::Frame3d;
-use sweeppose::skeleton::Skeleton;
+use sweeppose_core::pose::Frame3d;
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::detections::read_detections;
+use sweeppose_io::output::csv::CsvWriter;
+use sweeppose_io::output::jsonl::JsonlWriter;
+use sweeppose_io::output::trc::{TrcOptions, TrcUnits, TrcWriter};
+use sweeppose_io::output::{OutputFormat, PoseWriter};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -89,19 +89,14 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    let (mut frames, elapsed) = super::run_method(&args.method, &cal.rig, &det.frames, out)?;
-    // Tracking is sequential by nature; it is cheap next to the sweep.
-    let mut tracker = args.tracking.tracker();
-    if let Some(tracker) = tracker.as_mut() {
-        for f in &mut frames {
-            tracker.update(f);
-        }
-    }
+    let tracking = args.tracking.config();
+    let pipeline = args.method.pipeline(&cal.rig, tracking)?;
+    let (frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
     let trc = TrcOptions {
         rate_hz: args.tracking.fps,
         units: args.trc_units,
         y_up: args.trc_y_up,
-        per_track: tracker.is_some(),
+        per_track: tracking.is_some(),
     };
     let written = write_all(&args.out, format, trc, &frames)
         .with_context(|| format!("writing {}", args.out.display()))?;
@@ -116,7 +111,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         "wrote {} frames, {} poses{} to {} ({:.1} frames/s)",
         frames.len(),
         people,
-        if tracker.is_some() { format!(", {tracks} tracks") } else { String::new() },
+        if tracking.is_some() { format!(", {tracks} tracks") } else { String::new() },
         names.join(", "),
         frames.len() as f64 / elapsed.max(1e-9)
     ));

@@ -12,12 +12,11 @@ mod infer;
 mod plot;
 mod render;
 mod stream;
+#[cfg(feature = "train")]
 mod train;
 
 use clap::{Parser, Subcommand};
-use rayon::prelude::*;
 use std::process::ExitCode;
-use sweeppose::estimate::DepthReader;
 
 /// Multi-view multi-person 3D human pose by plane sweep stereo.
 #[derive(Parser)]
@@ -43,6 +42,7 @@ enum Command {
     /// Evaluate predictions with the published protocols.
     Eval(eval::Args),
     /// Train PoseNet and JointNet on synthetic scenes from MoCap.
+    #[cfg(feature = "train")]
     Train(train::Args),
     /// Estimate 3D poses frame by frame from detection JSON Lines on stdin.
     Stream(stream::Args),
@@ -95,6 +95,7 @@ pub fn main() -> ExitCode {
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
         Command::Eval(args) => eval::run(args, out),
+        #[cfg(feature = "train")]
         Command::Train(args) => train::run_train(args, out),
         Command::Stream(args) => stream::run(args, out),
         Command::Render(args) => render::run(args, out),
@@ -115,15 +116,15 @@ pub fn main() -> ExitCode {
 pub struct CalibrationArgs {
     /// Calibration format: auto, voxelpose, panoptic, opencv-yaml, pose2sim.
     #[arg(long, default_value = "auto")]
-    pub calibration_format: sweeppose::io::calibration::CalibrationFormat,
+    pub calibration_format: sweeppose_io::calibration::CalibrationFormat,
     /// Panoptic: cameras to use, comma separated.
-    #[arg(long, value_delimiter = ',', default_values_t = sweeppose::io::calibration::PANOPTIC_DEFAULT_CAMERAS.map(String::from))]
+    #[arg(long, value_delimiter = ',', default_values_t = sweeppose_io::calibration::PANOPTIC_DEFAULT_CAMERAS.map(String::from))]
     pub panoptic_cameras: Vec<String>,
     /// Panoptic: keep the file's y-down axes instead of the release's z-up swap.
     #[arg(long)]
     pub panoptic_keep_axes: bool,
     /// A calibration with more cameras than this is refused.
-    #[arg(long, default_value_t = sweeppose::io::calibration::DEFAULT_MAX_CAMERAS)]
+    #[arg(long, default_value_t = sweeppose_io::calibration::DEFAULT_MAX_CAMERAS)]
     pub max_cameras: usize,
     /// OpenCV YAML: the file's length unit (m, cm, mm).
     #[arg(long, default_value = "m", value_parser = parse_unit)]
@@ -134,8 +135,8 @@ pub struct CalibrationArgs {
 }
 
 impl CalibrationArgs {
-    pub fn options(&self) -> sweeppose::io::calibration::CalibrationOptions {
-        sweeppose::io::calibration::CalibrationOptions {
+    pub fn options(&self) -> sweeppose_io::calibration::CalibrationOptions {
+        sweeppose_io::calibration::CalibrationOptions {
             format: self.calibration_format,
             panoptic_cameras: self.panoptic_cameras.clone(),
             panoptic_z_up: !self.panoptic_keep_axes,
@@ -166,7 +167,7 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
 }
 
 /// Parses a floor rectangle `X0..X1,Y0..Y1` in world mm.
-pub fn parse_region(s: &str) -> Result<sweeppose::synth::scene::GroundRegion, String> {
+pub fn parse_region(s: &str) -> Result<sweeppose_core::synth::scene::GroundRegion, String> {
     let bad = || format!("'{s}' is not X0..X1,Y0..Y1 (mm, X0 < X1, Y0 < Y1)");
     let axis = |t: &str| -> Result<[f64; 2], String> {
         let (a, b) = t.split_once("..").ok_or_else(bad)?;
@@ -175,7 +176,7 @@ pub fn parse_region(s: &str) -> Result<sweeppose::synth::scene::GroundRegion, St
         if a.is_finite() && b.is_finite() && a < b { Ok([a, b]) } else { Err(bad()) }
     };
     let (x, y) = s.split_once(',').ok_or_else(bad)?;
-    Ok(sweeppose::synth::scene::GroundRegion { x: axis(x)?, y: axis(y)? })
+    Ok(sweeppose_core::synth::scene::GroundRegion { x: axis(x)?, y: axis(y)? })
 }
 
 /// The method's options shared by `infer` and `stream`: which depth reader,
@@ -214,14 +215,14 @@ pub struct MethodArgs {
     pub relative_planes: Option<u64>,
     /// Learning-free only: score function release-gaussian, paper-gaussian, laplacian.
     #[arg(long, value_parser = parse_score_function)]
-    pub score_function: Option<sweeppose::config::ScoreFunction>,
+    pub score_function: Option<sweeppose_core::config::ScoreFunction>,
     /// Learning-free only: person and joint sigmas in px, P,J.
     #[arg(long, value_parser = parse_sigmas)]
     pub sigmas: Option<[f64; 2]>,
 }
 
-fn parse_score_function(s: &str) -> Result<sweeppose::config::ScoreFunction, String> {
-    use sweeppose::config::ScoreFunction;
+fn parse_score_function(s: &str) -> Result<sweeppose_core::config::ScoreFunction, String> {
+    use sweeppose_core::config::ScoreFunction;
     match s {
         "release-gaussian" => Ok(ScoreFunction::ReleaseGaussian),
         "paper-gaussian" => Ok(ScoreFunction::PaperGaussian),
@@ -243,49 +244,10 @@ fn parse_sigmas(s: &str) -> Result<[f64; 2], String> {
     }
 }
 
-/// The depth reader chosen on the command line, as one type so that the
-/// subcommands build one kind of `Estimator`.
-pub enum Reader {
-    /// A model's networks, on the inference engine.
-    Engine(Box<sweeppose::nets::Engine>),
-    LearningFree,
-}
-
-impl Reader {
-    fn inner(&self) -> &dyn DepthReader {
-        match self {
-            Reader::Engine(e) => e.as_ref(),
-            Reader::LearningFree => &sweeppose::estimate::LearningFree,
-        }
-    }
-}
-
-impl DepthReader for Reader {
-    fn person_depths(
-        &self,
-        volumes: &[f32],
-        joints: usize,
-        planes: usize,
-        out: &mut Vec<sweeppose::estimate::DepthReading>,
-    ) {
-        self.inner().person_depths(volumes, joints, planes, out)
-    }
-
-    fn relative_depths(
-        &self,
-        volumes: &[f32],
-        joints: usize,
-        planes: usize,
-        out: &mut Vec<sweeppose::estimate::DepthReading>,
-    ) {
-        self.inner().relative_depths(volumes, joints, planes, out)
-    }
-}
-
 /// The engine's kernel: `SWEEPPOSE_KERNEL` (portable, avx2, avx512,
 /// avx512bf16) if set, else the fastest fp32 kernel this CPU has.
-pub fn kernel_from_env() -> anyhow::Result<sweeppose::nets::Kernel> {
-    use sweeppose::nets::Kernel;
+pub fn kernel_from_env() -> anyhow::Result<sweeppose_core::nets::Kernel> {
+    use sweeppose_core::nets::Kernel;
     let Ok(name) = std::env::var("SWEEPPOSE_KERNEL") else {
         return Ok(Kernel::best());
     };
@@ -306,66 +268,42 @@ pub fn kernel_from_env() -> anyhow::Result<sweeppose::nets::Kernel> {
 /// An estimator whose plane sweep runs at the vector width of the kernel
 /// `kernel_from_env` picks (learning-free too), so that forcing a kernel
 /// measures the whole pipeline as that CPU would run it.
-pub fn estimator<R: sweeppose::estimate::DepthReader>(
-    rig: &sweeppose::rig::Rig,
-    config: sweeppose::config::SweepConfig,
+pub fn estimator<R: sweeppose_core::estimate::DepthReader>(
+    rig: &sweeppose_core::rig::Rig,
+    config: sweeppose_core::config::SweepConfig,
     reader: R,
-) -> anyhow::Result<sweeppose::estimate::Estimator<'_, R>> {
+) -> anyhow::Result<sweeppose_core::estimate::Estimator<R>> {
     let simd = kernel_from_env()?.simd();
-    Ok(sweeppose::estimate::Estimator::new(rig, config, reader)?.with_simd(simd))
+    Ok(sweeppose_core::estimate::Estimator::new(rig, config, reader)?.with_simd(simd))
 }
 
 /// A model's networks on the engine with the kernel `kernel_from_env` picks.
-pub fn engine_for(model: &sweeppose::nets::Model) -> anyhow::Result<sweeppose::nets::Engine> {
-    Ok(sweeppose::nets::Engine::new(model, kernel_from_env()?)?)
+pub fn engine_for(
+    model: &sweeppose_core::nets::Model,
+) -> anyhow::Result<sweeppose_core::nets::Engine> {
+    Ok(sweeppose_core::nets::Engine::new(model, kernel_from_env()?)?)
+}
+
+/// A model file, or a training checkpoint (`.ckpt`): a run can be scored
+/// while it goes on.
+pub fn load_model(path: &std::path::Path) -> anyhow::Result<sweeppose_core::nets::Model> {
+    if path.extension().is_some_and(|e| e == "ckpt") {
+        #[cfg(feature = "train")]
+        return Ok(sweeppose_train::step::Trainer::load_checkpoint(path)?.model().to_model()?);
+        #[cfg(not(feature = "train"))]
+        anyhow::bail!(
+            "{}: reading training checkpoints needs the `train` feature (cargo build --features train)",
+            path.display()
+        );
+    }
+    Ok(sweeppose_core::nets::Model::load(path)?)
 }
 
 impl MethodArgs {
-    /// Loads the model (or takes the learning-free reader) and applies the
-    /// overrides to its configuration: a model's own settings (planes,
-    /// sigmas) are the base, since its networks read volumes of that shape;
-    /// the defaults otherwise.
-    pub fn reader_and_config(&self) -> anyhow::Result<(Reader, sweeppose::config::SweepConfig)> {
-        let (reader, mut config) = match (&self.model, self.no_model) {
-            (Some(path), _) => {
-                // A training checkpoint serves too: a run can be scored while it goes on.
-                let model = if path.extension().is_some_and(|e| e == "ckpt") {
-                    sweeppose::train::step::Trainer::load_checkpoint(path)?.model()
-                } else {
-                    sweeppose::nets::Model::load(path)?
-                };
-                let config = model.config.clone();
-                (Reader::Engine(Box::new(engine_for(&model)?)), config)
-            }
-            (None, true) => (Reader::LearningFree, sweeppose::config::SweepConfig::default()),
-            (None, false) if self.triangulate => {
-                anyhow::bail!("--triangulate is not available here; give --model or --no-model")
-            }
-            (None, false) => {
-                anyhow::bail!("give --model FILE, or --no-model for the learning-free mode")
-            }
-        };
-        if let Some(range) = self.depth_range {
-            config.depth_range_mm = Some(range);
-        }
-        if let Some(t) = self.fusion_threshold {
-            config.fusion.threshold_mm = t;
-        }
-        if let Some(m) = self.min_views {
-            config.fusion.min_views = m.max(1);
-        }
-        if self.refine {
-            config.fusion.refine = true;
-        }
-        let shape_flags = self.depth_planes.is_some()
-            || self.relative_planes.is_some()
-            || self.score_function.is_some()
-            || self.sigmas.is_some();
-        if shape_flags && self.model.is_some() {
-            anyhow::bail!(
-                "--depth-planes, --relative-planes, --score-function and --sigmas are fixed by the model's training; they apply to --no-model only"
-            );
-        }
+    /// The learning-free configuration the flags give (the defaults, with
+    /// the shape flags applied).
+    fn learning_free_config(&self) -> sweeppose_core::config::SweepConfig {
+        let mut config = sweeppose_core::config::SweepConfig::default();
         if let Some(d) = self.depth_planes {
             config.depth_planes = d as usize;
         }
@@ -379,53 +317,91 @@ impl MethodArgs {
             config.pose_sigma_px = p;
             config.joint_sigma_px = j;
         }
-        Ok((reader, config))
+        config
+    }
+
+    /// The pipeline these flags ask for on `rig`, tracked when `tracking` is
+    /// given. A model's own settings (planes, sigmas) are the base, since its
+    /// networks read volumes of that shape; the flags that shape volumes are
+    /// for `--no-model` only.
+    pub fn pipeline(
+        &self,
+        rig: &sweeppose_core::rig::Rig,
+        tracking: Option<sweeppose_core::track::TrackerConfig>,
+    ) -> anyhow::Result<sweeppose_core::Pipeline> {
+        let shape_flags = self.depth_planes.is_some()
+            || self.relative_planes.is_some()
+            || self.score_function.is_some()
+            || self.sigmas.is_some();
+        if shape_flags && self.model.is_some() {
+            anyhow::bail!(
+                "--depth-planes, --relative-planes, --score-function and --sigmas are fixed by the model's training; they apply to --no-model only"
+            );
+        }
+        let mut builder = sweeppose_core::Pipeline::builder(rig.clone()).kernel(kernel_from_env()?);
+        builder = match (&self.model, self.no_model, self.triangulate) {
+            (Some(path), _, _) => builder.model(load_model(path)?),
+            (None, true, _) => builder.learning_free(self.learning_free_config()),
+            (None, false, true) => builder.triangulation(Default::default()),
+            (None, false, false) => {
+                anyhow::bail!("give --model FILE, or --no-model for the learning-free mode")
+            }
+        };
+        if let Some(range) = self.depth_range {
+            builder = builder.depth_range_mm(range);
+        }
+        if let Some(t) = self.fusion_threshold {
+            builder = builder.fusion_threshold_mm(t);
+        }
+        if let Some(m) = self.min_views {
+            builder = builder.min_views(m);
+        }
+        if self.refine {
+            builder = builder.refine(true);
+        }
+        if let Some(t) = tracking {
+            builder = builder.tracking(t);
+        }
+        Ok(builder.build()?)
+    }
+
+    /// The sweep's configuration these flags give (model or learning-free).
+    pub fn config(
+        &self,
+        rig: &sweeppose_core::rig::Rig,
+    ) -> anyhow::Result<sweeppose_core::config::SweepConfig> {
+        let pipeline = self.pipeline(rig, None)?;
+        pipeline.config().cloned().ok_or_else(|| {
+            anyhow::anyhow!("--triangulate is not available here; give --model or --no-model")
+        })
     }
 }
 
-/// Runs every frame through the estimator, in parallel, in frame order.
-pub fn estimate_all<R: DepthReader + Sync>(
-    estimator: &sweeppose::estimate::Estimator<'_, R>,
-    frames: &[sweeppose::pose::Frame],
+/// Runs `pipeline` over `frames` (in parallel, in frame order) with a
+/// progress bar; returns the poses and the seconds it took.
+pub fn run_pipeline(
+    pipeline: &sweeppose_core::Pipeline,
+    frames: &[sweeppose_core::pose::Frame],
     out: Output,
-) -> Vec<sweeppose::pose::Frame3d> {
+) -> anyhow::Result<(Vec<sweeppose_core::pose::Frame3d>, f64)> {
+    note_planes(pipeline, out);
     let bar = out.progress(frames.len() as u64, "frames");
-    let result = frames
-        .par_iter()
-        .map_init(sweeppose::estimate::Workspace::default, |ws, frame| {
-            let f = estimator.estimate(frame, ws);
-            bar.inc(1);
-            f
-        })
-        .collect();
+    let started = std::time::Instant::now();
+    let poses = pipeline.run_with_progress(frames, &|| bar.inc(1))?;
+    let elapsed = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    result
+    Ok((poses, elapsed))
 }
 
 /// Runs the method chosen by `method` over `frames` (in parallel, in frame
-/// order); returns the poses and the seconds it took.
+/// order, untracked); returns the poses and the seconds it took.
 pub fn run_method(
     method: &MethodArgs,
-    rig: &sweeppose::rig::Rig,
-    frames: &[sweeppose::pose::Frame],
+    rig: &sweeppose_core::rig::Rig,
+    frames: &[sweeppose_core::pose::Frame],
     out: Output,
-) -> anyhow::Result<(Vec<sweeppose::pose::Frame3d>, f64)> {
-    let started = std::time::Instant::now();
-    let poses = if method.triangulate {
-        let config = sweeppose::triangulate::TriangulationConfig::default();
-        frames
-            .par_iter()
-            .map(|f| sweeppose::triangulate::triangulate_frame(rig, f, &config))
-            .collect()
-    } else {
-        let (reader, config) = method.reader_and_config()?;
-        let estimator = estimator(rig, config, reader)?;
-        note_planes(&estimator, out);
-        let started = std::time::Instant::now();
-        let poses = estimate_all(&estimator, frames, out);
-        return Ok((poses, started.elapsed().as_secs_f64()));
-    };
-    Ok((poses, started.elapsed().as_secs_f64()))
+) -> anyhow::Result<(Vec<sweeppose_core::pose::Frame3d>, f64)> {
+    run_pipeline(&method.pipeline(rig, None)?, frames, out)
 }
 
 /// The name of the method chosen by `method`, for tables.
@@ -438,23 +414,26 @@ pub fn method_name(method: &MethodArgs) -> String {
 }
 
 /// Prints the rig's warnings and the person depth planes each target camera uses.
-pub fn note_planes<R: DepthReader>(estimator: &sweeppose::estimate::Estimator<'_, R>, out: Output) {
-    for w in estimator.rig().warnings() {
+pub fn note_planes(pipeline: &sweeppose_core::Pipeline, out: Output) {
+    for w in pipeline.rig().warnings() {
         out.note(&format!("warning: {w}"));
     }
-    for (cam, planes) in estimator.rig().cameras.iter().zip(estimator.person_planes()) {
+    let (Some(config), Some(planes)) = (pipeline.config(), pipeline.person_planes()) else {
+        return;
+    };
+    for (cam, planes) in pipeline.rig().cameras.iter().zip(planes) {
         out.note(&format!(
             "camera {}: person depth planes {:.0}..{:.0} mm ({} planes{})",
             cam.name,
             planes.first_mm,
             planes.last_mm,
             planes.count,
-            if estimator.config().depth_range_mm.is_some() { "" } else { ", derived from the rig" }
+            if config.depth_range_mm.is_some() { "" } else { ", derived from the rig" }
         ));
     }
 }
 
-/// Tracking options shared by `infer` and `stream` (defaults: `sweeppose::track`).
+/// Tracking options shared by `infer` and `stream` (defaults: `sweeppose_core::track`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct TrackArgs {
     /// Give each person a stable track_id over frames.
@@ -487,22 +466,20 @@ pub struct TrackArgs {
 }
 
 impl TrackArgs {
-    /// The tracker, when --track is given.
-    pub fn tracker(&self) -> Option<sweeppose::track::Tracker> {
-        use sweeppose::track::{OneEuroConfig, Tracker, TrackerConfig};
-        self.track.then(|| {
-            Tracker::new(TrackerConfig {
-                max_distance_mm: self.track_max_distance,
-                birth_frames: self.track_birth,
-                max_gap: self.track_max_gap,
-                smoothing: self.smooth.then_some(OneEuroConfig {
-                    min_cutoff_hz: self.smooth_min_cutoff,
-                    beta: self.smooth_beta,
-                    d_cutoff_hz: self.smooth_d_cutoff,
-                    rate_hz: self.fps,
-                }),
-                ..TrackerConfig::default()
-            })
+    /// The tracking stage's settings, when --track is given.
+    pub fn config(&self) -> Option<sweeppose_core::track::TrackerConfig> {
+        use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
+        self.track.then(|| TrackerConfig {
+            max_distance_mm: self.track_max_distance,
+            birth_frames: self.track_birth,
+            max_gap: self.track_max_gap,
+            smoothing: self.smooth.then_some(OneEuroConfig {
+                min_cutoff_hz: self.smooth_min_cutoff,
+                beta: self.smooth_beta,
+                d_cutoff_hz: self.smooth_d_cutoff,
+                rate_hz: self.fps,
+            }),
+            ..TrackerConfig::default()
         })
     }
 }

@@ -2,7 +2,7 @@
 
 use super::Output;
 use std::path::PathBuf;
-use sweeppose::render::curves::{read_training_log, training_curves_png};
+use sweeppose_render::curves::{read_training_log, training_curves_png};
 
 #[derive(clap::Args)]
 pub struct Args {

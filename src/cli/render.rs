@@ -6,11 +6,11 @@ use super::detections::DetectionArgs;
 use super::{CalibrationArgs, Output};
 use anyhow::bail;
 use std::path::PathBuf;
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::detections::read_detections;
-use sweeppose::io::output::jsonl::read_poses;
-use sweeppose::pose::Frame;
-use sweeppose::render::{RenderOptions, frame_png};
+use sweeppose_core::pose::Frame;
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::detections::read_detections;
+use sweeppose_io::output::jsonl::read_poses;
+use sweeppose_render::{RenderOptions, frame_png};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -110,14 +110,14 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
 #[cfg(feature = "rerun")]
 fn write_rerun(
     path: &std::path::Path,
-    rig: &sweeppose::rig::Rig,
-    poses: &[sweeppose::pose::Frame3d],
-    detections: Option<&sweeppose::pose::Detections>,
+    rig: &sweeppose_core::rig::Rig,
+    poses: &[sweeppose_core::pose::Frame3d],
+    detections: Option<&sweeppose_core::pose::Detections>,
     out: Output,
 ) -> anyhow::Result<()> {
     use anyhow::Context;
     let frames = detections.map(|d| d.frames.as_slice()).unwrap_or(&[]);
-    sweeppose::render::rerun_export::write_recording(path, rig, poses, frames)
+    sweeppose_render::rerun_export::write_recording(path, rig, poses, frames)
         .with_context(|| format!("writing {}", path.display()))?;
     out.note(&format!("wrote {} ({} frames)", path.display(), poses.len()));
     Ok(())
@@ -126,9 +126,9 @@ fn write_rerun(
 #[cfg(not(feature = "rerun"))]
 fn write_rerun(
     path: &std::path::Path,
-    _: &sweeppose::rig::Rig,
-    _: &[sweeppose::pose::Frame3d],
-    _: Option<&sweeppose::pose::Detections>,
+    _: &sweeppose_core::rig::Rig,
+    _: &[sweeppose_core::pose::Frame3d],
+    _: Option<&sweeppose_core::pose::Detections>,
     _: Output,
 ) -> anyhow::Result<()> {
     // Unreachable in practice: `run` refuses --rerun up front in this build.

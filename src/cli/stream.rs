@@ -17,14 +17,13 @@ use anyhow::Context;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use sweeppose::estimate::Workspace;
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::detections::DetectionOptions;
-use sweeppose::io::detections::jsonl::LineParser;
-use sweeppose::io::output::PoseWriter;
-use sweeppose::io::output::csv::CsvWriter;
-use sweeppose::io::output::jsonl::JsonlWriter;
-use sweeppose::skeleton::Skeleton;
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::detections::DetectionOptions;
+use sweeppose_io::detections::jsonl::LineParser;
+use sweeppose_io::output::PoseWriter;
+use sweeppose_io::output::csv::CsvWriter;
+use sweeppose_io::output::jsonl::JsonlWriter;
 
 /// What `stream` writes on stdout (formats that can be written a frame at a time).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -49,7 +48,7 @@ pub struct Args {
     #[arg(long, value_delimiter = ',', value_parser = parse_pair)]
     camera_map: Vec<(String, String)>,
     /// A line with more 2D poses than this in one view is refused (a bad line).
-    #[arg(long, default_value_t = sweeppose::io::detections::DEFAULT_MAX_PERSONS)]
+    #[arg(long, default_value_t = sweeppose_io::detections::DEFAULT_MAX_PERSONS)]
     max_persons: usize,
     #[command(flatten)]
     tracking: TrackArgs,
@@ -73,14 +72,13 @@ fn percentile(sorted: &[Duration], q: f64) -> Duration {
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
-    let (reader, config) = args.method.reader_and_config()?;
     let cal = read_calibration(&args.calibration, &args.calib.options())?;
     for n in &cal.notes {
         out.note(&format!("note: {n}"));
     }
     let rig = &cal.rig;
-    let estimator = super::estimator(rig, config, reader)?;
-    super::note_planes(&estimator, out);
+    let pipeline = args.method.pipeline(rig, args.tracking.config())?;
+    super::note_planes(&pipeline, out);
     let options = DetectionOptions {
         skeleton: args.skeleton,
         camera_map: args.camera_map.clone(),
@@ -88,13 +86,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         ..DetectionOptions::default()
     };
     let mut parser = LineParser::new(rig, &options);
-    let mut tracker = args.tracking.tracker();
+    let mut stream = pipeline.stream();
     let stdout = std::io::stdout().lock();
     let mut writer: Box<dyn PoseWriter> = match args.format {
         StreamFormat::Jsonl => Box::new(JsonlWriter::flushing(stdout)),
         StreamFormat::Csv => Box::new(CsvWriter::flushing(stdout)),
     };
-    let mut ws = Workspace::default();
     let mut latencies: Vec<Duration> = Vec::new();
     let mut bad_lines = 0usize;
     let source = Path::new("<stdin>");
@@ -126,10 +123,14 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
                 continue;
             }
         };
-        let mut poses = estimator.estimate(&parsed.into_frame(rig), &mut ws);
-        if let Some(t) = tracker.as_mut() {
-            t.update(&mut poses);
-        }
+        let poses = match stream.estimate(&parsed.into_frame(rig)) {
+            Ok(poses) => poses,
+            Err(e) => {
+                eprintln!("error: {}: line {line_no}: {e}", source.display());
+                bad_lines += 1;
+                continue;
+            }
+        };
         writer.write_frame(&poses, Skeleton::Coco17).context("writing stdout")?;
         latencies.push(started.elapsed());
     }

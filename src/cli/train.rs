@@ -4,16 +4,17 @@
 use super::{CalibrationArgs, Output};
 use anyhow::{Context, bail};
 use std::path::PathBuf;
-use sweeppose::config::{SigmaUnit, SoftArgmax, SweepConfig};
-use sweeppose::io::calibration::read_calibration;
-use sweeppose::io::mocap::read_motion_dir;
-use sweeppose::nets::{DEFAULT_HIDDEN, JointSet, Model};
-use sweeppose::synth::rigs::RandomRigConfig;
-use sweeppose::synth::scene::SceneConfig;
-use sweeppose::train::data::{BatchMaker, RigSource};
-use sweeppose::train::pool::build_pools;
-use sweeppose::train::run::{RunOptions, run};
-use sweeppose::train::step::{AdamSettings, Trainer};
+use sweeppose_core::config::{SigmaUnit, SoftArgmax, SweepConfig};
+use sweeppose_core::nets::{DEFAULT_HIDDEN, JointSet};
+use sweeppose_core::synth::rigs::RandomRigConfig;
+use sweeppose_core::synth::scene::SceneConfig;
+use sweeppose_io::calibration::read_calibration;
+use sweeppose_io::mocap::pool::build_pools;
+use sweeppose_io::mocap::read_motion_dir;
+use sweeppose_train::data::{BatchMaker, RigSource};
+use sweeppose_train::nets::BurnModel;
+use sweeppose_train::run::{RunOptions, run};
+use sweeppose_train::step::{AdamSettings, Trainer};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -55,7 +56,7 @@ pub struct Args {
     /// Floor rectangle people stand in, X0..X1,Y0..Y1 in world mm (default:
     /// the area the rig sees with two cameras).
     #[arg(long, value_parser = super::parse_region)]
-    region: Option<sweeppose::synth::scene::GroundRegion>,
+    region: Option<sweeppose_core::synth::scene::GroundRegion>,
     /// Person depth range A..B in mm (default: derived from each rig).
     #[arg(long, value_parser = super::parse_range_mm)]
     depth_range: Option<[f64; 2]>,
@@ -79,7 +80,7 @@ pub struct Args {
     relative_planes: u64,
     /// Score function: release-gaussian, paper-gaussian, laplacian.
     #[arg(long, default_value = "release-gaussian", value_parser = super::parse_score_function)]
-    score_function: sweeppose::config::ScoreFunction,
+    score_function: sweeppose_core::config::ScoreFunction,
     #[arg(long, default_value_t = DEFAULT_HIDDEN)]
     hidden: usize,
     /// Adam learning rate (the release: 1e-4).
@@ -178,7 +179,7 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("resuming from {} at step {}", ckpt.display(), t.steps_done()));
         t
     } else {
-        let mut model = Model::new(args.seed, JointSet::Coco17, args.hidden, sweep);
+        let mut model = BurnModel::new(args.seed, JointSet::Coco17, args.hidden, sweep);
         model.training_command = std::env::args().collect::<Vec<_>>().join(" ");
         Trainer::with_adam(
             model,
@@ -234,15 +235,11 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
         PathBuf::from(p)
     };
     // The model is saved: a picture that cannot be drawn is a note, not a failure.
-    let drawn = sweeppose::render::curves::read_training_log(&log)
+    let drawn = sweeppose_render::curves::read_training_log(&log)
         .map_err(anyhow::Error::from)
         .and_then(|c| {
-            sweeppose::render::curves::training_curves_png(
-                &c,
-                &args.out.display().to_string(),
-                &png,
-            )
-            .map_err(anyhow::Error::from)
+            sweeppose_render::curves::training_curves_png(&c, &args.out.display().to_string(), &png)
+                .map_err(anyhow::Error::from)
         });
     if let Err(e) = drawn {
         out.note(&format!("note: no curves drawn: {e:#}"));

@@ -1,0 +1,546 @@
+//! The one way to run the method: a [`Pipeline`] lifts frames of 2D
+//! detections to fused (and optionally tracked and smoothed) 3D poses.
+//!
+//! A pipeline is built for one rig ([`Pipeline::builder`]) from one of three
+//! depth sources:
+//! - a trained [`Model`]: its file fixes J, D, D_rel, the sigmas, the score
+//!   function and the soft-argmax, so nothing is passed beside it;
+//! - [`PipelineBuilder::learning_free`]: depths at the argmax of the score
+//!   volumes, with a [`SweepConfig`] of the caller's;
+//! - [`PipelineBuilder::triangulation`]: the baseline (greedy cross-view
+//!   matching and triangulation, no sweep).
+//!
+//! Settings that do not change the score volumes (fusion threshold, views
+//! per person, refinement, depth range) can be set on top of any of them.
+//! [`Pipeline::estimate`] runs one frame; [`Pipeline::run`] runs many in
+//! parallel, in order, then the tracking stage; [`Pipeline::stream`] keeps
+//! the state of a live stream (work buffers, tracks).
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use crate::config::SweepConfig;
+use crate::estimate::{
+    DepthReader, DepthReading, EstimateError, Estimator, LearningFree, Workspace,
+};
+use crate::nets::{Engine, EngineError, JointSet, Kernel, Model};
+use crate::pose::{Frame, Frame3d, Pose2d};
+use crate::rig::Rig;
+use crate::skeleton::ALL_SKELETONS;
+use crate::sweep::Planes;
+use crate::track::{Tracker, TrackerConfig};
+use crate::triangulate::{TriangulationConfig, triangulate_frame};
+
+/// The joint set the sweep works in: every pose of a [`Frame`] has its joints.
+pub const JOINT_SET: JointSet = JointSet::Coco17;
+
+/// Why a pipeline cannot be built, or a frame cannot go through it.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    #[error(transparent)]
+    Estimate(#[from] EstimateError),
+    #[error(transparent)]
+    Engine(#[from] EngineError),
+    #[error(
+        "the model was trained for the {} joint set ({} joints); the sweep runs on {} ({} joints)",
+        model.name(), model.joints(), JOINT_SET.name(), JOINT_SET.joints()
+    )]
+    JointSet { model: JointSet },
+    #[error(
+        "frame {frame}: camera \"{camera}\", person {person}: {joints} joints, but poses here are COCO-17 (17 joints){hint}"
+    )]
+    PoseLength { frame: u64, camera: String, person: usize, joints: usize, hint: String },
+    #[error("frame {frame}: camera \"{camera}\" is not in the rig (cameras: {known})")]
+    UnknownCamera { frame: u64, camera: String, known: String },
+}
+
+/// The depth source of a sweep: the networks on the inference engine, or the
+/// learning-free argmax.
+pub enum Reader {
+    Engine(Box<Engine>),
+    LearningFree,
+}
+
+impl Reader {
+    fn inner(&self) -> &dyn DepthReader {
+        match self {
+            Reader::Engine(e) => e.as_ref(),
+            Reader::LearningFree => &LearningFree,
+        }
+    }
+}
+
+impl DepthReader for Reader {
+    fn person_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        self.inner().person_depths(volumes, joints, planes, out)
+    }
+
+    fn relative_depths(
+        &self,
+        volumes: &[f32],
+        joints: usize,
+        planes: usize,
+        out: &mut Vec<DepthReading>,
+    ) {
+        self.inner().relative_depths(volumes, joints, planes, out)
+    }
+}
+
+/// Where depths come from, as given to the builder.
+enum Source {
+    Model(Box<Model>),
+    LearningFree(SweepConfig),
+    Triangulation(TriangulationConfig),
+}
+
+/// Settings on top of the depth source's own (none set: the source's).
+#[derive(Debug, Clone, Copy, Default)]
+struct Overrides {
+    depth_range_mm: Option<[f64; 2]>,
+    fusion_threshold_mm: Option<f64>,
+    min_views: Option<usize>,
+    refine: Option<bool>,
+}
+
+/// Builds a [`Pipeline`]; see the module doc.
+pub struct PipelineBuilder {
+    rig: Arc<Rig>,
+    source: Source,
+    overrides: Overrides,
+    kernel: Option<Kernel>,
+    tracking: Option<TrackerConfig>,
+}
+
+impl PipelineBuilder {
+    /// Depths from a trained model's networks.
+    pub fn model(mut self, model: Model) -> Self {
+        self.source = Source::Model(Box::new(model));
+        self
+    }
+
+    /// Depths at the argmax of the score volumes made with `config`.
+    pub fn learning_free(mut self, config: SweepConfig) -> Self {
+        self.source = Source::LearningFree(config);
+        self
+    }
+
+    /// The triangulation baseline instead of the plane sweep.
+    pub fn triangulation(mut self, config: TriangulationConfig) -> Self {
+        self.source = Source::Triangulation(config);
+        self
+    }
+
+    /// Person depth range `[lo, hi]` in mm (default: derived per camera).
+    pub fn depth_range_mm(mut self, range: [f64; 2]) -> Self {
+        self.overrides.depth_range_mm = Some(range);
+        self
+    }
+
+    /// Fusion's single-linkage cut, mean per-joint mm.
+    pub fn fusion_threshold_mm(mut self, mm: f64) -> Self {
+        self.overrides.fusion_threshold_mm = Some(mm);
+        self
+    }
+
+    /// Keep people seen by at least this many target cameras (1 keeps all).
+    pub fn min_views(mut self, views: usize) -> Self {
+        self.overrides.min_views = Some(views.max(1));
+        self
+    }
+
+    /// Re-triangulate each fused joint from the detections that support it.
+    pub fn refine(mut self, on: bool) -> Self {
+        self.overrides.refine = Some(on);
+        self
+    }
+
+    /// The engine's kernel, and the sweep's vector width with it (default:
+    /// [`Kernel::best`]).
+    pub fn kernel(mut self, kernel: Kernel) -> Self {
+        self.kernel = Some(kernel);
+        self
+    }
+
+    /// Track people over frames (and smooth them, if the config says so).
+    pub fn tracking(mut self, config: TrackerConfig) -> Self {
+        self.tracking = Some(config);
+        self
+    }
+
+    /// The pipeline, or why it cannot run on this rig.
+    ///
+    /// # Errors
+    /// A model of another joint set, a kernel this CPU lacks, fewer than two
+    /// cameras, a camera that shares no view with another and no depth range
+    /// given, or a bad depth range.
+    pub fn build(self) -> Result<Pipeline, PipelineError> {
+        let kernel = self.kernel.unwrap_or_else(Kernel::best);
+        let o = self.overrides;
+        let apply = |mut config: SweepConfig| {
+            if let Some(range) = o.depth_range_mm {
+                config.depth_range_mm = Some(range);
+            }
+            if let Some(t) = o.fusion_threshold_mm {
+                config.fusion.threshold_mm = t;
+            }
+            if let Some(m) = o.min_views {
+                config.fusion.min_views = m;
+            }
+            if let Some(r) = o.refine {
+                config.fusion.refine = r;
+            }
+            config
+        };
+        let method = match self.source {
+            Source::Triangulation(config) => Method::Triangulation(config),
+            Source::LearningFree(config) => {
+                let estimator =
+                    Estimator::shared(self.rig.clone(), apply(config), Reader::LearningFree)?;
+                Method::Sweep(Box::new(estimator.with_simd(kernel.simd())))
+            }
+            Source::Model(model) => {
+                if model.joint_set != JOINT_SET {
+                    return Err(PipelineError::JointSet { model: model.joint_set });
+                }
+                let engine = Engine::new(&model, kernel)?;
+                let config = apply(model.config.clone());
+                let estimator =
+                    Estimator::shared(self.rig.clone(), config, Reader::Engine(Box::new(engine)))?;
+                Method::Sweep(Box::new(estimator.with_simd(kernel.simd())))
+            }
+        };
+        Ok(Pipeline { rig: self.rig, method, kernel, tracking: self.tracking })
+    }
+}
+
+enum Method {
+    Sweep(Box<Estimator<Reader>>),
+    Triangulation(TriangulationConfig),
+}
+
+/// The method set up for one rig; see the module doc.
+pub struct Pipeline {
+    rig: Arc<Rig>,
+    method: Method,
+    kernel: Kernel,
+    tracking: Option<TrackerConfig>,
+}
+
+impl Pipeline {
+    /// A builder for `rig`, learning-free with the default [`SweepConfig`]
+    /// until a depth source is chosen.
+    pub fn builder(rig: impl Into<Arc<Rig>>) -> PipelineBuilder {
+        PipelineBuilder {
+            rig: rig.into(),
+            source: Source::LearningFree(SweepConfig::default()),
+            overrides: Overrides::default(),
+            kernel: None,
+            tracking: None,
+        }
+    }
+
+    pub fn rig(&self) -> &Arc<Rig> {
+        &self.rig
+    }
+
+    /// The engine kernel (and sweep width) in use.
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// The sweep's settings (`None` for the triangulation baseline).
+    pub fn config(&self) -> Option<&SweepConfig> {
+        self.estimator().map(Estimator::config)
+    }
+
+    /// The person-level planes of each target camera (`None` for the
+    /// triangulation baseline), to show what was used.
+    pub fn person_planes(&self) -> Option<&[Planes]> {
+        self.estimator().map(Estimator::person_planes)
+    }
+
+    /// The plane-sweep estimator under the pipeline, for measuring its
+    /// stages (`None` for the triangulation baseline).
+    pub fn estimator(&self) -> Option<&Estimator<Reader>> {
+        match &self.method {
+            Method::Sweep(e) => Some(e),
+            Method::Triangulation(_) => None,
+        }
+    }
+
+    /// The tracking stage's settings, when it is on.
+    pub fn tracking(&self) -> Option<&TrackerConfig> {
+        self.tracking.as_ref()
+    }
+
+    /// A frame from views keyed by camera name (cameras not named have no
+    /// detections).
+    ///
+    /// # Errors
+    /// A name that is not a camera of the rig.
+    pub fn frame<'n>(
+        &self,
+        number: u64,
+        views: impl IntoIterator<Item = (&'n str, Vec<Pose2d>)>,
+    ) -> Result<Frame, PipelineError> {
+        let mut frame = Frame { number, views: vec![Vec::new(); self.rig.len()] };
+        for (name, poses) in views {
+            let Some(c) = self.rig.camera_index(name) else {
+                return Err(PipelineError::UnknownCamera {
+                    frame: number,
+                    camera: name.to_string(),
+                    known: self
+                        .rig
+                        .cameras
+                        .iter()
+                        .map(|c| c.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", "),
+                });
+            };
+            frame.views[c] = poses;
+        }
+        Ok(frame)
+    }
+
+    /// Checks that every pose of `frame` is COCO-17.
+    fn check(&self, frame: &Frame) -> Result<(), PipelineError> {
+        let joints = JOINT_SET.joints();
+        for (c, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
+            if let Some((person, pose)) =
+                poses.iter().enumerate().find(|(_, p)| p.keypoints.len() != joints)
+            {
+                let n = pose.keypoints.len();
+                let matches: Vec<&str> = ALL_SKELETONS
+                    .iter()
+                    .filter(|s| s.joint_count() == n && s.coco17_source_indices().is_some())
+                    .map(|s| s.name())
+                    .collect();
+                let hint = if matches.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        "; {n} joints fit {}: convert with Skeleton::to_coco17",
+                        matches.join(", ")
+                    )
+                };
+                return Err(PipelineError::PoseLength {
+                    frame: frame.number,
+                    camera: self.rig.cameras[c].name.clone(),
+                    person,
+                    joints: n,
+                    hint,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// One frame's 3D poses, without the tracking stage (it needs the frames
+    /// before: see [`Pipeline::stream`] and [`Pipeline::run`]).
+    ///
+    /// # Errors
+    /// A pose that is not COCO-17, named by camera and person.
+    pub fn estimate(&self, frame: &Frame) -> Result<Frame3d, PipelineError> {
+        self.check(frame)?;
+        Ok(self.estimate_checked(frame, &mut Workspace::default()))
+    }
+
+    fn estimate_checked(&self, frame: &Frame, ws: &mut Workspace) -> Frame3d {
+        match &self.method {
+            Method::Sweep(e) => e.estimate(frame, ws),
+            Method::Triangulation(config) => triangulate_frame(&self.rig, frame, config),
+        }
+    }
+
+    /// Every frame's 3D poses, in frame order: frames in parallel over the
+    /// rayon pool, then the tracking stage over them in order.
+    ///
+    /// # Errors
+    /// As [`Pipeline::estimate`], for the first frame that fails; nothing is
+    /// estimated then.
+    pub fn run(&self, frames: &[Frame]) -> Result<Vec<Frame3d>, PipelineError> {
+        self.run_with_progress(frames, &|| {})
+    }
+
+    /// [`Pipeline::run`], calling `done` after each frame is estimated (a
+    /// progress bar's tick; from any thread).
+    pub fn run_with_progress(
+        &self,
+        frames: &[Frame],
+        done: &(dyn Fn() + Sync),
+    ) -> Result<Vec<Frame3d>, PipelineError> {
+        for f in frames {
+            self.check(f)?;
+        }
+        let mut out: Vec<Frame3d> = frames
+            .par_iter()
+            .map_init(Workspace::default, |ws, frame| {
+                let f = self.estimate_checked(frame, ws);
+                done();
+                f
+            })
+            .collect();
+        // Tracking is sequential by nature; it is cheap next to the sweep.
+        if let Some(config) = self.tracking {
+            let mut tracker = Tracker::new(config);
+            for f in &mut out {
+                tracker.update(f);
+            }
+        }
+        Ok(out)
+    }
+
+    /// A live stream through this pipeline: frames one at a time, in order,
+    /// tracked if the pipeline tracks.
+    pub fn stream(&self) -> Stream<'_> {
+        Stream {
+            pipeline: self,
+            workspace: Workspace::default(),
+            tracker: self.tracking.map(Tracker::new),
+        }
+    }
+}
+
+/// The state of a live stream ([`Pipeline::stream`]): work buffers reused
+/// from frame to frame, and the tracks.
+pub struct Stream<'p> {
+    pipeline: &'p Pipeline,
+    workspace: Workspace,
+    tracker: Option<Tracker>,
+}
+
+impl Stream<'_> {
+    /// The next frame's 3D poses (frames in increasing frame number).
+    ///
+    /// # Errors
+    /// As [`Pipeline::estimate`]; the stream goes on after an error.
+    pub fn estimate(&mut self, frame: &Frame) -> Result<Frame3d, PipelineError> {
+        self.pipeline.check(frame)?;
+        let mut out = self.pipeline.estimate_checked(frame, &mut self.workspace);
+        if let Some(t) = self.tracker.as_mut() {
+            t.update(&mut out);
+        }
+        Ok(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{ObserveParams, observe};
+    use crate::test_support::{shelf_people, shelf_rig};
+    use rand::SeedableRng;
+
+    fn frames(n: u64) -> Vec<Frame> {
+        let rig = shelf_rig();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        (0..n)
+            .map(|i| {
+                observe(&rig, &shelf_people(), &ObserveParams { noise_px: 1.0 }, i, &mut rng).0
+            })
+            .collect()
+    }
+
+    fn shipped(name: &str) -> Model {
+        Model::load(crate::test_support::repo_root().join("models").join(name))
+            .expect("shipped model")
+    }
+
+    #[test]
+    fn a_model_pipeline_finds_the_people_and_runs_as_it_estimates() {
+        let pipe =
+            Pipeline::builder(shelf_rig()).model(shipped("shelf.safetensors")).build().unwrap();
+        let frames = frames(3);
+        let all = pipe.run(&frames).unwrap();
+        assert_eq!(all.len(), 3);
+        for (f, got) in frames.iter().zip(&all) {
+            assert_eq!(got.poses.len(), 3, "three people in frame {}", f.number);
+            assert_eq!(&pipe.estimate(f).unwrap(), got, "run is estimate, frame by frame");
+        }
+    }
+
+    #[test]
+    fn a_model_fixes_the_sweep_and_overrides_only_what_it_does_not_read() {
+        let model = shipped("shelf.safetensors");
+        let want = model.config.clone();
+        let pipe = Pipeline::builder(shelf_rig())
+            .model(model)
+            .fusion_threshold_mm(50.0)
+            .refine(true)
+            .build()
+            .unwrap();
+        let got = pipe.config().unwrap();
+        assert_eq!(got.depth_planes, want.depth_planes);
+        assert_eq!(got.pose_sigma_px, want.pose_sigma_px);
+        assert_eq!(got.fusion.threshold_mm, 50.0);
+        assert!(got.fusion.refine);
+    }
+
+    #[test]
+    fn a_model_of_another_joint_set_is_refused() {
+        let mut model = shipped("shelf.safetensors");
+        model.joint_set = JointSet::Unified13;
+        let err = Pipeline::builder(shelf_rig()).model(model).build().err().expect("refused");
+        assert!(matches!(err, PipelineError::JointSet { .. }), "{err}");
+        assert!(err.to_string().contains("unified13"), "{err}");
+    }
+
+    #[test]
+    fn a_pose_of_the_wrong_length_names_its_camera_and_person() {
+        let pipe = Pipeline::builder(shelf_rig()).build().unwrap();
+        let mut frame = frames(1).remove(0);
+        frame.views[2][1].keypoints.truncate(15);
+        let err = pipe.estimate(&frame).expect_err("refused");
+        let text = err.to_string();
+        assert!(text.contains("camera \"2\"") && text.contains("person 1"), "{text}");
+        assert!(pipe.run(&[frame]).is_err());
+    }
+
+    #[test]
+    fn views_by_name_make_the_same_frame_and_unknown_names_are_errors() {
+        let pipe = Pipeline::builder(shelf_rig()).build().unwrap();
+        let frame = frames(1).remove(0);
+        let names = ["0", "1", "2", "3", "4"];
+        let named =
+            pipe.frame(frame.number, names.iter().copied().zip(frame.views.clone())).unwrap();
+        assert_eq!(named, frame);
+        let err = pipe.frame(0, [("nope", Vec::new())]).expect_err("unknown");
+        assert!(err.to_string().contains("\"nope\""), "{err}");
+    }
+
+    #[test]
+    fn the_stream_tracks_as_run_does() {
+        let config = TrackerConfig::default();
+        let pipe = Pipeline::builder(shelf_rig())
+            .model(shipped("shelf.safetensors"))
+            .tracking(config)
+            .build()
+            .unwrap();
+        let frames = frames(4);
+        let all = pipe.run(&frames).unwrap();
+        let mut stream = pipe.stream();
+        for (f, want) in frames.iter().zip(&all) {
+            assert_eq!(&stream.estimate(f).unwrap(), want);
+        }
+        assert!(all[3].poses.iter().all(|p| p.track_id.is_some()));
+    }
+
+    #[test]
+    fn the_triangulation_baseline_runs_through_the_same_door() {
+        let pipe = Pipeline::builder(shelf_rig())
+            .triangulation(TriangulationConfig::default())
+            .build()
+            .unwrap();
+        assert!(pipe.config().is_none());
+        let out = pipe.estimate(&frames(1)[0]).unwrap();
+        assert_eq!(out.poses.len(), 3);
+    }
+}

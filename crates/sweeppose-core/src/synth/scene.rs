@@ -1,0 +1,367 @@
+//! Random multi-person scenes for a rig, by the release's rules (PAPER-NOTES §7)
+//! plus the detector failures real inputs have.
+//!
+//! A scene draws 1..N people from a pool of 3D COCO-17 poses (world mm, z up,
+//! feet near the floor), turns each about the vertical through its hip centre
+//! by a uniform random yaw, and places it on the floor: the first person (and
+//! each later one with probability 0.7) uniformly in the ground region, the
+//! others next to an already placed person (offset N(500, 50) mm per axis with
+//! a random sign). A placement is accepted when the point one metre above it
+//! is seen by at least 2 cameras (10 px margin) and its floor box overlaps no
+//! other person's (IoU < 0.01); after 100 failures the scene stops growing.
+//!
+//! [`observe_scene`] then makes each camera's detections: 2D noise, the
+//! release's intended confidences (`0.5 + 0.5 exp(-|δ|²/4σ²)`, randomly
+//! lowered for distal joints), and, each at its configured rate, missed
+//! joints, missed people, left/right swaps and false-positive partial poses.
+
+use crate::pose::{Frame, Keypoint2d, Pose2d};
+use crate::rig::Rig;
+use crate::skeleton::coco;
+use nalgebra::{Point2, Point3};
+use rand::Rng;
+use rand_distr::{Distribution, Normal};
+
+type Joints = [Point3<f64>; 17];
+
+/// Where people stand: an axis-aligned floor rectangle, world mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundRegion {
+    pub x: [f64; 2],
+    pub y: [f64; 2],
+}
+
+/// How scenes are drawn and seen.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneConfig {
+    /// People per scene, uniform in `min..=max`.
+    pub persons: [usize; 2],
+    /// `None`: derived from the rig ([`derive_ground_region`]).
+    pub region: Option<GroundRegion>,
+    /// Probability that a later person is placed next to an earlier one.
+    pub near_probability: f64,
+    /// 2D noise, pixels per axis (release: 1).
+    pub noise_px: f64,
+    /// Per joint: probability of being missed by the detector.
+    pub missed_joint_rate: f64,
+    /// Per person and view: probability of not being detected at all.
+    pub missed_person_rate: f64,
+    /// Per person and view: probability that left and right are swapped.
+    pub swap_rate: f64,
+    /// Per view: expected number of false-positive partial poses.
+    pub false_positives: f64,
+}
+
+impl Default for SceneConfig {
+    /// The release's Shelf rules (1-5 people, 1 px noise) with mild detector
+    /// failures.
+    fn default() -> Self {
+        SceneConfig {
+            persons: [1, 5],
+            region: None,
+            near_probability: 0.3,
+            noise_px: 1.0,
+            missed_joint_rate: 0.02,
+            missed_person_rate: 0.02,
+            swap_rate: 0.01,
+            false_positives: 0.1,
+        }
+    }
+}
+
+/// A scene: the people in 3D, and per camera which person each detection is
+/// (`None` for a false positive).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub people: Vec<Joints>,
+    pub frame: Frame,
+    pub who: Vec<Vec<Option<usize>>>,
+}
+
+const MARGIN_PX: f64 = 10.0;
+const PLACEMENT_TRIES: usize = 100;
+
+/// Number of cameras that see `p` with a margin.
+pub fn cameras_seeing(rig: &Rig, p: &Point3<f64>, margin_px: f64) -> usize {
+    rig.cameras
+        .iter()
+        .filter(|c| {
+            let q = c.project(p);
+            q.in_front
+                && q.pixel.x >= margin_px
+                && q.pixel.y >= margin_px
+                && q.pixel.x <= f64::from(c.width) - 1.0 - margin_px
+                && q.pixel.y <= f64::from(c.height) - 1.0 - margin_px
+        })
+        .count()
+}
+
+/// The floor rectangle whose points one metre up are seen by at least two
+/// cameras, sampled on a grid spanning the cameras' footprint (plus margin).
+pub fn derive_ground_region(rig: &Rig) -> Option<GroundRegion> {
+    let xs = rig.cameras.iter().map(|c| c.center.x);
+    let ys = rig.cameras.iter().map(|c| c.center.y);
+    let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let (y0, y1) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+    let pad = ((x1 - x0).max(y1 - y0) * 0.25).max(2000.0);
+    let n = 60;
+    let mut region: Option<GroundRegion> = None;
+    for i in 0..=n {
+        for j in 0..=n {
+            let x = x0 - pad + (x1 - x0 + 2.0 * pad) * i as f64 / n as f64;
+            let y = y0 - pad + (y1 - y0 + 2.0 * pad) * j as f64 / n as f64;
+            if cameras_seeing(rig, &Point3::new(x, y, 1000.0), MARGIN_PX) >= 2 {
+                let r = region.get_or_insert(GroundRegion { x: [x, x], y: [y, y] });
+                r.x = [r.x[0].min(x), r.x[1].max(x)];
+                r.y = [r.y[0].min(y), r.y[1].max(y)];
+            }
+        }
+    }
+    region
+}
+
+fn hip_centre(j: &Joints) -> Point3<f64> {
+    Point3::from((j[coco::LEFT_HIP].coords + j[coco::RIGHT_HIP].coords) / 2.0)
+}
+
+/// Turns a pose by `yaw` about the vertical through its hip centre and moves
+/// that centre to `(x, y)`; heights are kept.
+pub fn place(pose: &Joints, yaw: f64, x: f64, y: f64) -> Joints {
+    let c = hip_centre(pose);
+    let (s, co) = yaw.sin_cos();
+    let mut out = *pose;
+    for p in out.iter_mut() {
+        let (dx, dy) = (p.x - c.x, p.y - c.y);
+        *p = Point3::new(x + co * dx - s * dy, y + s * dx + co * dy, p.z);
+    }
+    out
+}
+
+fn floor_box(j: &Joints) -> [f64; 4] {
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for p in j {
+        b = [b[0].min(p.x), b[1].min(p.y), b[2].max(p.x), b[3].max(p.y)];
+    }
+    b
+}
+
+/// Intersection over union of two floor boxes (disjoint boxes give 0; the
+/// release's quirk of counting some disjoint boxes is not kept).
+fn iou(a: [f64; 4], b: [f64; 4]) -> f64 {
+    let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = w * h;
+    let area = |r: [f64; 4]| (r[2] - r[0]).max(0.0) * (r[3] - r[1]).max(0.0);
+    let union = area(a) + area(b) - inter;
+    if union <= 0.0 { 0.0 } else { inter / union }
+}
+
+/// Draws the people of one scene from `pool` (returns fewer than asked when
+/// placements keep failing; never none if the region allows one).
+pub fn sample_people<R: Rng>(
+    rig: &Rig,
+    pool: &[Joints],
+    region: &GroundRegion,
+    config: &SceneConfig,
+    rng: &mut R,
+) -> Vec<Joints> {
+    let count = rng
+        .random_range(config.persons[0].max(1)..=config.persons[1].max(config.persons[0]).max(1));
+    let near = Normal::new(500.0, 50.0).expect("valid normal");
+    let mut people: Vec<Joints> = Vec::with_capacity(count);
+    let mut centres: Vec<(f64, f64)> = Vec::with_capacity(count);
+    'person: for _ in 0..count {
+        for _ in 0..PLACEMENT_TRIES {
+            let pose = &pool[rng.random_range(0..pool.len())];
+            let yaw = rng.random_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let (x, y) = if centres.is_empty() || rng.random_bool(1.0 - config.near_probability) {
+                (
+                    rng.random_range(region.x[0]..=region.x[1]),
+                    rng.random_range(region.y[0]..=region.y[1]),
+                )
+            } else {
+                let (cx, cy) = centres[rng.random_range(0..centres.len())];
+                let sx = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                let sy = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+                (cx + sx * near.sample(rng), cy + sy * near.sample(rng))
+            };
+            if cameras_seeing(rig, &Point3::new(x, y, 1000.0), MARGIN_PX) < 2 {
+                continue;
+            }
+            let placed = place(pose, yaw, x, y);
+            let bx = floor_box(&placed);
+            if people.iter().any(|p| iou(floor_box(p), bx) >= 0.01) {
+                continue;
+            }
+            people.push(placed);
+            centres.push((x, y));
+            continue 'person;
+        }
+        break;
+    }
+    people
+}
+
+/// The detector's view of a joint's agreement: `0.5 + 0.5 exp(-|δ|²/4σ²)`,
+/// lowered at random for distal joints (the release's intent, PAPER-NOTES §7).
+fn confidence<R: Rng>(joint: usize, delta2: f64, sigma: f64, rng: &mut R) -> f64 {
+    let mut s = 0.5 + 0.5 * (-delta2 / (4.0 * sigma * sigma).max(1e-12)).exp();
+    let drop = match joint {
+        coco::LEFT_ELBOW | coco::RIGHT_ELBOW | coco::LEFT_KNEE | coco::RIGHT_KNEE => 0.1,
+        coco::LEFT_WRIST | coco::RIGHT_WRIST | coco::LEFT_ANKLE | coco::RIGHT_ANKLE => 0.2,
+        _ => 0.05,
+    };
+    if rng.random_bool(drop) {
+        s *= rng.random_range(0.5..1.0);
+    }
+    s
+}
+
+/// Left and right swapped, as a detector confuses them (COCO pairs).
+fn swap_sides(keypoints: &mut [Keypoint2d]) {
+    for (l, r) in [(1, 2), (3, 4), (5, 6), (7, 8), (9, 10), (11, 12), (13, 14), (15, 16)] {
+        keypoints.swap(l, r);
+    }
+}
+
+/// Every camera's detections of `people`.
+pub fn observe_scene<R: Rng>(
+    rig: &Rig,
+    people: &[Joints],
+    config: &SceneConfig,
+    number: u64,
+    rng: &mut R,
+) -> Scene {
+    let sigma = config.noise_px.max(0.0);
+    let noise = Normal::new(0.0, sigma).expect("non-negative standard deviation");
+    let mut frame = Frame::empty(number, rig.len());
+    let mut who = vec![Vec::new(); rig.len()];
+    for (c, cam) in rig.cameras.iter().enumerate() {
+        for (person, joints) in people.iter().enumerate() {
+            if rng.random_bool(config.missed_person_rate.clamp(0.0, 1.0)) {
+                continue;
+            }
+            let mut keypoints = Vec::with_capacity(17);
+            let mut hips_seen = true;
+            for (j, x) in joints.iter().enumerate() {
+                let p = cam.project(x);
+                let (dx, dy) = (noise.sample(rng), noise.sample(rng));
+                let pixel = Point2::new(p.pixel.x + dx, p.pixel.y + dy);
+                let visible = p.in_front && cam.contains(&pixel);
+                if !visible && (j == coco::LEFT_HIP || j == coco::RIGHT_HIP) {
+                    hips_seen = false;
+                }
+                let missed = rng.random_bool(config.missed_joint_rate.clamp(0.0, 1.0));
+                keypoints.push(if visible && !missed {
+                    Keypoint2d::from_raw(
+                        pixel.x,
+                        pixel.y,
+                        confidence(j, dx * dx + dy * dy, sigma, rng),
+                    )
+                } else {
+                    Keypoint2d::MISSING
+                });
+            }
+            if !hips_seen {
+                continue;
+            }
+            if rng.random_bool(config.swap_rate.clamp(0.0, 1.0)) {
+                swap_sides(&mut keypoints);
+            }
+            frame.views[c].push(Pose2d { keypoints });
+            who[c].push(Some(person));
+        }
+        // False positives: a random person's pose, shifted in the image and
+        // cut to a random subset of joints, with low confidences.
+        let mut expected = config.false_positives.max(0.0);
+        while expected > 0.0 && !people.is_empty() {
+            if !rng.random_bool(expected.min(1.0)) {
+                break;
+            }
+            expected -= 1.0;
+            let donor = &people[rng.random_range(0..people.len())];
+            let shift = Point2::new(
+                rng.random_range(-0.3..0.3) * f64::from(cam.width),
+                rng.random_range(-0.3..0.3) * f64::from(cam.height),
+            );
+            let keep = rng.random_range(0.3..1.0);
+            let keypoints: Vec<Keypoint2d> = donor
+                .iter()
+                .map(|x| {
+                    let p = cam.project(x);
+                    let px = Point2::new(p.pixel.x + shift.x, p.pixel.y + shift.y);
+                    if p.in_front && cam.contains(&px) && rng.random_bool(keep) {
+                        Keypoint2d::from_raw(px.x, px.y, rng.random_range(0.1..0.6))
+                    } else {
+                        Keypoint2d::MISSING
+                    }
+                })
+                .collect();
+            if keypoints.iter().filter(|k| k.is_present()).count() >= 4 {
+                frame.views[c].push(Pose2d { keypoints });
+                who[c].push(None);
+            }
+        }
+    }
+    Scene { people: people.to_vec(), frame, who }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::figure::Figure;
+    use crate::test_support::shelf_rig;
+    use rand::SeedableRng;
+
+    #[test]
+    fn shelf_region_covers_the_release_region() {
+        let rig = shelf_rig();
+        let r = derive_ground_region(&rig).unwrap();
+        // The release places Shelf people in [-1000, 2000] x [-1600, 1600].
+        assert!(r.x[0] <= -1000.0 && r.x[1] >= 2000.0, "{r:?}");
+        assert!(r.y[0] <= -1600.0 && r.y[1] >= 1600.0, "{r:?}");
+    }
+
+    #[test]
+    fn scenes_are_seen_and_do_not_overlap() {
+        let rig = shelf_rig();
+        let pool: Vec<Joints> =
+            (0..5).map(|i| Figure::standing(0.0, 0.0, i as f64).joints()).collect();
+        let region = GroundRegion { x: [-1000.0, 2000.0], y: [-1600.0, 1600.0] };
+        let config = SceneConfig { persons: [3, 5], ..Default::default() };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        for n in 0..20 {
+            let people = sample_people(&rig, &pool, &region, &config, &mut rng);
+            assert!(!people.is_empty());
+            for (i, a) in people.iter().enumerate() {
+                assert!(
+                    cameras_seeing(
+                        &rig,
+                        &Point3::new(hip_centre(a).x, hip_centre(a).y, 1000.0),
+                        10.0
+                    ) >= 2
+                );
+                for b in &people[i + 1..] {
+                    assert!(iou(floor_box(a), floor_box(b)) < 0.01);
+                }
+            }
+            let scene = observe_scene(&rig, &people, &config, n, &mut rng);
+            let detections: usize = scene.frame.views.iter().map(Vec::len).sum();
+            assert!(detections >= people.len(), "each person is seen somewhere");
+            for (view, w) in scene.frame.views.iter().zip(&scene.who) {
+                assert_eq!(view.len(), w.len());
+            }
+        }
+    }
+
+    #[test]
+    fn place_keeps_height_and_moves_the_hips() {
+        let pose = Figure::standing(100.0, 200.0, 0.0).joints();
+        let moved = place(&pose, 1.0, 1500.0, -700.0);
+        let c = hip_centre(&moved);
+        assert!((c.x - 1500.0).abs() < 1e-9 && (c.y + 700.0).abs() < 1e-9);
+        for (a, b) in pose.iter().zip(&moved) {
+            assert_eq!(a.z, b.z);
+        }
+    }
+}

@@ -1,0 +1,230 @@
+//! sweeppose JSON Lines output.
+//!
+//! Wire format: one line per frame, in frame order; world frame of the
+//! calibration, millimetres:
+//!
+//! ```text
+//! {"frame": 300, "skeleton": "coco17", "poses": [{"keypoints": [[x, y, z, c], ...], "score": s, "track_id": null}]}
+//! ```
+//!
+//! `keypoints` has one entry per joint of `skeleton` (COCO-17 order), `c` in
+//! [0, 1] with 0 for a joint that could not be placed. `track_id` is an
+//! integer when tracking is on, else `null`. Every line is flushed when the
+//! writer wraps a line-buffered sink (streaming uses this).
+
+use super::PoseWriter;
+use serde::Serialize;
+use std::io::Write;
+use sweeppose_core::pose::Frame3d;
+use sweeppose_core::skeleton::Skeleton;
+
+#[derive(Serialize)]
+struct LinePose {
+    keypoints: Vec<[f64; 4]>,
+    score: f64,
+    track_id: Option<u64>,
+}
+
+#[derive(Serialize)]
+struct Line<'a> {
+    frame: u64,
+    skeleton: &'a str,
+    poses: Vec<LinePose>,
+}
+
+/// Non-finite numbers cannot be written as JSON; the pipeline never makes
+/// them, and this keeps a bug from producing an unreadable file.
+fn finite(v: f64) -> f64 {
+    if v.is_finite() { v } else { 0.0 }
+}
+
+/// One frame as its JSON line (without the newline).
+pub fn frame_to_line(frame: &Frame3d, skeleton: Skeleton) -> String {
+    let line = Line {
+        frame: frame.number,
+        skeleton: skeleton.name(),
+        poses: frame
+            .poses
+            .iter()
+            .map(|p| LinePose {
+                keypoints: p
+                    .keypoints
+                    .iter()
+                    .map(|k| [finite(k.x), finite(k.y), finite(k.z), finite(k.confidence)])
+                    .collect(),
+                score: finite(p.score),
+                track_id: p.track_id,
+            })
+            .collect(),
+    };
+    serde_json::to_string(&line).expect("plain structs of numbers always serialise")
+}
+
+/// Writes frames as JSON Lines to any `Write`.
+pub struct JsonlWriter<W: Write> {
+    out: W,
+    flush_each_line: bool,
+}
+
+impl<W: Write> JsonlWriter<W> {
+    pub fn new(out: W) -> Self {
+        JsonlWriter { out, flush_each_line: false }
+    }
+
+    /// Flush after every line (for streaming to a pipe).
+    pub fn flushing(out: W) -> Self {
+        JsonlWriter { out, flush_each_line: true }
+    }
+}
+
+impl<W: Write> PoseWriter for JsonlWriter<W> {
+    fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
+        // One write of the whole line: a buffered writer then only ever
+        // flushes at line ends, so a crash leaves whole lines (a valid prefix).
+        let mut line = frame_to_line(frame, skeleton);
+        line.push('\n');
+        self.out.write_all(line.as_bytes())?;
+        if self.flush_each_line {
+            self.out.flush()?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self) -> std::io::Result<()> {
+        self.out.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sweeppose_core::pose::{Keypoint3d, Pose3d};
+
+    #[test]
+    fn line_matches_the_documented_format() {
+        let frame = Frame3d {
+            number: 300,
+            poses: vec![Pose3d {
+                keypoints: vec![Keypoint3d { x: 1.0, y: 2.5, z: -3.0, confidence: 0.5 }],
+                score: 0.75,
+                track_id: None,
+            }],
+        };
+        let line = frame_to_line(&frame, Skeleton::Coco17);
+        assert_eq!(
+            line,
+            r#"{"frame":300,"skeleton":"coco17","poses":[{"keypoints":[[1.0,2.5,-3.0,0.5]],"score":0.75,"track_id":null}]}"#
+        );
+        let mut buf = Vec::new();
+        let mut w = JsonlWriter::new(&mut buf);
+        w.write_frame(&frame, Skeleton::Coco17).unwrap();
+        w.finish().unwrap();
+        assert_eq!(String::from_utf8(buf).unwrap(), format!("{line}\n"));
+    }
+}
+
+#[derive(serde::Deserialize)]
+struct ReadLine {
+    frame: u64,
+    #[serde(default)]
+    skeleton: Option<String>,
+    poses: Vec<ReadPose>,
+}
+
+#[derive(serde::Deserialize)]
+struct ReadPose {
+    keypoints: Vec<[f64; 4]>,
+    #[serde(default)]
+    score: Option<f64>,
+    #[serde(default)]
+    track_id: Option<u64>,
+}
+
+/// Reads a poses file written by [`JsonlWriter`] (for evaluation and
+/// rendering). Blank lines are skipped; only COCO-17 files are accepted.
+pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::ReadError> {
+    use crate::ReadError;
+    use sweeppose_core::pose::{Keypoint3d, Pose3d};
+    let text = crate::read_text(path)?;
+    let mut frames = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = |col: usize| format!("line {}, column {col}", i + 1);
+        let parsed: ReadLine = serde_json::from_str(line)
+            .map_err(|e| ReadError::format(path, place(e.column()), e.to_string()))?;
+        if let Some(sk) = parsed.skeleton.as_deref().filter(|sk| *sk != Skeleton::Coco17.name()) {
+            return Err(ReadError::format(
+                path,
+                place(1),
+                format!("skeleton \"{sk}\"; expected coco17"),
+            ));
+        }
+        let mut poses = Vec::with_capacity(parsed.poses.len());
+        for (n, p) in parsed.poses.into_iter().enumerate() {
+            if p.keypoints.len() != 17 {
+                return Err(ReadError::format(
+                    path,
+                    format!("line {}, pose {n}", i + 1),
+                    format!("{} keypoints; expected 17 (coco17)", p.keypoints.len()),
+                ));
+            }
+            let keypoints = p
+                .keypoints
+                .iter()
+                .map(|k| Keypoint3d { x: k[0], y: k[1], z: k[2], confidence: k[3] })
+                .collect::<Vec<_>>();
+            let score = p.score.unwrap_or(0.0);
+            if keypoints.iter().any(|k| {
+                !(k.x.is_finite() && k.y.is_finite() && k.z.is_finite() && k.confidence.is_finite())
+            }) || !score.is_finite()
+            {
+                return Err(ReadError::format(
+                    path,
+                    format!("line {}, pose {n}", i + 1),
+                    "non-finite value",
+                ));
+            }
+            poses.push(Pose3d { keypoints, score, track_id: p.track_id });
+        }
+        frames.push(Frame3d { number: parsed.frame, poses });
+    }
+    Ok(frames)
+}
+
+#[cfg(test)]
+mod read_tests {
+    use super::*;
+    use std::io::Write;
+    use sweeppose_core::pose::{Keypoint3d, Pose3d};
+
+    #[test]
+    fn written_poses_read_back() {
+        let frame = Frame3d {
+            number: 7,
+            poses: vec![Pose3d {
+                keypoints: vec![Keypoint3d { x: 1.0, y: 2.0, z: 3.0, confidence: 0.5 }; 17],
+                score: 0.5,
+                track_id: Some(3),
+            }],
+        };
+        let mut f = tempfile::NamedTempFile::new().unwrap();
+        writeln!(f, "{}", frame_to_line(&frame, Skeleton::Coco17)).unwrap();
+        writeln!(f).unwrap();
+        assert_eq!(read_poses(f.path()).unwrap(), vec![frame]);
+    }
+
+    #[test]
+    fn broken_lines_name_the_line() {
+        let mut f = tempfile::NamedTempFile::new().unwrap();
+        writeln!(f, r#"{{"frame": 1, "poses": []}}"#).unwrap();
+        writeln!(f, r#"{{"frame": 2, "poses": [{{"keypoints": [[1,2,3,1]]}}]}}"#).unwrap();
+        let err = read_poses(f.path()).unwrap_err().to_string();
+        assert!(err.contains("line 2, pose 0") && err.contains("expected 17"), "{err}");
+        let mut g = tempfile::NamedTempFile::new().unwrap();
+        writeln!(g, r#"{{"frame": 1, "poses": [}}"#).unwrap();
+        let err = read_poses(g.path()).unwrap_err().to_string();
+        assert!(err.contains("line 1, column"), "{err}");
+    }
+}

@@ -1,0 +1,65 @@
+//! Writers of 3D poses. One file per format, all behind [`PoseWriter`]:
+//! `jsonl` (the crate's own format, streamable), `csv` (one row per joint,
+//! streamable) and `trc` (OpenSim markers, one person per file, written on
+//! `finish`). [`OutputFormat::from_path`] picks one by file extension.
+
+pub mod csv;
+pub mod jsonl;
+pub mod trc;
+
+use std::path::Path;
+use sweeppose_core::pose::Frame3d;
+use sweeppose_core::skeleton::Skeleton;
+
+/// A sink for 3D pose frames, written in frame order.
+pub trait PoseWriter {
+    /// Writes one frame.
+    fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()>;
+    /// Finishes the output (flushes; formats with a header/footer write it).
+    fn finish(&mut self) -> std::io::Result<()>;
+}
+
+/// The output formats, by the extension of the output file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputFormat {
+    Jsonl,
+    Csv,
+    Trc,
+}
+
+impl OutputFormat {
+    /// The format of a file name: `.jsonl`, `.csv` or `.trc` (any case).
+    /// Anything else is an error that names the extension.
+    pub fn from_path(path: &Path) -> Result<OutputFormat, String> {
+        let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+        match ext.to_ascii_lowercase().as_str() {
+            "jsonl" => Ok(OutputFormat::Jsonl),
+            "csv" => Ok(OutputFormat::Csv),
+            "trc" => Ok(OutputFormat::Trc),
+            "" => Err(format!(
+                "{}: no file extension; the output format is chosen by it (.jsonl, .csv or .trc)",
+                path.display()
+            )),
+            other => Err(format!(
+                "{}: unknown output extension \".{other}\" (expected .jsonl, .csv or .trc)",
+                path.display()
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn format_follows_the_extension_and_unknown_ones_are_named() {
+        assert_eq!(OutputFormat::from_path(Path::new("a/p.jsonl")), Ok(OutputFormat::Jsonl));
+        assert_eq!(OutputFormat::from_path(Path::new("p.CSV")), Ok(OutputFormat::Csv));
+        assert_eq!(OutputFormat::from_path(Path::new("p.trc")), Ok(OutputFormat::Trc));
+        let err = OutputFormat::from_path(Path::new("p.xlsx")).unwrap_err();
+        assert!(err.contains("\".xlsx\"") && err.contains(".trc"), "{err}");
+        let err = OutputFormat::from_path(Path::new("poses")).unwrap_err();
+        assert!(err.contains("no file extension"), "{err}");
+    }
+}

@@ -1,0 +1,463 @@
+//! OpenSim TRC marker files: one person per file, for OpenSim and Pose2Sim.
+//!
+//! Wire format (fields separated by one tab, shown as two spaces here; the
+//! layout Pose2Sim writes and OpenSim reads; a name is followed by two empty
+//! fields, so that it heads its X, Y and Z columns):
+//!
+//! ```text
+//! PathFileType  4  (X/Y/Z)  poses.trc
+//! DataRate  CameraRate  NumFrames  NumMarkers  Units  OrigDataRate  OrigDataStartFrame  OrigNumFrames
+//! 30  30  100  17  mm  30  1  100
+//! Frame#  Time  nose      left_eye      ...  right_ankle
+//!     X1  Y1  Z1  X2  Y2  Z2  ...  X17  Y17  Z17
+//! 1  0.000000  1012.500  -220.250  1630.000  ...
+//! ```
+//!
+//! * Markers: the joint names of the skeleton (COCO-17 names, from
+//!   `skeleton`), in its order.
+//! * One row per frame the writer was given, in that order: `Frame#` is the
+//!   frame number + 1 (TRC frames are 1-based; Pose2Sim's TRC frame k is
+//!   frame k − 1 of its input), `Time` is frame number / rate in seconds.
+//!   `OrigDataStartFrame` is the first row's `Frame#`.
+//! * A joint that could not be placed (confidence 0), or the whole row when
+//!   the person is absent in that frame, is written as empty fields, which
+//!   OpenSim reads as missing markers.
+//! * Rate: [`TrcOptions::rate_hz`] (CLI `--fps`, default 30) for DataRate,
+//!   CameraRate and OrigDataRate.
+//! * Units: `mm` by default, or `m` ([`TrcUnits`]).
+//! * Axes: by default the calibration's world axes as they are (x, y, z; z up
+//!   for the usual rigs). With [`TrcOptions::y_up`], Pose2Sim's Y-up
+//!   convention: (X, Y, Z)_trc = (y, z, x)_world.
+//!
+//! Which person: a TRC file holds one. Without tracking
+//! ([`TrcOptions::per_track`] false) the file holds the highest-score pose of
+//! each frame. With tracking, one file per confirmed track id next to the
+//! given path, `<stem>_track<id>.trc` (`poses.trc` → `poses_track1.trc`,
+//! `poses_track2.trc`, ...), each with a row for every frame; poses without
+//! an id are not written. NumFrames is in the header, so frames are buffered
+//! and the files written on `finish`.
+
+use super::PoseWriter;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use sweeppose_core::pose::{Frame3d, Pose3d};
+use sweeppose_core::skeleton::Skeleton;
+
+/// A TRC file as read: markers by name and, per row, the `Frame#` and each
+/// marker's position in mm (`None` where the fields are empty).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trc {
+    pub rate_hz: f64,
+    pub markers: Vec<String>,
+    pub rows: Vec<(u64, Vec<Option<[f64; 3]>>)>,
+}
+
+/// Reads a TRC file (the layout above, as OpenSim and Pose2Sim write it; `m`,
+/// `cm` or `mm` units), converting to mm and keeping the file's axes.
+pub fn read_trc(path: &Path) -> Result<Trc, crate::ReadError> {
+    use crate::ReadError;
+    let text = crate::read_text(path)?;
+    let lines: Vec<&str> = text.lines().collect();
+    if lines.len() < 5 || !lines[0].starts_with("PathFileType") {
+        return Err(ReadError::format(path, "line 1", "not a TRC file (no PathFileType header)"));
+    }
+    let keys: Vec<&str> = lines[1].split('\t').map(str::trim).collect();
+    let values: Vec<&str> = lines[2].split('\t').map(str::trim).collect();
+    let field = |key: &str| -> Result<&str, ReadError> {
+        keys.iter()
+            .position(|k| *k == key)
+            .and_then(|i| values.get(i).copied())
+            .ok_or_else(|| ReadError::format(path, "line 3", format!("no {key} value")))
+    };
+    let rate_hz: f64 = field("DataRate")?
+        .parse()
+        .map_err(|_| ReadError::format(path, "line 3", "DataRate is not a number"))?;
+    let mm_per_unit = match field("Units")? {
+        "m" => 1000.0,
+        "cm" => 10.0,
+        "mm" => 1.0,
+        u => return Err(ReadError::format(path, "line 3", format!("unknown Units '{u}'"))),
+    };
+    let markers: Vec<String> = lines[3]
+        .split('\t')
+        .skip(2)
+        .map(str::trim)
+        .filter(|n| !n.is_empty())
+        .map(String::from)
+        .collect();
+    let mut rows = Vec::new();
+    for (i, line) in lines.iter().enumerate().skip(5) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let fields: Vec<&str> = line.split('\t').map(str::trim).collect();
+        let frame: u64 = fields[0]
+            .parse()
+            .map_err(|_| ReadError::format(path, place.clone(), "Frame# is not a whole number"))?;
+        let mut points = Vec::with_capacity(markers.len());
+        for (m, marker) in markers.iter().enumerate() {
+            let at = |k: usize| fields.get(2 + 3 * m + k).copied().unwrap_or("");
+            let xyz = [at(0), at(1), at(2)];
+            if xyz.iter().all(|v| v.is_empty()) {
+                points.push(None);
+                continue;
+            }
+            let mut p = [0.0; 3];
+            for (o, v) in p.iter_mut().zip(xyz) {
+                let x: f64 = v.parse().map_err(|_| {
+                    ReadError::format(
+                        path,
+                        place.clone(),
+                        format!("marker {marker}: '{v}' is not a number"),
+                    )
+                })?;
+                if !x.is_finite() {
+                    return Err(ReadError::format(
+                        path,
+                        place.clone(),
+                        format!("marker {marker}: not finite"),
+                    ));
+                }
+                *o = x * mm_per_unit;
+            }
+            points.push(Some(p));
+        }
+        rows.push((frame, points));
+    }
+    Ok(Trc { rate_hz, markers, rows })
+}
+
+/// Length unit of a TRC file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TrcUnits {
+    #[default]
+    Mm,
+    M,
+}
+
+impl TrcUnits {
+    fn name(&self) -> &'static str {
+        match self {
+            TrcUnits::Mm => "mm",
+            TrcUnits::M => "m",
+        }
+    }
+
+    fn per_mm(&self) -> f64 {
+        match self {
+            TrcUnits::Mm => 1.0,
+            TrcUnits::M => 1e-3,
+        }
+    }
+}
+
+impl std::str::FromStr for TrcUnits {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mm" => Ok(TrcUnits::Mm),
+            "m" => Ok(TrcUnits::M),
+            _ => Err(format!("unknown TRC unit '{s}' (mm or m)")),
+        }
+    }
+}
+
+/// How TRC files are written; see the module doc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrcOptions {
+    /// Frames per second (DataRate).
+    pub rate_hz: f64,
+    pub units: TrcUnits,
+    /// Pose2Sim's Y-up axes instead of the world's.
+    pub y_up: bool,
+    /// One file per track id instead of the best pose per frame.
+    pub per_track: bool,
+}
+
+impl Default for TrcOptions {
+    fn default() -> Self {
+        TrcOptions { rate_hz: 30.0, units: TrcUnits::Mm, y_up: false, per_track: false }
+    }
+}
+
+/// Writes one TRC file: `rows` are (frame number, the person's pose in that
+/// frame if any); `file_name` goes into the first line.
+pub fn write_trc<W: Write>(
+    out: &mut W,
+    file_name: &str,
+    names: &[&str],
+    rows: &[(u64, Option<&Pose3d>)],
+    options: &TrcOptions,
+) -> std::io::Result<()> {
+    let rate = options.rate_hz;
+    let first = rows.first().map_or(1, |(n, _)| n + 1);
+    writeln!(out, "PathFileType\t4\t(X/Y/Z)\t{file_name}")?;
+    writeln!(
+        out,
+        "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames"
+    )?;
+    writeln!(
+        out,
+        "{rate}\t{rate}\t{n}\t{m}\t{u}\t{rate}\t{first}\t{n}",
+        n = rows.len(),
+        m = names.len(),
+        u = options.units.name()
+    )?;
+    writeln!(out, "Frame#\tTime\t{}\t\t", names.join("\t\t\t"))?;
+    let axes: Vec<String> = (1..=names.len()).map(|i| format!("X{i}\tY{i}\tZ{i}")).collect();
+    writeln!(out, "\t\t{}", axes.join("\t"))?;
+    let scale = options.units.per_mm();
+    let decimals = match options.units {
+        TrcUnits::Mm => 3,
+        TrcUnits::M => 6,
+    };
+    let mut line = String::new();
+    for (number, pose) in rows {
+        use std::fmt::Write as _;
+        line.clear();
+        // Writing to a String cannot fail.
+        let _ = write!(line, "{}\t{:.6}", number + 1, *number as f64 / rate);
+        for j in 0..names.len() {
+            match pose.and_then(|p| p.keypoints.get(j)).filter(|k| {
+                k.confidence > 0.0 && k.x.is_finite() && k.y.is_finite() && k.z.is_finite()
+            }) {
+                Some(k) => {
+                    let (x, y, z) = if options.y_up { (k.y, k.z, k.x) } else { (k.x, k.y, k.z) };
+                    let _ = write!(
+                        line,
+                        "\t{:.d$}\t{:.d$}\t{:.d$}",
+                        x * scale,
+                        y * scale,
+                        z * scale,
+                        d = decimals
+                    );
+                }
+                None => line.push_str("\t\t\t"),
+            }
+        }
+        writeln!(out, "{line}")?;
+    }
+    out.flush()
+}
+
+/// The file of track `id` for the output path `path`: `<stem>_track<id>.trc`.
+pub fn track_path(path: &Path, id: u64) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!("{stem}_track{id}.trc"))
+}
+
+/// Buffers frames and writes the TRC file(s) on `finish`.
+pub struct TrcWriter {
+    path: PathBuf,
+    options: TrcOptions,
+    skeleton: Skeleton,
+    frames: Vec<Frame3d>,
+    written: Vec<PathBuf>,
+}
+
+impl TrcWriter {
+    pub fn new(path: impl Into<PathBuf>, options: TrcOptions) -> Self {
+        TrcWriter {
+            path: path.into(),
+            options,
+            skeleton: Skeleton::Coco17,
+            frames: Vec::new(),
+            written: Vec::new(),
+        }
+    }
+
+    /// The files written by `finish`.
+    pub fn written(&self) -> &[PathBuf] {
+        &self.written
+    }
+
+    fn write_file(
+        &mut self,
+        path: PathBuf,
+        rows: &[(u64, Option<&Pose3d>)],
+    ) -> std::io::Result<()> {
+        let file = std::fs::File::create(&path).map_err(|e| {
+            std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display()))
+        })?;
+        let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        write_trc(
+            &mut std::io::BufWriter::new(file),
+            &name,
+            self.skeleton.joint_names(),
+            rows,
+            &self.options,
+        )?;
+        self.written.push(path);
+        Ok(())
+    }
+}
+
+impl PoseWriter for TrcWriter {
+    fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
+        self.skeleton = skeleton;
+        self.frames.push(frame.clone());
+        Ok(())
+    }
+
+    fn finish(&mut self) -> std::io::Result<()> {
+        let frames = std::mem::take(&mut self.frames);
+        if !self.options.per_track {
+            let rows: Vec<(u64, Option<&Pose3d>)> = frames
+                .iter()
+                .map(|f| (f.number, f.poses.iter().max_by(|a, b| a.score.total_cmp(&b.score))))
+                .collect();
+            return self.write_file(self.path.clone(), &rows);
+        }
+        let mut ids: Vec<u64> =
+            frames.iter().flat_map(|f| f.poses.iter().filter_map(|p| p.track_id)).collect();
+        ids.sort_unstable();
+        ids.dedup();
+        if ids.is_empty() {
+            return Err(std::io::Error::other(format!(
+                "no track was confirmed, so there is no person to write to {}",
+                self.path.display()
+            )));
+        }
+        for id in ids {
+            let rows: Vec<(u64, Option<&Pose3d>)> = frames
+                .iter()
+                .map(|f| (f.number, f.poses.iter().find(|p| p.track_id == Some(id))))
+                .collect();
+            self.write_file(track_path(&self.path, id), &rows)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sweeppose_core::pose::Keypoint3d;
+
+    fn pose(x: f64, score: f64, track_id: Option<u64>) -> Pose3d {
+        let mut keypoints: Vec<Keypoint3d> = (0..17)
+            .map(|j| Keypoint3d { x: x + j as f64, y: 2000.0, z: 1500.5, confidence: 0.8 })
+            .collect();
+        keypoints[3] = Keypoint3d::default();
+        Pose3d { keypoints, score, track_id }
+    }
+
+    fn lines(text: &str) -> Vec<Vec<&str>> {
+        text.lines().map(|l| l.split('\t').collect()).collect()
+    }
+
+    #[test]
+    fn header_and_rows_match_the_documented_layout() {
+        let (a, b) = (pose(100.0, 0.5, None), pose(-50.0, 0.9, None));
+        let rows = [(0, Some(&a)), (1, None), (2, Some(&b))];
+        let mut buf = Vec::new();
+        write_trc(&mut buf, "p.trc", Skeleton::Coco17.joint_names(), &rows, &TrcOptions::default())
+            .unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let l = lines(&text);
+        assert_eq!(l[0], ["PathFileType", "4", "(X/Y/Z)", "p.trc"]);
+        assert_eq!(l[1].len(), 8);
+        assert_eq!(l[2], ["30", "30", "3", "17", "mm", "30", "1", "3"]);
+        assert_eq!(&l[3][..5], ["Frame#", "Time", "nose", "", ""]);
+        assert_eq!(l[3].len(), 2 + 3 * 17);
+        assert_eq!(l[3][2 + 3 * 16], "right_ankle");
+        assert_eq!(&l[4][..5], ["", "", "X1", "Y1", "Z1"]);
+        assert_eq!(l[4].len(), 2 + 3 * 17);
+        // Every data row has all 2 + 3 × 17 fields, empty where missing.
+        assert!(l[5..].iter().all(|r| r.len() == 2 + 3 * 17));
+        assert_eq!(&l[5][..5], ["1", "0.000000", "100.000", "2000.000", "1500.500"]);
+        assert_eq!(&l[5][2 + 9..2 + 12], ["", "", ""], "joint 3 missing");
+        assert!(l[6][2..].iter().all(|f| f.is_empty()), "absent person");
+        assert_eq!(&l[7][..3], ["3", "0.066667", "-50.000"]);
+    }
+
+    #[test]
+    fn what_is_written_reads_back_with_gaps_and_units() {
+        let (a, b) = (pose(100.0, 0.5, None), pose(-50.0, 0.9, None));
+        let rows = [(0, Some(&a)), (1, None), (2, Some(&b))];
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.trc");
+        let options = TrcOptions { units: TrcUnits::M, ..Default::default() };
+        let mut f = std::fs::File::create(&path).unwrap();
+        write_trc(&mut f, "p.trc", Skeleton::Coco17.joint_names(), &rows, &options).unwrap();
+        drop(f);
+        let trc = read_trc(&path).unwrap();
+        assert_eq!(trc.rate_hz, 30.0);
+        assert_eq!(trc.markers.len(), 17);
+        assert_eq!(trc.markers[16], "right_ankle");
+        assert_eq!(trc.rows.len(), 3);
+        assert_eq!(trc.rows[0].0, 1);
+        let p = trc.rows[0].1[0].unwrap();
+        assert!((p[0] - 100.0).abs() < 1e-3 && (p[2] - 1500.5).abs() < 1e-3, "{p:?}");
+        assert_eq!(trc.rows[0].1[3], None);
+        assert!(trc.rows[1].1.iter().all(Option::is_none));
+    }
+
+    #[test]
+    fn broken_trc_files_name_the_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bad.trc");
+        std::fs::write(&path, "hello\n").unwrap();
+        assert!(read_trc(&path).unwrap_err().to_string().contains("PathFileType"));
+        let text = "PathFileType\t4\t(X/Y/Z)\tb.trc\nDataRate\tUnits\n30\tmm\nFrame#\tTime\tnose\t\t\n\t\tX1\tY1\tZ1\n1\t0\t1\tx\t3\n";
+        std::fs::write(&path, text).unwrap();
+        let e = read_trc(&path).unwrap_err().to_string();
+        assert!(e.contains("line 6") && e.contains("'x' is not a number"), "{e}");
+    }
+
+    #[test]
+    fn metres_and_y_up_follow_pose2sim() {
+        let a = pose(100.0, 0.5, None);
+        let options =
+            TrcOptions { units: TrcUnits::M, y_up: true, rate_hz: 60.0, ..Default::default() };
+        let mut buf = Vec::new();
+        write_trc(&mut buf, "p.trc", Skeleton::Coco17.joint_names(), &[(9, Some(&a))], &options)
+            .unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let l = lines(&text);
+        assert_eq!(l[2], ["60", "60", "1", "17", "m", "60", "10", "1"]);
+        // (X, Y, Z)_trc = (y, z, x)_world.
+        assert_eq!(&l[5][..5], ["10", "0.150000", "2.000000", "1.500500", "0.100000"]);
+    }
+
+    #[test]
+    fn best_pose_per_frame_without_tracking_and_one_file_per_track_with_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let frames = [
+            Frame3d { number: 0, poses: vec![pose(0.0, 0.4, Some(2)), pose(500.0, 0.9, None)] },
+            Frame3d { number: 1, poses: vec![pose(10.0, 0.4, Some(2)), pose(600.0, 0.9, Some(5))] },
+        ];
+        let path = dir.path().join("poses.trc");
+        let mut w = TrcWriter::new(&path, TrcOptions::default());
+        for f in &frames {
+            w.write_frame(f, Skeleton::Coco17).unwrap();
+        }
+        w.finish().unwrap();
+        assert_eq!(w.written(), std::slice::from_ref(&path));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let l = lines(&text);
+        assert_eq!((l[5][2], l[6][2]), ("500.000", "600.000"), "highest score per frame");
+
+        let mut w = TrcWriter::new(&path, TrcOptions { per_track: true, ..Default::default() });
+        for f in &frames {
+            w.write_frame(f, Skeleton::Coco17).unwrap();
+        }
+        w.finish().unwrap();
+        let t2 = dir.path().join("poses_track2.trc");
+        let t5 = dir.path().join("poses_track5.trc");
+        assert_eq!(w.written(), [t2.clone(), t5.clone()]);
+        let l2 = std::fs::read_to_string(&t2).unwrap();
+        let l5 = std::fs::read_to_string(&t5).unwrap();
+        let (l2, l5) = (lines(&l2), lines(&l5));
+        assert_eq!(l2[0][3], "poses_track2.trc");
+        assert_eq!((l2[5][2], l2[6][2]), ("0.000", "10.000"));
+        assert_eq!((l5[5][2], l5[6][2]), ("", "600.000"), "a row for every frame");
+
+        // Tracking on but nobody confirmed: an error, not a silent empty run.
+        let mut w = TrcWriter::new(&path, TrcOptions { per_track: true, ..Default::default() });
+        w.write_frame(&Frame3d { number: 0, poses: vec![pose(0.0, 0.5, None)] }, Skeleton::Coco17)
+            .unwrap();
+        assert!(w.finish().unwrap_err().to_string().contains("no track was confirmed"));
+    }
+}

@@ -1,0 +1,370 @@
+//! Training curves as a PNG: both losses per step (a running mean, since single
+//! batches are noisy) beside the validation MPJPE and recall, from the CSV log
+//! that `train` writes (`step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,
+//! val_recall_500`).
+
+use super::RenderError;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use sweeppose_io::ReadError;
+
+/// A training log as read.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TrainingLog {
+    /// (step, person loss, relative loss), mm.
+    pub losses: Vec<(u64, f64, f64)>,
+    /// (step, validation MPJPE mm, recall within 500 mm in [0, 1]); the MPJPE
+    /// is NaN where the validation found nobody.
+    pub validation: Vec<(u64, f64, f64)>,
+}
+
+/// Reads a training CSV log.
+pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
+    let text = sweeppose_io::read_text(path)?;
+    let mut log = TrainingLog::default();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 5 {
+            return Err(ReadError::format(path, place, format!("{} fields, expected 5", f.len())));
+        }
+        let num = |k: usize| -> Result<f64, ReadError> {
+            let v: f64 = f[k].parse().map_err(|_| {
+                ReadError::format(path, place.clone(), format!("'{}' is not a number", f[k]))
+            })?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(ReadError::format(path, place.clone(), format!("'{}' is not finite", f[k])))
+            }
+        };
+        let step = f[0].parse::<u64>().map_err(|_| {
+            ReadError::format(path, place.clone(), format!("step '{}' is not a count", f[0]))
+        })?;
+        log.losses.push((step, num(1)?, num(2)?));
+        // The log writes NaN for the MPJPE of a validation that found nobody.
+        if f[3] == "NaN" {
+            log.validation.push((step, f64::NAN, num(4)?));
+        } else if !f[3].is_empty() {
+            log.validation.push((step, num(3)?, num(4)?));
+        }
+    }
+    if log.losses.is_empty() {
+        return Err(ReadError::format(path, "line 2", "no steps in the log"));
+    }
+    Ok(log)
+}
+
+/// The running mean of `values` over the last `window` entries.
+fn running_mean(values: &[f64], window: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(values.len());
+    let mut sum = 0.0;
+    for (i, v) in values.iter().enumerate() {
+        sum += v;
+        if i >= window {
+            sum -= values[i - window];
+        }
+        out.push(sum / (i + 1).min(window) as f64);
+    }
+    out
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> RenderError {
+    RenderError::Draw(format!("{e:?}"))
+}
+
+/// A white `w x h` canvas that `draw` fills, written to `path` as a PNG.
+fn png(
+    path: &Path,
+    (w, h): (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), RenderError>,
+) -> Result<(), RenderError> {
+    super::register_font()?;
+    let mut data = vec![255u8; 3 * (w * h) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut data, (w, h)).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(err)?;
+    }
+    super::write_png(path, &super::RgbImage { width: w, height: h, data })
+}
+
+/// A legend's sample of a 2-pixel line in `colour`.
+fn legend_line(colour: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+}
+
+/// Draws `log` as a 1200 x 450 PNG at `path`.
+pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Result<(), RenderError> {
+    let (w, h) = (1200u32, 450u32);
+    png(path, (w, h), |root| {
+        let (top, body) = root.split_vertically(30);
+        top.draw_text(title, &("sans-serif", 18).into_font().color(&BLACK), (10, 6))
+            .map_err(err)?;
+        let (left, right) = body.split_horizontally(w / 2);
+        let last = log.losses.last().map_or(1, |l| l.0).max(1);
+        let window = (log.losses.len() / 40).clamp(1, 250);
+        let person = running_mean(&log.losses.iter().map(|l| l.1).collect::<Vec<_>>(), window);
+        let relative = running_mean(&log.losses.iter().map(|l| l.2).collect::<Vec<_>>(), window);
+        // The early steps dwarf the rest: scale to what follows the first tenth.
+        let tail = log.losses.len() / 10;
+        let top_mm = person[tail..]
+            .iter()
+            .chain(&relative[tail..])
+            .fold(1.0f64, |m, v| m.max(*v))
+            .mul_add(1.1, 0.0);
+        let mut chart = ChartBuilder::on(&left)
+            .caption(
+                format!("training loss, mean of {window} steps"),
+                ("sans-serif", 15).into_font(),
+            )
+            .margin(12)
+            .x_label_area_size(32)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0u64..last, 0.0..top_mm)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("step")
+            .y_desc("smooth L1, mm")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        let steps: Vec<u64> = log.losses.iter().map(|l| l.0).collect();
+        for (series, colour, name) in [
+            (&person, RGBColor(31, 119, 180), "person depth"),
+            (&relative, RGBColor(255, 127, 14), "relative depth"),
+        ] {
+            let points: Vec<(u64, f64)> =
+                steps.iter().copied().zip(series.iter().map(|v| v.min(top_mm))).collect();
+            chart
+                .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
+                .map_err(err)?
+                .label(name)
+                .legend(legend_line(colour));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+
+        let top_val =
+            log.validation.iter().filter(|v| v.1.is_finite()).fold(10.0f64, |m, v| m.max(v.1))
+                * 1.1;
+        let mut chart = ChartBuilder::on(&right)
+            .caption("validation (held-out motions, full pipeline)", ("sans-serif", 15).into_font())
+            .margin(12)
+            .x_label_area_size(32)
+            .y_label_area_size(52)
+            .right_y_label_area_size(52)
+            .build_cartesian_2d(0u64..last, 0.0..top_val)
+            .map_err(err)?
+            .set_secondary_coord(0u64..last, 0.0..100.0);
+        chart
+            .configure_mesh()
+            .x_desc("step")
+            .y_desc("MPJPE, mm")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        chart
+            .configure_secondary_axes()
+            .y_desc("found within 500 mm, %")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        let blue = RGBColor(31, 119, 180);
+        let green = RGBColor(44, 160, 44);
+        let mpjpe: Vec<(u64, f64)> =
+            log.validation.iter().filter(|v| v.1.is_finite()).map(|v| (v.0, v.1)).collect();
+        let recall: Vec<(u64, f64)> = log.validation.iter().map(|v| (v.0, 100.0 * v.2)).collect();
+        chart
+            .draw_series(std::iter::once(PathElement::new(mpjpe.clone(), blue.stroke_width(2))))
+            .map_err(err)?
+            .label("MPJPE")
+            .legend(legend_line(blue));
+        chart.draw_series(mpjpe.iter().map(|&p| Circle::new(p, 3, blue.filled()))).map_err(err)?;
+        chart
+            .draw_secondary_series(std::iter::once(PathElement::new(recall, green.stroke_width(2))))
+            .map_err(err)?
+            .label("found")
+            .legend(legend_line(green));
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::MiddleRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    })
+}
+
+/// Cost scaling as a 1100 x 450 PNG: milliseconds per frame against persons
+/// (left) and against cameras (right).
+pub fn cost_curves_png(
+    persons: &[(usize, f64)],
+    cameras: &[(usize, f64)],
+    kernel: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    let (w, h) = (1100u32, 450u32);
+    png(path, (w, h), |root| {
+        let (left, right) = root.split_horizontally(w / 2);
+        let series = [
+            (persons, "persons in the frame (5 cameras)", &left),
+            (cameras, "cameras in the rig (4 persons)", &right),
+        ];
+        for (points, label, area) in series {
+            let x_max = points.iter().map(|p| p.0).max().unwrap_or(1) as f64;
+            let y_max = points.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-3) * 1.15;
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("ms per frame, one frame at a time ({kernel})"),
+                    ("sans-serif", 15).into_font(),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(52)
+                .build_cartesian_2d(0.0..x_max + 1.0, 0.0..y_max)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(label)
+                .y_desc("ms per frame")
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+            let line: Vec<(f64, f64)> = points.iter().map(|&(x, y)| (x as f64, y)).collect();
+            let colour = RGBColor(31, 119, 180);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    line.clone(),
+                    colour.stroke_width(2),
+                )))
+                .map_err(err)?;
+            chart
+                .draw_series(line.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+                .map_err(err)?;
+        }
+        Ok(())
+    })
+}
+
+/// Person-level depth recall as a 700 x 450 PNG: for each named method,
+/// the fraction of detections whose person depth error is at most the
+/// threshold, thresholds 0 to `max_mm`.
+pub fn depth_recall_png(
+    series: &[(String, Vec<f64>)],
+    max_mm: f64,
+    caption: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    let (w, h) = (700u32, 450u32);
+    png(path, (w, h), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(caption, ("sans-serif", 15).into_font())
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0.0..max_mm, 0.0..1.02)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("person depth error threshold (mm)")
+            .y_desc("recall")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        for (i, (name, errors)) in series.iter().enumerate() {
+            let mut sorted = errors.clone();
+            sorted.sort_by(f64::total_cmp);
+            let n = sorted.len().max(1) as f64;
+            // A step per error: the empirical distribution, drawn exactly.
+            let mut points = vec![(0.0, 0.0)];
+            for (k, &e) in sorted.iter().enumerate().take_while(|(_, e)| **e <= max_mm) {
+                points.push((e, k as f64 / n));
+                points.push((e, (k + 1) as f64 / n));
+            }
+            let last = points.last().map_or(0.0, |p| p.1);
+            points.push((max_mm, last));
+            // Past the palette: black, then greys, so that no two curves share a colour.
+            let [r, g, b] = super::PALETTE.get(i).copied().unwrap_or_else(|| {
+                let grey = (((i - super::PALETTE.len()) * 60) % 200) as u8;
+                [grey, grey, grey]
+            });
+            let colour = RGBColor(r, g, b);
+            chart
+                .draw_series(std::iter::once(PathElement::new(points, colour.stroke_width(2))))
+                .map_err(err)?
+                .label(name.as_str())
+                .legend(legend_line(colour));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .position(SeriesLabelPosition::LowerRight)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn logs_read_and_draw() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("log.csv");
+        let mut text =
+            String::from("step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,val_recall_500\n");
+        for s in 1..=40u64 {
+            let val = match s {
+                20 => "NaN,0".to_string(),
+                _ if s % 10 == 0 => format!("{:.1},0.9", 100.0 / s as f64),
+                _ => ",".into(),
+            };
+            text.push_str(&format!("{s},{},{},{val}\n", 500.0 / s as f64, 50.0 / s as f64));
+        }
+        std::fs::write(&csv, text).unwrap();
+        let log = read_training_log(&csv).unwrap();
+        assert_eq!(log.losses.len(), 40);
+        assert_eq!(log.validation.len(), 4);
+        assert_eq!(log.validation[0], (10, 10.0, 0.9));
+        assert!(log.validation[1].1.is_nan() && log.validation[1].2 == 0.0);
+        let png = dir.path().join("log.png");
+        training_curves_png(&log, "test", &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+
+        std::fs::write(&csv, "step,a,b,c,d\n1,2,x,,\n").unwrap();
+        let e = read_training_log(&csv).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("'x'"), "{e}");
+    }
+
+    #[test]
+    fn running_mean_is_over_the_window() {
+        assert_eq!(running_mean(&[2.0, 4.0, 6.0, 8.0], 2), vec![2.0, 3.0, 5.0, 7.0]);
+    }
+
+    #[test]
+    fn depth_recall_draws() {
+        let dir = tempfile::tempdir().unwrap();
+        let png = dir.path().join("recall.png");
+        let series =
+            vec![("a".to_string(), vec![5.0, 20.0, 80.0, 900.0]), ("b".to_string(), Vec::new())];
+        depth_recall_png(&series, 500.0, "test", &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    }
+}
