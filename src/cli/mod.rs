@@ -314,8 +314,8 @@ impl MethodArgs {
             config.score_function = f;
         }
         if let Some([p, j]) = self.sigmas {
-            config.pose_sigma_px = p;
-            config.joint_sigma_px = j;
+            config.pose_sigma = p;
+            config.joint_sigma = j;
         }
         config
     }

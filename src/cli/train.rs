@@ -5,7 +5,8 @@ use super::{CalibrationArgs, Output};
 use anyhow::{Context, bail};
 use std::path::PathBuf;
 use sweeppose_core::config::{SigmaUnit, SoftArgmax, SweepConfig};
-use sweeppose_core::nets::{DEFAULT_HIDDEN, JointSet};
+use sweeppose_core::nets::DEFAULT_HIDDEN;
+use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::synth::rigs::RandomRigConfig;
 use sweeppose_core::synth::scene::SceneConfig;
 use sweeppose_io::calibration::read_calibration;
@@ -130,8 +131,8 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
     }
     let sweep = SweepConfig {
         depth_range_mm: args.depth_range,
-        pose_sigma_px: args.pose_sigma,
-        joint_sigma_px: args.joint_sigma,
+        pose_sigma: args.pose_sigma,
+        joint_sigma: args.joint_sigma,
         sigma_unit: args.sigma_unit,
         person_softargmax: args.person_softargmax,
         depth_planes: args.depth_planes as usize,
@@ -179,7 +180,7 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("resuming from {} at step {}", ckpt.display(), t.steps_done()));
         t
     } else {
-        let mut model = BurnModel::new(args.seed, JointSet::Coco17, args.hidden, sweep);
+        let mut model = BurnModel::new(args.seed, Skeleton::Coco17, args.hidden, sweep);
         model.training_command = std::env::args().collect::<Vec<_>>().join(" ");
         Trainer::with_adam(
             model,

@@ -112,12 +112,14 @@ pub struct SweepConfig {
     pub relative_planes: usize,
     /// Joint-level half range: planes span `[-r, r]` around the person depth.
     pub relative_range_mm: f64,
-    /// Person-level sigma, pixels.
-    pub pose_sigma_px: f64,
-    /// Joint-level sigma, pixels.
-    pub joint_sigma_px: f64,
-    /// What the two sigmas are measured in (their names say px for the
-    /// release's default).
+    /// Person-level sigma, in [`SweepConfig::sigma_unit`]s (model files
+    /// written before the rename call it `pose_sigma_px`).
+    #[serde(alias = "pose_sigma_px")]
+    pub pose_sigma: f64,
+    /// Joint-level sigma, in [`SweepConfig::sigma_unit`]s.
+    #[serde(alias = "joint_sigma_px")]
+    pub joint_sigma: f64,
+    /// What the two sigmas are measured in: pixels (the release) or mm.
     #[serde(default)]
     pub sigma_unit: SigmaUnit,
     pub score_function: ScoreFunction,
@@ -138,8 +140,8 @@ impl Default for SweepConfig {
             depth_range_mm: None,
             relative_planes: 64,
             relative_range_mm: 1000.0,
-            pose_sigma_px: 10.0,
-            joint_sigma_px: 8.0,
+            pose_sigma: 10.0,
+            joint_sigma: 8.0,
             sigma_unit: SigmaUnit::Pixels,
             score_function: ScoreFunction::ReleaseGaussian,
             matching: Matching::ReleaseWeightedSquared,
@@ -164,5 +166,16 @@ mod tests {
         let text = serde_json::to_string(&c).unwrap();
         let back: SweepConfig = serde_json::from_str(&text).unwrap();
         assert_eq!(c, back);
+    }
+
+    #[test]
+    fn the_old_sigma_names_of_earlier_model_files_still_read() {
+        let text = serde_json::to_string(&SweepConfig::default())
+            .unwrap()
+            .replace("\"pose_sigma\"", "\"pose_sigma_px\"")
+            .replace("\"joint_sigma\"", "\"joint_sigma_px\"");
+        assert!(text.contains("pose_sigma_px"));
+        let back: SweepConfig = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, SweepConfig::default());
     }
 }

@@ -225,9 +225,9 @@ impl<R: DepthReader> Estimator<R> {
         &self.reader
     }
 
-    fn params(&self, sigma_px: f64) -> SweepParams {
+    fn params(&self, sigma: f64) -> SweepParams {
         SweepParams {
-            sigma_px,
+            sigma,
             sigma_unit: self.config.sigma_unit,
             score_function: self.config.score_function,
             matching: self.config.matching,
@@ -270,7 +270,7 @@ impl<R: DepthReader> Estimator<R> {
     /// Person depths of `ws.targets`, in their order.
     fn person_stage(&self, frame: &Frame, ws: &mut Workspace) -> Vec<f64> {
         let (joints, d) = (17, self.config.depth_planes);
-        let person = self.params(self.config.pose_sigma_px);
+        let person = self.params(self.config.pose_sigma);
         let person_planes = &self.person_planes;
         self.fill_volumes(frame, ws, d, &person, |t, _, depths| person_planes[t].fill(depths));
         self.reader.person_depths(&ws.volumes, joints, d, &mut ws.readings);
@@ -289,7 +289,7 @@ impl<R: DepthReader> Estimator<R> {
         let person_depths = self.person_stage(frame, ws);
 
         // Stage 2: joint depths relative to it.
-        let joint = self.params(self.config.joint_sigma_px);
+        let joint = self.params(self.config.joint_sigma);
         let relative = self.config.relative_range_mm;
         self.fill_volumes(frame, ws, d_rel, &joint, |_, b, depths| {
             Planes::relative(person_depths[b], relative, d_rel).fill(depths)
@@ -501,8 +501,8 @@ mod tests {
         let (frame, _) = observe(&rig, &people, &ObserveParams { noise_px: 1.0 }, 0, &mut rng);
         let millimetres = SweepConfig {
             sigma_unit: crate::config::SigmaUnit::Millimetres,
-            pose_sigma_px: 40.0,
-            joint_sigma_px: 30.0,
+            pose_sigma: 40.0,
+            joint_sigma: 30.0,
             ..Default::default()
         };
         for (range, base) in [

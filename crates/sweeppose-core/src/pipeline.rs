@@ -24,16 +24,16 @@ use crate::config::SweepConfig;
 use crate::estimate::{
     DepthReader, DepthReading, EstimateError, Estimator, LearningFree, Workspace,
 };
-use crate::nets::{Engine, EngineError, JointSet, Kernel, Model};
+use crate::nets::{Engine, EngineError, Kernel, Model};
 use crate::pose::{Frame, Frame3d, Pose2d};
 use crate::rig::Rig;
-use crate::skeleton::ALL_SKELETONS;
+use crate::skeleton::{ALL_SKELETONS, Skeleton};
 use crate::sweep::Planes;
 use crate::track::{Tracker, TrackerConfig};
 use crate::triangulate::{TriangulationConfig, triangulate_frame};
 
 /// The joint set the sweep works in: every pose of a [`Frame`] has its joints.
-pub const JOINT_SET: JointSet = JointSet::Coco17;
+pub const JOINT_SET: Skeleton = Skeleton::Coco17;
 
 /// Why a pipeline cannot be built, or a frame cannot go through it.
 #[derive(Debug, thiserror::Error)]
@@ -44,9 +44,9 @@ pub enum PipelineError {
     Engine(#[from] EngineError),
     #[error(
         "the model was trained for the {} joint set ({} joints); the sweep runs on {} ({} joints)",
-        model.name(), model.joints(), JOINT_SET.name(), JOINT_SET.joints()
+        model.name(), model.joint_count(), JOINT_SET.name(), JOINT_SET.joint_count()
     )]
-    JointSet { model: JointSet },
+    JointSet { model: Skeleton },
     #[error(
         "frame {frame}: camera \"{camera}\", person {person}: {joints} joints, but poses here are COCO-17 (17 joints){hint}"
     )]
@@ -312,7 +312,7 @@ impl Pipeline {
 
     /// Checks that every pose of `frame` is COCO-17.
     fn check(&self, frame: &Frame) -> Result<(), PipelineError> {
-        let joints = JOINT_SET.joints();
+        let joints = JOINT_SET.joint_count();
         for (c, poses) in frame.views.iter().enumerate().take(self.rig.len()) {
             if let Some((person, pose)) =
                 poses.iter().enumerate().find(|(_, p)| p.keypoints.len() != joints)
@@ -479,7 +479,7 @@ mod tests {
             .unwrap();
         let got = pipe.config().unwrap();
         assert_eq!(got.depth_planes, want.depth_planes);
-        assert_eq!(got.pose_sigma_px, want.pose_sigma_px);
+        assert_eq!(got.pose_sigma, want.pose_sigma);
         assert_eq!(got.fusion.threshold_mm, 50.0);
         assert!(got.fusion.refine);
     }
@@ -487,7 +487,7 @@ mod tests {
     #[test]
     fn a_model_of_another_joint_set_is_refused() {
         let mut model = shipped("shelf.safetensors");
-        model.joint_set = JointSet::Unified13;
+        model.joint_set = Skeleton::Unified13;
         let err = Pipeline::builder(shelf_rig()).model(model).build().err().expect("refused");
         assert!(matches!(err, PipelineError::JointSet { .. }), "{err}");
         assert!(err.to_string().contains("unified13"), "{err}");

@@ -151,8 +151,8 @@ impl BatchMaker {
                 as f32,
             relative_weight: Vec::with_capacity(size * j),
         };
-        let person = self.params(self.sweep.pose_sigma_px);
-        let joint = self.params(self.sweep.joint_sigma_px);
+        let person = self.params(self.sweep.pose_sigma);
+        let joint = self.params(self.sweep.joint_sigma);
         let mut sweeper = Sweeper::new();
         let mut depths = Vec::new();
         let mut random: Option<Stage> = None;
@@ -235,7 +235,7 @@ impl BatchMaker {
 
     fn params(&self, sigma: f64) -> SweepParams {
         SweepParams {
-            sigma_px: sigma,
+            sigma,
             sigma_unit: self.sweep.sigma_unit,
             score_function: self.sweep.score_function,
             matching: self.sweep.matching,

@@ -76,7 +76,8 @@ use safetensors::SafeTensors;
 use crate::nets::{BurnModel, ConvBnRelu, JointNet, PoseNet};
 use sweeppose_core::config::{SoftArgmax, SweepConfig};
 use sweeppose_core::nets::model::{Meta, read_bytes, read_tensor, write_safetensors};
-use sweeppose_core::nets::{JointSet, Model, ModelError};
+use sweeppose_core::nets::{Model, ModelError};
+use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::softargmax;
 
 /// Huber β of both losses, mm.
@@ -429,7 +430,7 @@ pub fn weighted_smooth_l1(error_mm: Tensor<1>, weight: Tensor<1>) -> Tensor<1> {
 /// Trains a [`BurnModel`]'s two networks; see the module doc.
 pub struct Trainer {
     config: SweepConfig,
-    joint_set: JointSet,
+    joint_set: Skeleton,
     training_command: String,
     posenet: PoseNet,
     jointnet: JointNet,
@@ -494,7 +495,7 @@ impl Trainer {
     fn check(&self, batch: &Batch) -> Result<(), BatchError> {
         batch.check()?;
         let needs = [
-            ("J", batch.joints, self.joint_set.joints()),
+            ("J", batch.joints, self.joint_set.joint_count()),
             ("D", batch.person_planes, self.config.depth_planes),
             ("D_rel", batch.relative_planes, self.config.relative_planes),
         ];
@@ -734,7 +735,7 @@ mod tests {
     }
 
     fn tiny_model(seed: u64) -> BurnModel {
-        BurnModel::new(seed, JointSet::Unified13, HIDDEN, tiny_config())
+        BurnModel::new(seed, Skeleton::Unified13, HIDDEN, tiny_config())
     }
 
     /// A batch whose volumes peak at the targets: person `b` at a plane that

@@ -17,4 +17,4 @@ pub mod engine;
 pub mod model;
 
 pub use engine::{Engine, EngineError, Kernel};
-pub use model::{DEFAULT_HIDDEN, JointSet, Model, ModelError, NamedTensors};
+pub use model::{DEFAULT_HIDDEN, MODEL_JOINT_SETS, Model, ModelError, NamedTensors};

@@ -50,6 +50,7 @@ use std::path::{Path, PathBuf};
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 
 use crate::config::SweepConfig;
+use crate::skeleton::Skeleton;
 
 /// Named tensors as plain data, `name → (shape, row-major values)`.
 pub type NamedTensors = BTreeMap<String, (Vec<usize>, Vec<f32>)>;
@@ -61,34 +62,10 @@ pub const FORMAT_VERSION: u32 = 1;
 /// The release's hidden width (its YAMLs override the code default of 1024).
 pub const DEFAULT_HIDDEN: usize = 128;
 
-/// Which joints the score volumes' channels are, in order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum JointSet {
-    /// COCO-17 (Shelf, Campus).
-    Coco17,
-    /// The 13 joints shared by COCO-17 and Panoptic-15 (Panoptic).
-    Unified13,
-}
-
-impl JointSet {
-    pub fn name(self) -> &'static str {
-        match self {
-            JointSet::Coco17 => "coco17",
-            JointSet::Unified13 => "unified13",
-        }
-    }
-
-    pub fn joints(self) -> usize {
-        match self {
-            JointSet::Coco17 => 17,
-            JointSet::Unified13 => 13,
-        }
-    }
-
-    pub fn from_name(name: &str) -> Option<Self> {
-        [JointSet::Coco17, JointSet::Unified13].into_iter().find(|s| s.name() == name)
-    }
-}
+/// The joint sets a model's score volumes can have as channels, in order:
+/// COCO-17 (Shelf, Campus) and the 13 joints COCO-17 and Panoptic-15 share
+/// (Panoptic). Joint orders are [`Skeleton`]'s, like every other.
+pub const MODEL_JOINT_SETS: [Skeleton; 2] = [Skeleton::Coco17, Skeleton::Unified13];
 
 /// A model file that cannot be read or written, or does not fit this code.
 #[derive(Debug, thiserror::Error)]
@@ -128,7 +105,8 @@ pub enum ModelError {
 pub struct Model {
     /// The method settings the networks were trained with (D, D_rel, sigmas…).
     pub config: SweepConfig,
-    pub joint_set: JointSet,
+    /// The joints of the score volumes' channels: one of [`MODEL_JOINT_SETS`].
+    pub joint_set: Skeleton,
     /// Hidden width H.
     pub hidden: usize,
     /// Free text saved as `training_command`.
@@ -143,12 +121,20 @@ impl Model {
     pub fn new(
         path: &Path,
         config: SweepConfig,
-        joint_set: JointSet,
+        joint_set: Skeleton,
         hidden: usize,
         training_command: String,
         tensors: NamedTensors,
     ) -> Result<Self, ModelError> {
-        let joints = joint_set.joints();
+        if !MODEL_JOINT_SETS.contains(&joint_set) {
+            return Err(ModelError::Mismatch {
+                path: path.to_path_buf(),
+                what: "joint set",
+                in_file: joint_set.name().into(),
+                expected: "coco17 or unified13".into(),
+            });
+        }
+        let joints = joint_set.joint_count();
         let expected = tensor_shapes(joints, hidden);
         for (name, shape) in &expected {
             let Some((found, values)) = tensors.get(name) else {
@@ -180,7 +166,7 @@ impl Model {
 
     /// Input channels J of both networks.
     pub fn joints(&self) -> usize {
-        self.joint_set.joints()
+        self.joint_set.joint_count()
     }
 
     /// Writes the model file (format above), replacing `path`.
@@ -202,7 +188,7 @@ impl Model {
             ("format".into(), FORMAT_NAME.into()),
             ("format_version".into(), FORMAT_VERSION.to_string()),
             ("joint_set".into(), self.joint_set.name().into()),
-            ("joints".into(), self.joint_set.joints().to_string()),
+            ("joints".into(), self.joint_set.joint_count().to_string()),
             ("hidden".into(), self.hidden.to_string()),
             ("depth_planes".into(), self.config.depth_planes.to_string()),
             ("relative_planes".into(), self.config.relative_planes.to_string()),
@@ -255,14 +241,16 @@ impl Model {
             });
         }
         let set_name = meta.get("joint_set")?;
-        let joint_set = JointSet::from_name(set_name)
+        let joint_set = MODEL_JOINT_SETS
+            .into_iter()
+            .find(|s| s.name() == set_name)
             .ok_or_else(|| meta.bad("joint_set", set_name, "unknown joint set".into()))?;
         let joints = meta.count("joints")?;
-        if joints != joint_set.joints() {
+        if joints != joint_set.joint_count() {
             return Err(meta.bad(
                 "joints",
                 &joints.to_string(),
-                format!("joint set {} has {} joints", joint_set.name(), joint_set.joints()),
+                format!("joint set {} has {} joints", joint_set.name(), joint_set.joint_count()),
             ));
         }
         let hidden = meta.count("hidden")?;
@@ -308,7 +296,7 @@ impl Model {
     /// `joint_set` and `config`'s plane counts D and D_rel.
     pub fn load_for(
         path: impl AsRef<Path>,
-        joint_set: JointSet,
+        joint_set: Skeleton,
         config: &SweepConfig,
     ) -> Result<Self, ModelError> {
         let path = path.as_ref();

@@ -7,8 +7,8 @@
 //! row-major: the layout the networks read (`[J, D]`, joints as channels).
 //!
 //! The same routine serves both levels: person level (planes spread over the
-//! scene, `pose_sigma_px`) and joint level (planes around the person depth,
-//! `joint_sigma_px`).
+//! scene, `pose_sigma`) and joint level (planes around the person depth,
+//! `joint_sigma`).
 
 pub mod planes;
 pub mod simd;

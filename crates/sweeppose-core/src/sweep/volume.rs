@@ -42,7 +42,7 @@ pub struct ReferenceView<'a> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepParams {
     /// In `sigma_unit`s (pixels by default).
-    pub sigma_px: f64,
+    pub sigma: f64,
     pub sigma_unit: SigmaUnit,
     pub score_function: ScoreFunction,
     pub matching: Matching,
@@ -191,7 +191,7 @@ impl Sweeper {
     ) {
         self.project(cam, a, depths);
         self.match_planes(poses, depths.len(), params.matching);
-        let s = params.sigma_px;
+        let s = params.sigma;
         let (mm, planes) = (params.sigma_unit == SigmaUnit::Millimetres, depths.len());
         match params.score_function {
             ScoreFunction::ReleaseGaussian => {
@@ -362,7 +362,7 @@ mod tests {
         depths: &[f64],
         params: &SweepParams,
     ) -> Vec<f32> {
-        let s = params.sigma_px;
+        let s = params.sigma;
         let score = |d2: f64| match params.score_function {
             ScoreFunction::ReleaseGaussian => (-d2 / (s * s)).exp(),
             ScoreFunction::PaperGaussian => (-d2 / (2.0 * s * s)).exp(),
@@ -500,7 +500,7 @@ mod tests {
                                 .collect();
                             for pose in &frame.views[target] {
                                 let mut params = SweepParams {
-                                    sigma_px: sigma,
+                                    sigma,
                                     sigma_unit: unit,
                                     score_function,
                                     matching,

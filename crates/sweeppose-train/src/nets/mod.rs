@@ -21,7 +21,8 @@ use std::path::Path;
 use burn::prelude::*;
 use sweeppose_core::config::SweepConfig;
 use sweeppose_core::nets::model::NamedTensors;
-use sweeppose_core::nets::{JointSet, Model, ModelError};
+use sweeppose_core::nets::{Model, ModelError};
+use sweeppose_core::skeleton::Skeleton;
 
 pub use jointnet::JointNet;
 pub use layers::ConvBnRelu;
@@ -35,7 +36,7 @@ pub use posenet::PoseNet;
 pub struct BurnModel {
     /// The method settings the networks were trained with (D, D_rel, sigmas…).
     pub config: SweepConfig,
-    pub joint_set: JointSet,
+    pub joint_set: Skeleton,
     /// Free text saved as `training_command`.
     pub training_command: String,
     pub posenet: PoseNet,
@@ -51,10 +52,10 @@ impl BurnModel {
     ///
     /// # Panics
     /// If `hidden` is 0.
-    pub fn new(seed: u64, joint_set: JointSet, hidden: usize, config: SweepConfig) -> Self {
+    pub fn new(seed: u64, joint_set: Skeleton, hidden: usize, config: SweepConfig) -> Self {
         assert!(hidden > 0, "hidden width must be positive");
         let mut src = SeededInit { seed };
-        let (posenet, jointnet) = build_both(&mut src, joint_set.joints(), hidden)
+        let (posenet, jointnet) = build_both(&mut src, joint_set.joint_count(), hidden)
             .expect("seeded initialiser supplies every tensor");
         BurnModel { config, joint_set, training_command: String::new(), posenet, jointnet }
     }
@@ -283,7 +284,7 @@ pub(crate) mod tests {
 
     pub(crate) fn scrambled_model(seed: u64) -> BurnModel {
         let mut model =
-            BurnModel::new(seed, JointSet::Coco17, DEFAULT_HIDDEN, SweepConfig::default());
+            BurnModel::new(seed, Skeleton::Coco17, DEFAULT_HIDDEN, SweepConfig::default());
         let device = Device::flex();
         let mut src = Scrambled { seed };
         model.posenet = PoseNet::build(&mut src, "posenet", 17, DEFAULT_HIDDEN, &device)
@@ -324,11 +325,11 @@ pub(crate) mod tests {
     fn parameter_counts_match_the_release() {
         // PAPER-NOTES §4 counts conv weights plus BN γ and β.
         let config = SweepConfig::default();
-        let coco = BurnModel::new(0, JointSet::Coco17, 128, config.clone());
+        let coco = BurnModel::new(0, Skeleton::Coco17, 128, config.clone());
         assert_eq!(coco.posenet.trainable_params(), 101_376);
         assert_eq!(coco.jointnet.trainable_params(), 696_320);
         assert_eq!(coco.posenet.trainable_params() + coco.jointnet.trainable_params(), 797_696);
-        let panoptic = BurnModel::new(0, JointSet::Unified13, 128, config);
+        let panoptic = BurnModel::new(0, Skeleton::Unified13, 128, config);
         assert_eq!(panoptic.posenet.trainable_params(), 100_864);
         assert_eq!(panoptic.jointnet.trainable_params(), 695_296);
         // burn 0.22.1's `num_params` adds the running mean and variance of
@@ -342,7 +343,7 @@ pub(crate) mod tests {
         let config = SweepConfig::default();
         let input = fixed_volumes(2, 17, 64);
         let run = |seed| {
-            let m = BurnModel::new(seed, JointSet::Coco17, 32, config.clone());
+            let m = BurnModel::new(seed, Skeleton::Coco17, 32, config.clone());
             posenet_probabilities(&m.posenet, &input, 2, 64).expect("shape is right")
         };
         assert_eq!(run(7), run(7));
@@ -351,7 +352,7 @@ pub(crate) mod tests {
 
     #[test]
     fn seeded_conv_weights_follow_pytorch_default_bounds() {
-        let m = BurnModel::new(3, JointSet::Coco17, 128, SweepConfig::default());
+        let m = BurnModel::new(3, Skeleton::Coco17, 128, SweepConfig::default());
         let w = m.jointnet.res[0].block[0]
             .conv
             .weight
@@ -474,7 +475,7 @@ pub(crate) mod tests {
 
     #[test]
     fn wrong_input_length_is_an_error() {
-        let model = BurnModel::new(1, JointSet::Coco17, 16, SweepConfig::default());
+        let model = BurnModel::new(1, Skeleton::Coco17, 16, SweepConfig::default());
         let err = posenet_probabilities(&model.posenet, &[0.0; 100], 1, 64).unwrap_err();
         assert_eq!(err.len, 100);
         assert!(err.to_string().contains("1088"), "{err}");

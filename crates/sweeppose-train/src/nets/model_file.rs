@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use safetensors::tensor::{Dtype, SafeTensors, TensorView};
 use sweeppose_core::config::SweepConfig;
-use sweeppose_core::nets::{JointSet, Model, ModelError};
+use sweeppose_core::nets::{Model, ModelError};
+use sweeppose_core::skeleton::Skeleton;
 
 use super::tests::{fixed_volumes, scrambled_model};
 use super::{BurnModel, jointnet_probabilities, posenet_probabilities};
@@ -37,7 +38,7 @@ fn rewrite(src: &Path, dst: &Path, edit: impl FnOnce(&mut HashMap<String, String
 
 fn small_model_file(dir: &Path) -> PathBuf {
     let path = dir.join("small.safetensors");
-    BurnModel::new(11, JointSet::Coco17, 8, SweepConfig::default()).save(&path).expect("save");
+    BurnModel::new(11, Skeleton::Coco17, 8, SweepConfig::default()).save(&path).expect("save");
     path
 }
 
@@ -69,7 +70,7 @@ fn save_load_round_trip_gives_identical_outputs() {
     let back = BurnModel::load(&path).expect("load");
 
     assert_eq!(back.config, model.config);
-    assert_eq!(back.joint_set, JointSet::Coco17);
+    assert_eq!(back.joint_set, Skeleton::Coco17);
     assert_eq!(back.hidden(), 128);
     assert_eq!(back.training_command, model.training_command);
     let input = fixed_volumes(3, 17, 64);
@@ -83,7 +84,7 @@ fn save_load_round_trip_gives_identical_outputs() {
         jointnet_probabilities(&model.jointnet, &input, 3, 64)
     );
     let default_stats = posenet_probabilities(
-        &BurnModel::new(9, JointSet::Coco17, 128, SweepConfig::default()).posenet,
+        &BurnModel::new(9, Skeleton::Coco17, 128, SweepConfig::default()).posenet,
         &input,
         3,
         64,
@@ -219,11 +220,11 @@ fn load_for_checks_joints_and_planes() {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = small_model_file(dir.path());
     let config = SweepConfig::default();
-    assert!(Model::load_for(&path, JointSet::Coco17, &config).is_ok());
-    let err = Model::load_for(&path, JointSet::Unified13, &config).expect_err("J");
+    assert!(Model::load_for(&path, Skeleton::Coco17, &config).is_ok());
+    let err = Model::load_for(&path, Skeleton::Unified13, &config).expect_err("J");
     assert!(matches!(err, ModelError::Mismatch { what: "joint set", .. }), "{err}");
     let fewer = SweepConfig { relative_planes: 32, ..config };
-    let err = Model::load_for(&path, JointSet::Coco17, &fewer).expect_err("D_rel");
+    let err = Model::load_for(&path, Skeleton::Coco17, &fewer).expect_err("D_rel");
     assert!(matches!(err, ModelError::Mismatch { .. }), "{err}");
     assert!(err.to_string().contains("32"), "{err}");
 }
