@@ -75,7 +75,7 @@ fn sweep(c: &mut Criterion) {
     let (rig, frame) = shelf();
     let config = model().config;
     let params = SweepParams {
-        sigma_px: config.pose_sigma,
+        sigma: config.pose_sigma,
         sigma_unit: config.sigma_unit,
         score_function: config.score_function,
         matching: config.matching,
