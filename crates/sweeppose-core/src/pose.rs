@@ -6,6 +6,8 @@
 //! or whose values are NaN or infinite is **missing**: it is stored as
 //! `(0, 0, 0)` and has weight 0 everywhere downstream, so no NaN ever passes.
 
+use nalgebra::Point3;
+
 use crate::skeleton::Skeleton;
 
 /// One 2D keypoint: distorted pixels and detector confidence in (0, 1].
@@ -98,6 +100,31 @@ pub struct Pose3d {
     pub score: f64,
     /// Stable identity over frames, when tracking is on.
     pub track_id: Option<u64>,
+}
+
+impl Pose3d {
+    /// Joint `j` as a world point, mm (a joint of confidence 0 is at the origin).
+    pub fn point(&self, j: usize) -> Point3<f64> {
+        let k = &self.keypoints[j];
+        Point3::new(k.x, k.y, k.z)
+    }
+}
+
+/// A true 3D pose: the 17 COCO joints in world mm, z up (synthetic scenes,
+/// MoCap, ground truth).
+pub type Joints = [Point3<f64>; 17];
+
+/// Each joint's distance from the truth, mm (COCO-17 order).
+///
+/// # Panics
+/// If `pose` has fewer than 17 keypoints.
+pub fn joint_errors_mm(truth: &Joints, pose: &Pose3d) -> [f64; 17] {
+    std::array::from_fn(|j| (truth[j] - pose.point(j)).norm())
+}
+
+/// Mean per-joint position error (MPJPE) of `pose` against the truth, mm.
+pub fn mpjpe_mm(truth: &Joints, pose: &Pose3d) -> f64 {
+    joint_errors_mm(truth, pose).iter().sum::<f64>() / 17.0
 }
 
 /// The 3D poses of one frame.
