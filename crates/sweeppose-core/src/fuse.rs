@@ -14,6 +14,7 @@ use crate::config::{FusionConfig, FusionWeighting};
 use crate::pose::{Keypoint3d, Pose3d};
 use crate::rig::Rig;
 use crate::skeleton::coco;
+use crate::union_find::UnionFind;
 use nalgebra::{Point3, Vector3};
 
 /// A 3D pose estimated from one target view.
@@ -66,41 +67,20 @@ pub fn pose_distance(a: &Pose3d, b: &Pose3d) -> f64 {
     if n == 0 { f64::INFINITY } else { sum / n as f64 }
 }
 
-fn find(parent: &mut [usize], mut i: usize) -> usize {
-    while parent[i] != i {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    i
-}
-
 /// Single-linkage clusters at `threshold_mm`: the connected components of
 /// "distance <= threshold", which is what cutting the single-linkage tree
 /// at that height gives. Clusters are listed by their first member.
 pub fn cluster(poses: &[ViewPose], threshold_mm: f64) -> Vec<Vec<usize>> {
     let n = poses.len();
-    let mut parent: Vec<usize> = (0..n).collect();
+    let mut sets = UnionFind::new(n);
     for i in 0..n {
         for j in i + 1..n {
             if pose_distance(&poses[i].pose, &poses[j].pose) <= threshold_mm {
-                let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-                if a != b {
-                    parent[b.max(a)] = a.min(b);
-                }
+                sets.union(i, j);
             }
         }
     }
-    let mut clusters: Vec<Vec<usize>> = Vec::new();
-    let mut slot = vec![usize::MAX; n];
-    for i in 0..n {
-        let root = find(&mut parent, i);
-        if slot[root] == usize::MAX {
-            slot[root] = clusters.len();
-            clusters.push(Vec::new());
-        }
-        clusters[slot[root]].push(i);
-    }
-    clusters
+    sets.groups()
 }
 
 /// The release's view weight: `90° - a`, `a` the angle between the torso

@@ -63,6 +63,7 @@ pub mod synth;
 pub mod test_support;
 pub mod track;
 pub mod triangulate;
+mod union_find;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};
 pub use config::SweepConfig;

@@ -15,6 +15,7 @@
 use crate::camera::Undistortion;
 use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
 use crate::rig::Rig;
+use crate::union_find::UnionFind;
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 
 /// How poses are matched.
@@ -118,20 +119,6 @@ fn pair_cost(
     (n / 2 >= config.min_shared_joints).then(|| sum / n as f64)
 }
 
-fn find(parent: &mut [usize], i: usize) -> usize {
-    let mut r = i;
-    while parent[r] != r {
-        r = parent[r];
-    }
-    let mut k = i;
-    while parent[k] != r {
-        let next = parent[k];
-        parent[k] = r;
-        k = next;
-    }
-    r
-}
-
 /// The 3D poses of one frame by greedy matching and triangulation.
 pub fn triangulate_frame(rig: &Rig, frame: &Frame, config: &TriangulationConfig) -> Frame3d {
     let rays = rays(rig, frame);
@@ -155,21 +142,21 @@ pub fn triangulate_frame(rig: &Rig, frame: &Frame, config: &TriangulationConfig)
         }
     }
     pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let mut parent: Vec<usize> = (0..nodes.len()).collect();
+    let mut sets = UnionFind::new(nodes.len());
     // The views each group holds (valid at group roots).
     let mut views: Vec<Vec<usize>> = nodes.iter().map(|&(v, _)| vec![v]).collect();
     for (_, i, j) in pairs {
-        let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+        let (ri, rj) = (sets.find(i), sets.find(j));
         if ri == rj || views[ri].iter().any(|v| views[rj].contains(v)) {
             continue;
         }
-        parent[rj] = ri;
+        sets.attach(rj, ri);
         let moved = std::mem::take(&mut views[rj]);
         views[ri].extend(moved);
     }
     let mut groups: std::collections::BTreeMap<usize, Vec<(usize, usize)>> = Default::default();
     for (i, &n) in nodes.iter().enumerate() {
-        let r = find(&mut parent, i);
+        let r = sets.find(i);
         groups.entry(r).or_default().push(n);
     }
     let joints = frame.views.iter().flatten().map(|p| p.keypoints.len()).max().unwrap_or(0);
