@@ -11,7 +11,7 @@
 //! ([`ViewPose::support`], computed by `estimate`).
 
 use crate::config::{FusionConfig, FusionWeighting};
-use crate::pose::{Keypoint3d, Pose3d};
+use crate::pose::{Keypoint3d, Pose3d, mean_shared_joint_distance_mm};
 use crate::rig::Rig;
 use crate::skeleton::coco;
 use crate::union_find::UnionFind;
@@ -55,18 +55,6 @@ pub fn reprojection_median_px(
     Some(*median)
 }
 
-/// Mean distance over joints present in both poses; infinite when none is.
-pub fn pose_distance(a: &Pose3d, b: &Pose3d) -> f64 {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (p, q) in a.keypoints.iter().zip(&b.keypoints) {
-        if p.confidence > 0.0 && q.confidence > 0.0 {
-            sum += ((p.x - q.x).powi(2) + (p.y - q.y).powi(2) + (p.z - q.z).powi(2)).sqrt();
-            n += 1;
-        }
-    }
-    if n == 0 { f64::INFINITY } else { sum / n as f64 }
-}
-
 /// Single-linkage clusters at `threshold_mm`: the connected components of
 /// "distance <= threshold", which is what cutting the single-linkage tree
 /// at that height gives. Clusters are listed by their first member.
@@ -75,7 +63,12 @@ pub fn cluster(poses: &[ViewPose], threshold_mm: f64) -> Vec<Vec<usize>> {
     let mut sets = UnionFind::new(n);
     for i in 0..n {
         for j in i + 1..n {
-            if pose_distance(&poses[i].pose, &poses[j].pose) <= threshold_mm {
+            // Fusion's rule for poses sharing no joint: infinitely far apart,
+            // so only an infinite threshold joins them.
+            let d =
+                mean_shared_joint_distance_mm(&poses[i].pose.keypoints, &poses[j].pose.keypoints)
+                    .unwrap_or(f64::INFINITY);
+            if d <= threshold_mm {
                 sets.union(i, j);
             }
         }
@@ -240,6 +233,21 @@ mod tests {
         let poses = vec![view_pose(0, &a, 0.0), view_pose(1, &a, 80.0), view_pose(2, &a, 160.0)];
         assert_eq!(cluster(&poses, 100.0).len(), 1);
         assert_eq!(cluster(&poses, 50.0).len(), 3);
+    }
+
+    #[test]
+    fn poses_sharing_no_joint_join_only_at_an_infinite_threshold() {
+        let a = Figure::standing(0.0, 0.0, 0.0);
+        let (mut p0, mut p1) = (view_pose(0, &a, 0.0), view_pose(1, &a, 0.0));
+        for k in &mut p0.pose.keypoints[..8] {
+            k.confidence = 0.0;
+        }
+        for k in &mut p1.pose.keypoints[8..] {
+            k.confidence = 0.0;
+        }
+        let poses = [p0, p1];
+        assert_eq!(cluster(&poses, 1e12), vec![vec![0], vec![1]]);
+        assert_eq!(cluster(&poses, f64::INFINITY), vec![vec![0, 1]]);
     }
 
     #[test]

@@ -110,6 +110,21 @@ impl Pose3d {
     }
 }
 
+/// Mean distance (mm) between the joints placed in both poses (confidence
+/// above 0 in each), over those joints; `None` when no joint is placed in
+/// both. Keypoints pair up by index; extra joints of the longer pose are
+/// ignored.
+pub fn mean_shared_joint_distance_mm(a: &[Keypoint3d], b: &[Keypoint3d]) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (p, q) in a.iter().zip(b) {
+        if p.confidence > 0.0 && q.confidence > 0.0 {
+            sum += ((p.x - q.x).powi(2) + (p.y - q.y).powi(2) + (p.z - q.z).powi(2)).sqrt();
+            n += 1;
+        }
+    }
+    (n > 0).then(|| sum / n as f64)
+}
+
 /// A true 3D pose: the 17 COCO joints in world mm, z up (synthetic scenes,
 /// MoCap, ground truth).
 pub type Joints = [Point3<f64>; 17];
@@ -148,5 +163,20 @@ mod tests {
         let k = Keypoint2d::from_raw(1.0, 2.0, 0.5);
         assert!(k.is_present());
         assert_eq!((k.x, k.y, k.confidence), (1.0, 2.0, 0.5));
+    }
+
+    #[test]
+    fn shared_joint_distance_skips_joints_missing_in_either() {
+        let k = |x: f64, confidence: f64| Keypoint3d { x, y: 0.0, z: 0.0, confidence };
+        let a = [k(0.0, 1.0), k(0.0, 1.0), k(0.0, 0.0), k(0.0, 1.0)];
+        let b = [k(3.0, 1.0), k(5.0, 0.5), k(100.0, 1.0), k(7.0, 0.0)];
+        // Joints 0 and 1 are placed in both: (3 + 5) / 2.
+        assert_eq!(mean_shared_joint_distance_mm(&a, &b), Some(4.0));
+        assert_eq!(mean_shared_joint_distance_mm(&a[2..], &b[2..]), None);
+        assert_eq!(mean_shared_joint_distance_mm(&[], &b), None);
+        // 3D: a (3, 4, 12) offset is 13 mm.
+        let p = Keypoint3d { x: 1.0, y: 2.0, z: 3.0, confidence: 0.2 };
+        let q = Keypoint3d { x: 4.0, y: 6.0, z: 15.0, confidence: 0.9 };
+        assert_eq!(mean_shared_joint_distance_mm(&[p], &[q]), Some(13.0));
     }
 }

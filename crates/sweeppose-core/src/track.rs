@@ -54,7 +54,7 @@
 //! input; gaps in frame numbers count as longer time steps). A missing joint
 //! (confidence 0) leaves its filter untouched and stays missing.
 
-use crate::pose::{Frame3d, Keypoint3d, Pose3d};
+use crate::pose::{Frame3d, Keypoint3d, Pose3d, mean_shared_joint_distance_mm};
 
 /// Tracker settings; see the module doc for their meaning and defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -133,19 +133,6 @@ impl OneEuro {
         self.state = Some((t_s, value, 0.0));
         value
     }
-}
-
-/// Mean per-joint distance (mm) over joints present in both, `None` when
-/// no joint is.
-pub fn pose_distance(a: &[Keypoint3d], b: &[Keypoint3d]) -> Option<f64> {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for (p, q) in a.iter().zip(b) {
-        if p.confidence > 0.0 && q.confidence > 0.0 {
-            sum += ((p.x - q.x).powi(2) + (p.y - q.y).powi(2) + (p.z - q.z).powi(2)).sqrt();
-            n += 1;
-        }
-    }
-    (n > 0).then(|| sum / n as f64)
 }
 
 /// Mean of the joints present in both poses, for `a` and for `b`: the body
@@ -333,7 +320,7 @@ impl Tracker {
                 frame
                     .poses
                     .iter()
-                    .map(|p| match pose_distance(&predicted, &p.keypoints) {
+                    .map(|p| match mean_shared_joint_distance_mm(&predicted, &p.keypoints) {
                         Some(d) if d <= gate => Some(d - gate),
                         _ => None,
                     })
@@ -748,8 +735,8 @@ mod tests {
         let k = |x: f64, c: f64| Keypoint3d { x, y: 0.0, z: 0.0, confidence: c };
         let a = [k(0.0, 1.0), k(0.0, 0.0), k(10.0, 1.0)];
         let b = [k(3.0, 1.0), k(1000.0, 1.0), k(10.0, 0.0)];
-        assert_eq!(pose_distance(&a, &b), Some(3.0));
-        assert_eq!(pose_distance(&a[1..2], &b[1..2]), None);
+        assert_eq!(mean_shared_joint_distance_mm(&a, &b), Some(3.0));
+        assert_eq!(mean_shared_joint_distance_mm(&a[1..2], &b[1..2]), None);
     }
 
     #[test]
