@@ -1,0 +1,73 @@
+//! Python bindings of sweeppose: the extension module `sweeppose._sweeppose`,
+//! which the package `sweeppose` (python/sweeppose/) re-exports.
+//!
+//! The bindings convert types and call `sweeppose-core` and `sweeppose-io`;
+//! no method code lives here. Built by maturin from the repository's
+//! `pyproject.toml` (`pip install .`); docs/python.md is the user's guide.
+//!
+//! - [`rig`]: `Rig` (calibrations, every format the CLI reads);
+//! - [`pipeline`]: `Pipeline` (the core's, built from keyword options as
+//!   `sweeppose infer` builds it from flags; the shipped models built in);
+//! - [`frames`]: `Frame`, `Detections`, `Frame3d`, `read_detections`,
+//!   `read_poses`, `write`;
+//! - [`convert`]: numpy arrays to and from the core's poses;
+//! - [`errors`]: exceptions, and the guard that turns a panic into one.
+
+mod convert;
+mod errors;
+mod frames;
+mod pipeline;
+mod rig;
+
+use pyo3::prelude::*;
+use sweeppose_core::nets::Kernel;
+
+/// The kernels of the inference engine this CPU can run, fastest fp32 first
+/// is `Kernel::best`; names as `Pipeline(kernel=...)` takes them.
+#[pyfunction]
+fn kernels() -> Vec<&'static str> {
+    Kernel::available().iter().map(|k| k.name()).collect()
+}
+
+/// Panics inside the guard that every call into the library runs under
+/// (tests only: shows that a panic is a RuntimeError, never an abort).
+#[pyfunction]
+fn _panic_for_tests(py: Python<'_>, message: String) -> PyResult<()> {
+    py.detach(|| {
+        errors::guard(|| -> Result<(), PyErr> {
+            // A panic on a worker thread, as one in the sweep (rayon) would be.
+            worker_panic(&message);
+            Ok(())
+        })
+    })
+    .map_err(|f| f.into_py(|e| e))
+}
+
+fn worker_panic(message: &str) {
+    std::thread::scope(|s| {
+        let worker = s.spawn(|| panic!("{message}"));
+        let Err(payload) = worker.join();
+        std::panic::resume_unwind(payload);
+    });
+}
+
+/// The extension module.
+#[pymodule]
+fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("Error", py.get_type::<errors::Error>())?;
+    m.add_class::<rig::PyRig>()?;
+    m.add_class::<pipeline::PyPipeline>()?;
+    m.add_class::<frames::PyFrame>()?;
+    m.add_class::<frames::PyDetections>()?;
+    m.add_class::<frames::PyFrame3d>()?;
+    m.add_function(wrap_pyfunction!(frames::read_detections, m)?)?;
+    m.add_function(wrap_pyfunction!(frames::read_poses, m)?)?;
+    m.add_function(wrap_pyfunction!(frames::write, m)?)?;
+    m.add_function(wrap_pyfunction!(kernels, m)?)?;
+    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
+    m.add("MODELS", pipeline::SHIPPED_MODELS.map(|(n, _)| n).to_vec())?;
+    m.add("SKELETONS", convert::detector_skeleton_names())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

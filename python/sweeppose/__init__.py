@@ -1,0 +1,52 @@
+"""sweeppose: multi-view multi-person 3D human pose by plane sweep stereo.
+
+Calibrated 2D detections in (numpy arrays, or any detections format the
+``sweeppose`` command reads), fused 3D poses out (COCO-17, world millimetres)::
+
+    import numpy as np, sweeppose as sp
+    rig = sp.Rig.load("Calib.toml")
+    pipe = sp.Pipeline(rig, model="generic")
+    out = pipe.estimate({"cam01": kp1, "cam02": kp2}, skeleton="body25")
+    out.poses        # (P, 17, 4): x, y, z (mm), confidence
+    frames = sp.read_detections("pose/", rig, skeleton="body25")
+    sp.write("poses.jsonl", pipe.run(frames))
+
+The work is done by the Rust library (``sweeppose-core``, ``sweeppose-io``)
+through the extension module ``sweeppose._sweeppose``. Errors:
+``sweeppose.Error`` (a ``ValueError``) for bad values and file content,
+``OSError`` for files that cannot be read or written. See docs/python.md.
+"""
+
+import numpy as _numpy  # noqa: F401  (the extension needs numpy loaded; a clear ImportError first)
+
+from ._sweeppose import (
+    MODELS,
+    SKELETONS,
+    Detections,
+    Error,
+    Frame,
+    Frame3d,
+    Pipeline,
+    Rig,
+    __version__,
+    kernels,
+    read_detections,
+    read_poses,
+    write,
+)
+
+__all__ = [
+    "MODELS",
+    "SKELETONS",
+    "Detections",
+    "Error",
+    "Frame",
+    "Frame3d",
+    "Pipeline",
+    "Rig",
+    "__version__",
+    "kernels",
+    "read_detections",
+    "read_poses",
+    "write",
+]
