@@ -1,0 +1,208 @@
+"""Type stubs of the extension module `sweeppose._sweeppose` (re-exported by `sweeppose`).
+
+Shapes: keypoints in are (N, K, 3) float32/float64 (x, y in pixels, confidence; K the
+joints of the skeleton); poses out are (P, 17, 4) float64 (x, y, z in world mm,
+confidence; COCO-17 order).
+"""
+
+import os
+from typing import Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+_Path = Union[str, "os.PathLike[str]"]
+_Keypoints = Union[npt.NDArray[np.float32], npt.NDArray[np.float64]]
+_Views = Mapping[str, _Keypoints]
+
+MODELS: List[str]
+"""The shipped models, built into the package: "generic", "shelf", "campus"."""
+SKELETONS: List[str]
+"""The detector joint sets keypoints can come in: "coco17", "coco18", "body25", "body25b", "halpe26"."""
+__version__: str
+"""The package version (the Rust workspace's)."""
+
+class Error(ValueError):
+    """A bad value, argument or file content; the message is the Rust library's (file and place)."""
+
+class Rig:
+    """A calibrated camera rig: the cameras' names, intrinsics, distortion and poses in world mm."""
+
+    @staticmethod
+    def load(
+        path: _Path,
+        *,
+        format: Optional[str] = None,
+        image_size: Optional[Tuple[int, int]] = None,
+        panoptic_cameras: Optional[Sequence[str]] = None,
+        panoptic_keep_axes: bool = False,
+        yaml_unit: Optional[str] = None,
+        max_cameras: Optional[int] = None,
+    ) -> "Rig":
+        """Reads a calibration of any format the CLI reads, decided by content.
+
+        Raises OSError when the file cannot be read, sweeppose.Error when its content is wrong.
+        """
+    @property
+    def cameras(self) -> List[str]:
+        """The camera names, in rig order."""
+    @property
+    def format(self) -> str:
+        """The format the file was read as ("voxelpose", "panoptic", "opencv-yaml", "pose2sim")."""
+    @property
+    def notes(self) -> List[str]:
+        """What the reader had to decide (e.g. an estimated image size)."""
+    @property
+    def warnings(self) -> List[str]:
+        """Problems of the rig's geometry that do not stop it."""
+    @property
+    def image_sizes(self) -> List[Tuple[int, int]]:
+        """Each camera's (width, height) in pixels, in rig order."""
+    @property
+    def centers(self) -> List[Tuple[float, float, float]]:
+        """Each camera's centre in world mm, in rig order."""
+    def __len__(self) -> int: ...
+    def __contains__(self, name: str) -> bool: ...
+
+class Frame:
+    """One frame of 2D detections as read: per camera of the rig, COCO-17 poses."""
+
+    @property
+    def number(self) -> int:
+        """The frame number the input gives."""
+    @property
+    def views(self) -> Dict[str, npt.NDArray[np.float64]]:
+        """Camera name -> (N, 17, 3) float64 keypoints, every camera of the rig in order."""
+    def __len__(self) -> int: ...
+
+class Detections(Sequence[Frame]):
+    """The frames of a detections file or folder, in frame order (a sequence of Frame)."""
+
+    @property
+    def source_skeleton(self) -> str:
+        """The joint set found in the input (poses are converted to COCO-17)."""
+    @property
+    def camera_map(self) -> List[Tuple[str, str]]:
+        """Input names (folders, keys) -> rig camera names, as used."""
+    @property
+    def cameras(self) -> List[str]:
+        """The rig's camera names the frames are laid out for."""
+    @property
+    def numbers(self) -> List[int]:
+        """The frame numbers, in order."""
+    def __len__(self) -> int: ...
+    def __getitem__(self, index: int) -> Frame: ...  # type: ignore[override]
+    def __iter__(self) -> Iterator[Frame]: ...
+
+class Frame3d:
+    """One frame's 3D poses, as Pipeline.estimate and Pipeline.run return them."""
+
+    @property
+    def number(self) -> int:
+        """The frame number."""
+    @property
+    def poses(self) -> npt.NDArray[np.float64]:
+        """(P, 17, 4) float64: x, y, z in world mm and confidence, COCO-17 (a new array each time)."""
+    @property
+    def scores(self) -> npt.NDArray[np.float64]:
+        """(P,) float64: each pose's score in [0, 1]."""
+    @property
+    def track_ids(self) -> List[Optional[int]]:
+        """Each pose's track id when tracked and confirmed, else None."""
+    def __len__(self) -> int: ...
+
+class Pipeline:
+    """The method set up for one rig: 2D detections per camera in, fused 3D poses out.
+
+    model: "generic" (default), "shelf", "campus", a model file's path, or None
+    (learning-free). method: "sweep" or "triangulation". The other options are
+    `sweeppose infer`'s flags; the same options give the same poses.
+    """
+
+    def __init__(
+        self,
+        rig: Rig,
+        model: Union[str, "os.PathLike[str]", None] = "generic",
+        *,
+        method: str = "sweep",
+        refine: bool = False,
+        track: bool = False,
+        smooth: bool = False,
+        fusion_threshold: Optional[float] = None,
+        depth_range: Optional[Tuple[float, float]] = None,
+        min_views: Optional[int] = None,
+        kernel: Optional[str] = None,
+        depth_planes: Optional[int] = None,
+        relative_planes: Optional[int] = None,
+        score_function: Optional[str] = None,
+        sigmas: Optional[Tuple[float, float]] = None,
+        track_max_distance: float = 500.0,
+        track_birth: int = 2,
+        track_max_gap: int = 10,
+        smooth_min_cutoff: float = 1.0,
+        smooth_beta: float = 0.005,
+        smooth_d_cutoff: float = 1.0,
+        fps: float = 30.0,
+    ) -> None: ...
+    def estimate(self, views: _Views, *, skeleton: Optional[str] = None, frame: int = 0) -> Frame3d:
+        """One frame: camera name -> (N, K, 3) keypoints of `skeleton`; untracked."""
+    def run(
+        self,
+        frames: Union[Detections, Sequence[Union[Frame, _Views]]],
+        *,
+        skeleton: Optional[str] = None,
+    ) -> List[Frame3d]:
+        """Every frame, in parallel with the GIL released, then tracked in order."""
+    @property
+    def rig(self) -> Rig:
+        """The rig this pipeline runs on."""
+    @property
+    def cameras(self) -> List[str]:
+        """The rig's camera names, in rig order."""
+    @property
+    def method(self) -> str:
+        """"sweep" (a model), "learning-free" or "triangulation"."""
+    @property
+    def model(self) -> Optional[str]:
+        """The model's name or path; None without one."""
+    @property
+    def kernel(self) -> str:
+        """The inference engine's kernel in use."""
+    @property
+    def tracking(self) -> bool:
+        """Whether run tracks people over frames."""
+    @property
+    def config(self) -> Optional[Dict[str, object]]:
+        """The sweep's settings (None for the triangulation baseline)."""
+
+def read_detections(
+    path: _Path,
+    rig: Rig,
+    *,
+    skeleton: Optional[str] = None,
+    format: Optional[str] = None,
+    camera_map: Optional[Sequence[Tuple[str, str]]] = None,
+    coco_pattern: Optional[str] = None,
+    frames: Optional[Tuple[int, int]] = None,
+    max_persons: Optional[int] = None,
+) -> Detections:
+    """Reads 2D detections of any format the CLI reads, for `rig`."""
+
+def read_poses(path: _Path) -> List[Frame3d]:
+    """Reads 3D poses back from a sweeppose JSON Lines file."""
+
+def write(
+    path: _Path,
+    results: Union[Frame3d, Sequence[Frame3d]],
+    *,
+    fps: float = 30.0,
+    trc_units: str = "mm",
+    trc_y_up: bool = False,
+    per_track: Optional[bool] = None,
+) -> List[str]:
+    """Writes 3D poses by the extension of `path` (.jsonl, .csv, .trc); returns the files written."""
+
+def kernels() -> List[str]:
+    """The inference engine's kernels this CPU can run."""
+
+def _panic_for_tests(message: str) -> None: ...

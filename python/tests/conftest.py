@@ -1,0 +1,67 @@
+"""Shared fixtures: the repository's test data, the shipped Shelf rig, and the
+`sweeppose` command line binary (for the comparisons with `sweeppose infer`)."""
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import sweeppose as sp
+
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / "tests" / "data"
+SHELF_CALIB = DATA / "calibration_shelf.json"
+SHELF_PRED = DATA / "shelf_pred.pkl"
+QUALISYS_CALIB = DATA / "Calib_qualisys.toml"
+OPENPOSE = DATA / "openpose_pose2sim"
+
+
+@pytest.fixture(scope="session")
+def shelf_rig():
+    return sp.Rig.load(SHELF_CALIB)
+
+
+@pytest.fixture(scope="session")
+def shelf_detections(shelf_rig):
+    return sp.read_detections(SHELF_PRED, shelf_rig)
+
+
+@pytest.fixture(scope="session")
+def shelf_pipeline(shelf_rig):
+    return sp.Pipeline(shelf_rig, model="shelf")
+
+
+def _cargo_target() -> Path:
+    return Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+
+
+@pytest.fixture(scope="session")
+def cli():
+    """The `sweeppose` binary: $SWEEPPOSE_CLI, else the newest of target/{release,debug},
+    else a debug build made here (cargo waits for the target dir's lock)."""
+    given = os.environ.get("SWEEPPOSE_CLI")
+    if given:
+        return Path(given)
+    built = [_cargo_target() / p / "sweeppose" for p in ("release", "debug")]
+    built = [b for b in built if b.is_file()]
+    if not built:
+        cargo = shutil.which("cargo")
+        if cargo is None:
+            pytest.skip("no sweeppose binary and no cargo to build one")
+        subprocess.run([cargo, "build", "--bin", "sweeppose"], cwd=ROOT, check=True)
+        built = [_cargo_target() / "debug" / "sweeppose"]
+    return max(built, key=lambda b: b.stat().st_mtime)
+
+
+@pytest.fixture()
+def run_cli(cli):
+    def run(*args):
+        proc = subprocess.run(
+            [str(cli), "--quiet", *map(str, args)], cwd=ROOT, capture_output=True, text=True
+        )
+        assert proc.returncode == 0, f"sweeppose {' '.join(map(str, args))}: {proc.stderr}"
+        return proc
+
+    return run

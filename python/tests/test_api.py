@@ -1,0 +1,263 @@
+"""The API of issue 17 on the shipped Shelf rig and the test fixtures."""
+
+import ast
+import inspect
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sweeppose as sp
+from conftest import OPENPOSE, QUALISYS_CALIB, ROOT, SHELF_CALIB, SHELF_PRED
+
+# BODY_25's index of each COCO-17 joint (sweeppose_core::skeleton::COCO17_FROM_BODY25).
+BODY25_OF_COCO17 = [0, 16, 15, 18, 17, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11]
+
+
+def as_body25(coco):
+    """COCO-17 keypoints (N, 17, 3) laid out as BODY_25 (N, 25, 3); the other joints missing."""
+    out = np.zeros((coco.shape[0], 25, 3), dtype=coco.dtype)
+    out[:, BODY25_OF_COCO17] = coco
+    return out
+
+
+def test_rig_load_names_cameras_in_order(shelf_rig):
+    assert len(shelf_rig) == 5
+    assert shelf_rig.cameras == ["0", "1", "2", "3", "4"]
+    assert shelf_rig.format == "voxelpose"
+    assert "3" in shelf_rig and "cam01" not in shelf_rig
+    assert len(shelf_rig.image_sizes) == 5 and len(shelf_rig.centers) == 5
+    assert "5 cameras" in repr(shelf_rig)
+
+
+def test_rig_load_decides_the_format_by_content():
+    rig = sp.Rig.load(str(QUALISYS_CALIB))  # a str path too
+    assert rig.format == "pose2sim"
+    assert rig.cameras == ["cam_01", "cam_02", "cam_03", "cam_04"]
+    easymocap = sp.Rig.load(ROOT / "tests" / "data" / "easymocap")
+    assert easymocap.format == "opencv-yaml" and len(easymocap) > 1
+    assert easymocap.notes, "the estimated image size is a note"
+
+
+def test_detections_are_frames_of_coco17_arrays(shelf_detections, shelf_rig):
+    d = shelf_detections
+    assert len(d) == 3 and d.numbers == [0, 1, 2]
+    assert d.source_skeleton == "coco17" and d.cameras == shelf_rig.cameras
+    frame = d[0]
+    assert frame.number == 0 and d[-1].number == 2
+    views = frame.views
+    assert list(views) == shelf_rig.cameras
+    for kp in views.values():
+        assert kp.dtype == np.float64 and kp.ndim == 3 and kp.shape[1:] == (17, 3)
+    assert sum(len(v) for v in views.values()) == len(frame) > 0
+    assert [f.number for f in d] == [0, 1, 2]
+    with pytest.raises(IndexError):
+        d[3]
+
+
+def test_estimate_gives_poses_in_world_mm(shelf_pipeline, shelf_detections):
+    out = shelf_pipeline.estimate(shelf_detections[0].views, frame=7)
+    assert out.number == 7
+    assert isinstance(out.poses, np.ndarray) and out.poses.dtype == np.float64
+    p = len(out)
+    assert p >= 3 and out.poses.shape == (p, 17, 4)
+    assert out.track_ids == [None] * p
+    assert out.scores.shape == (p,) and np.all((out.scores >= 0) & (out.scores <= 1))
+    # Shelf people stand on the floor inside the shelf room: metres, not pixels.
+    present = out.poses[..., 3] > 0
+    z = out.poses[..., 2][present]
+    assert z.min() > -300 and z.max() < 2500
+    assert np.all(out.poses[..., 3] >= 0) and np.all(out.poses[..., 3] <= 1)
+
+
+def test_float32_and_float64_give_the_same_poses(shelf_pipeline, shelf_detections):
+    views64 = {c: kp.astype(np.float32).astype(np.float64) for c, kp in shelf_detections[1].views.items()}
+    views32 = {c: kp.astype(np.float32) for c, kp in views64.items()}
+    a = shelf_pipeline.estimate(views64)
+    b = shelf_pipeline.estimate(views32)
+    np.testing.assert_array_equal(a.poses, b.poses)
+
+
+def test_non_contiguous_arrays_are_read_by_their_strides(shelf_pipeline, shelf_detections):
+    views = shelf_detections[1].views
+    base = shelf_pipeline.estimate(views).poses
+    fortran = {c: np.asfortranarray(kp) for c, kp in views.items()}
+    np.testing.assert_array_equal(shelf_pipeline.estimate(fortran).poses, base)
+    strided = {}
+    for c, kp in views.items():
+        wide = np.full(kp.shape[:2] + (5,), -1.0)
+        wide[..., :3] = kp
+        strided[c] = wide[..., :3]  # a view with a stride of 5 values
+        assert not strided[c].flags.c_contiguous or kp.shape[0] == 0
+    np.testing.assert_array_equal(shelf_pipeline.estimate(strided).poses, base)
+
+
+def test_cameras_left_out_see_nobody(shelf_pipeline, shelf_detections):
+    views = shelf_detections[0].views
+    empty = {c: np.zeros((0, 17, 3)) for c in views}
+    partial = {c: views[c] for c in ["0", "1"]}
+    with_empty = {**empty, "0": views["0"], "1": views["1"]}
+    np.testing.assert_array_equal(
+        shelf_pipeline.estimate(partial).poses, shelf_pipeline.estimate(with_empty).poses
+    )
+    assert len(shelf_pipeline.estimate({})) == 0
+
+
+def test_body25_keypoints_convert_to_coco17(shelf_pipeline, shelf_detections):
+    views = shelf_detections[2].views
+    body25 = {c: as_body25(kp) for c, kp in views.items()}
+    a = shelf_pipeline.estimate(views, skeleton="coco17")
+    b = shelf_pipeline.estimate(body25, skeleton="body25")
+    np.testing.assert_array_equal(a.poses, b.poses)
+
+
+def test_run_is_estimate_frame_by_frame(shelf_pipeline, shelf_detections):
+    results = shelf_pipeline.run(shelf_detections)
+    assert [r.number for r in results] == [0, 1, 2]
+    for frame, r in zip(shelf_detections, results):
+        np.testing.assert_array_equal(shelf_pipeline.estimate(frame.views, frame=frame.number).poses, r.poses)
+    # Frames and dicts go in too (dicts are numbered by position).
+    as_frames = shelf_pipeline.run(list(shelf_detections))
+    as_dicts = shelf_pipeline.run([f.views for f in shelf_detections])
+    for r, f, d in zip(results, as_frames, as_dicts):
+        np.testing.assert_array_equal(r.poses, f.poses)
+        np.testing.assert_array_equal(r.poses, d.poses)
+    assert [d.number for d in as_dicts] == [0, 1, 2]
+
+
+def test_tracking_gives_ids_after_birth(shelf_rig, shelf_detections):
+    pipe = sp.Pipeline(shelf_rig, model="shelf", track=True, smooth=True)
+    assert pipe.tracking
+    results = pipe.run(shelf_detections)
+    assert all(t is None for t in results[0].track_ids), "a track is born after 2 frames"
+    later = [t for r in results[1:] for t in r.track_ids if t is not None]
+    assert later and all(isinstance(t, int) for t in later)
+
+
+def test_run_releases_the_gil(shelf_pipeline, shelf_detections):
+    frames = list(shelf_detections) * 8
+    ticks = 0
+    stop = threading.Event()
+
+    def count():
+        nonlocal ticks
+        while not stop.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    try:
+        started = time.perf_counter()
+        shelf_pipeline.run(frames)
+        seconds = time.perf_counter() - started
+        during = ticks
+    finally:
+        stop.set()
+        t.join()
+    # While run holds no GIL, the counter thread ticks about once per ms.
+    assert during > 0.2 * seconds * 1000, (during, seconds)
+
+
+def test_models_by_name_path_and_learning_free(shelf_rig, shelf_detections):
+    views = shelf_detections[0].views
+    by_name = sp.Pipeline(shelf_rig, model="shelf")
+    by_path = sp.Pipeline(shelf_rig, model=ROOT / "models" / "shelf.safetensors")
+    np.testing.assert_array_equal(by_name.estimate(views).poses, by_path.estimate(views).poses)
+    generic = sp.Pipeline(shelf_rig)
+    assert generic.model == "generic" and generic.method == "sweep"
+    assert sp.Pipeline(shelf_rig, model="campus").model == "campus"
+    free = sp.Pipeline(shelf_rig, model=None, depth_planes=32, sigmas=(12.0, 6.0))
+    assert free.method == "learning-free" and free.model is None
+    assert free.config["depth_planes"] == 32 and free.config["pose_sigma"] == 12.0
+    assert len(free.estimate(views)) > 0
+    tri = sp.Pipeline(shelf_rig, method="triangulation")
+    assert tri.method == "triangulation" and tri.config is None
+    assert len(tri.estimate(views)) > 0
+
+
+def test_options_reach_the_pipeline(shelf_rig):
+    pipe = sp.Pipeline(
+        shelf_rig, model="shelf", refine=True, fusion_threshold=50.0, min_views=3,
+        depth_range=(1000.0, 9000.0), kernel="portable",
+    )
+    c = pipe.config
+    assert c["refine"] is True and c["fusion_threshold"] == 50.0 and c["min_views"] == 3
+    assert c["depth_range"] == (1000.0, 9000.0)
+    assert pipe.kernel == "portable" and "portable" in sp.kernels()
+    assert pipe.rig.cameras == shelf_rig.cameras and pipe.cameras == shelf_rig.cameras
+
+
+def test_write_by_extension_and_read_back(tmp_path, shelf_pipeline, shelf_detections):
+    results = shelf_pipeline.run(shelf_detections)
+    (jsonl,) = sp.write(tmp_path / "p.jsonl", results)
+    back = sp.read_poses(jsonl)
+    assert [b.number for b in back] == [0, 1, 2]
+    for r, b in zip(results, back):
+        np.testing.assert_allclose(b.poses, r.poses, rtol=0, atol=1e-3)
+    (csv,) = sp.write(str(tmp_path / "p.csv"), results)
+    lines = Path(csv).read_text().splitlines()
+    assert len(lines) == 1 + 17 * sum(len(r) for r in results)
+    (trc,) = sp.write(tmp_path / "p.trc", results, fps=25.0, trc_units="m")
+    text = Path(trc).read_text()
+    assert "DataRate" in text and "\tm\t" in text
+    (one,) = sp.write(tmp_path / "one.jsonl", results[0])
+    assert len(Path(one).read_text().splitlines()) == 1
+
+
+def test_tracked_results_write_one_trc_per_track(tmp_path, shelf_rig, shelf_detections):
+    pipe = sp.Pipeline(shelf_rig, model="shelf", track=True, track_birth=1)
+    results = pipe.run(shelf_detections)
+    ids = {t for r in results for t in r.track_ids if t is not None}
+    written = sp.write(tmp_path / "p.trc", results)
+    assert len(written) == len(ids) > 1
+    assert all(Path(w).is_file() for w in written)
+    assert len(sp.write(tmp_path / "q.trc", results, per_track=False)) == 1
+
+
+def test_module_constants():
+    assert sp.MODELS == ["generic", "shelf", "campus"]
+    assert "body25" in sp.SKELETONS and "tum14" not in sp.SKELETONS
+    assert sp.__version__.count(".") == 2
+
+
+# -- documentation and stubs --------------------------------------------------
+
+PUBLIC_CLASSES = [sp.Rig, sp.Pipeline, sp.Frame, sp.Detections, sp.Frame3d]
+
+
+def public_members(cls):
+    return [n for n in vars(cls) if not n.startswith("_")]
+
+
+def test_every_public_name_has_a_docstring():
+    for name in sp.__all__:
+        obj = getattr(sp, name)
+        if isinstance(obj, (list, str)):
+            continue
+        assert (obj.__doc__ or "").strip(), name
+    for cls in PUBLIC_CLASSES:
+        assert cls.__module__ == "sweeppose", cls
+        for member in public_members(cls):
+            assert (getattr(cls, member).__doc__ or "").strip(), f"{cls.__name__}.{member}"
+    assert "model='generic'" in str(inspect.signature(sp.Pipeline))
+
+
+def test_the_stubs_cover_every_public_name():
+    pkg = Path(sp.__file__).parent
+    assert (pkg / "py.typed").is_file()
+    tree = ast.parse((pkg / "_sweeppose.pyi").read_text())
+    top = {}
+    for node in tree.body:
+        if isinstance(node, (ast.ClassDef, ast.FunctionDef)):
+            top[node.name] = node
+        elif isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            top[node.target.id] = node
+    for name in sp.__all__:
+        assert name in top, f"{name} missing from _sweeppose.pyi"
+    for cls in PUBLIC_CLASSES:
+        stub = {n.name for n in top[cls.__name__].body if isinstance(n, ast.FunctionDef)}
+        for member in public_members(cls):
+            assert member in stub, f"{cls.__name__}.{member} missing from _sweeppose.pyi"
