@@ -7,7 +7,13 @@
 //! depends on burn; what it makes is the core's model file
 //! (`sweeppose_core::nets::Model`).
 
+pub mod adam;
+pub mod batch;
+pub mod checkpoint;
 pub mod data;
+pub mod loss;
 pub mod nets;
 pub mod run;
 pub mod step;
+#[cfg(test)]
+mod test_fixtures;
