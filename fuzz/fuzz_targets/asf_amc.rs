@@ -2,11 +2,11 @@
 //! ASF skeletons, and AMC motions on the CMU fixture skeleton.
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
-use sweeppose_io::mocap::asf_amc::{Skeleton, parse_amc, parse_asf};
+use sweeppose_io::mocap::asf_amc::{AsfSkeleton, parse_amc, parse_asf};
 
 /// The fixture skeleton, parsed once (not per input).
-fn skeleton() -> &'static Skeleton {
-    static SKELETON: OnceLock<Skeleton> = OnceLock::new();
+fn skeleton() -> &'static AsfSkeleton {
+    static SKELETON: OnceLock<AsfSkeleton> = OnceLock::new();
     SKELETON.get_or_init(|| {
         let asf = include_str!("../../tests/data/mocap/11.asf");
         parse_asf(std::path::Path::new("11.asf"), asf).expect("fixture")

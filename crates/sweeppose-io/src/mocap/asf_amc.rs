@@ -106,9 +106,9 @@ pub struct Bone {
     dofs: Vec<Dof>,
 }
 
-/// A parsed ASF skeleton. Bone 0 is the root (length 0).
+/// A parsed ASF skeleton: the bone tree. Bone 0 is the root (length 0).
 #[derive(Debug, Clone)]
-pub struct Skeleton {
+pub struct AsfSkeleton {
     pub bones: Vec<Bone>,
     /// Millimetres per length unit (25.4 / `length`).
     pub mm_per_unit: f64,
@@ -118,9 +118,24 @@ pub struct Skeleton {
     order: Vec<usize>,
 }
 
-impl Skeleton {
+impl AsfSkeleton {
     pub fn bone(&self, name: &str) -> Option<usize> {
         self.bones.iter().position(|b| b.name == name)
+    }
+}
+
+impl Bone {
+    /// A bone with no length, frame or DOFs yet.
+    fn rest(name: &str) -> Bone {
+        Bone {
+            name: name.into(),
+            parent: None,
+            direction: Vector3::zeros(),
+            length: 0.0,
+            axis: Matrix3::identity(),
+            order: [0, 1, 2],
+            dofs: Vec::new(),
+        }
     }
 }
 
@@ -144,220 +159,247 @@ fn vec3(path: &Path, line: usize, what: &str, w: &[&str]) -> Result<Vector3<f64>
     ))
 }
 
+/// The DOFs after a line's key; an unknown one is an error starting `what`.
+fn dofs(path: &Path, line: usize, what: &str, w: &[&str]) -> Result<Vec<Dof>, ReadError> {
+    w[1..]
+        .iter()
+        .map(|d| {
+            parse_dof(d).ok_or_else(|| fmt_err(path, line, format!("{what}'{d}' is not a DOF")))
+        })
+        .collect()
+}
+
 fn angle_scale(degrees: bool) -> f64 {
     if degrees { 1f64.to_radians() } else { 1.0 }
 }
 
-/// Parses ASF text.
-pub fn parse_asf(path: &Path, text: &str) -> Result<Skeleton, ReadError> {
-    #[derive(PartialEq)]
-    enum Sec {
-        None,
-        Units,
-        Root,
-        Bones,
-        Hierarchy,
-        Other,
-    }
-    let mut sec = Sec::None;
-    let mut length_unit = 1.0;
-    let mut degrees = true;
-    let mut root = Bone {
-        name: "root".into(),
-        parent: None,
-        direction: Vector3::zeros(),
-        length: 0.0,
-        axis: Matrix3::identity(),
-        order: [0, 1, 2],
-        dofs: Vec::new(),
-    };
-    let mut root_orientation = Vector3::zeros();
-    let mut bones: Vec<Bone> = Vec::new();
-    // The bone being read and the line of its `begin`.
-    let mut current: Option<(Bone, usize, Vector3<f64>)> = None;
-    let mut edges: Vec<(String, String, usize)> = Vec::new();
-    let mut in_hierarchy_block = false;
-    let mut last_line = 0;
-    for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        last_line = line;
-        let w: Vec<&str> = raw.split_whitespace().collect();
-        let Some(&key) = w.first() else { continue };
-        if key.starts_with('#') {
-            continue;
-        }
-        if key.starts_with(':') {
-            if current.is_some() {
-                return Err(fmt_err(
-                    path,
-                    line,
-                    format!("section '{key}' starts inside a bone (missing 'end')"),
-                ));
-            }
-            sec = match key {
-                ":units" => Sec::Units,
-                ":root" => Sec::Root,
-                ":bonedata" => Sec::Bones,
-                ":hierarchy" => Sec::Hierarchy,
-                _ => Sec::Other,
-            };
-            continue;
-        }
-        match sec {
-            Sec::Units => match key {
-                "length" => {
-                    length_unit = num(path, line, "units length", w.get(1).copied())?;
-                    if length_unit <= 0.0 {
-                        return Err(fmt_err(path, line, "units length must be positive"));
-                    }
-                }
-                "angle" => {
-                    degrees = match w.get(1).map(|s| s.to_ascii_lowercase()).as_deref() {
-                        Some("deg") => true,
-                        Some("rad") => false,
-                        other => {
-                            return Err(fmt_err(
-                                path,
-                                line,
-                                format!("angle unit {other:?} is not deg or rad"),
-                            ));
-                        }
-                    }
-                }
-                _ => {}
-            },
-            Sec::Root => match key {
-                "order" => {
-                    root.dofs = w[1..]
-                        .iter()
-                        .map(|d| {
-                            parse_dof(d).ok_or_else(|| {
-                                fmt_err(path, line, format!("root order: '{d}' is not a DOF"))
-                            })
-                        })
-                        .collect::<Result<_, _>>()?;
-                }
-                "axis" => {
-                    root.order = w.get(1).and_then(|s| parse_order(s)).ok_or_else(|| {
-                        fmt_err(path, line, "root axis is not an axis order like XYZ")
-                    })?;
-                }
-                "orientation" => root_orientation = vec3(path, line, "root orientation", &w)?,
-                // The rest position is replaced by the AMC's TX TY TZ.
-                _ => {}
-            },
-            Sec::Bones => {
-                if key == "begin" {
-                    if current.is_some() {
-                        return Err(fmt_err(path, line, "'begin' inside a bone (missing 'end')"));
-                    }
-                    let b = Bone {
-                        name: String::new(),
-                        parent: None,
-                        direction: Vector3::zeros(),
-                        length: 0.0,
-                        axis: Matrix3::identity(),
-                        order: [0, 1, 2],
-                        dofs: Vec::new(),
-                    };
-                    current = Some((b, line, Vector3::zeros()));
-                    continue;
-                }
-                if key == "end" {
-                    let Some((mut b, begin, angles)) = current.take() else {
-                        return Err(fmt_err(path, line, "'end' outside a bone's begin/end"));
-                    };
-                    if b.name.is_empty() {
-                        return Err(fmt_err(path, begin, "bone without a name"));
-                    }
-                    if bones.iter().any(|o| o.name == b.name) || b.name == "root" {
-                        return Err(fmt_err(
-                            path,
-                            begin,
-                            format!("bone '{}' defined twice", b.name),
-                        ));
-                    }
-                    let s = angle_scale(degrees);
-                    b.axis = euler([angles.x * s, angles.y * s, angles.z * s], b.order);
-                    bones.push(b);
-                    continue;
-                }
-                let Some((bone, _, axis_angles)) = current.as_mut() else {
-                    return Err(fmt_err(path, line, format!("'{key}' outside a bone's begin/end")));
-                };
-                match key {
-                    "name" => bone.name = w.get(1).copied().unwrap_or("").to_string(),
-                    "direction" => {
-                        let d = vec3(path, line, "direction", &w)?;
-                        bone.direction = d
-                            .try_normalize(1e-12)
-                            .ok_or_else(|| fmt_err(path, line, "direction is zero"))?;
-                    }
-                    "length" => bone.length = num(path, line, "length", w.get(1).copied())?,
-                    "axis" => {
-                        *axis_angles = vec3(path, line, "axis", &w)?;
-                        bone.order = w.get(4).and_then(|s| parse_order(s)).ok_or_else(|| {
-                            fmt_err(path, line, "axis needs an order like XYZ after its angles")
-                        })?;
-                    }
-                    "dof" => {
-                        bone.dofs = w[1..]
-                            .iter()
-                            .map(|d| {
-                                parse_dof(d).ok_or_else(|| {
-                                    fmt_err(path, line, format!("'{d}' is not a DOF"))
-                                })
-                            })
-                            .collect::<Result<_, _>>()?;
-                    }
-                    // id, limits and their continuation lines "(lo hi)", bodymass, cofmass.
-                    _ => {}
-                }
-            }
-            Sec::Hierarchy => match key {
-                "begin" => in_hierarchy_block = true,
-                "end" => in_hierarchy_block = false,
-                parent if in_hierarchy_block => {
-                    for c in &w[1..] {
-                        edges.push((parent.to_string(), c.to_string(), line));
-                    }
-                }
-                _ => return Err(fmt_err(path, line, "hierarchy line outside begin/end")),
-            },
-            Sec::None | Sec::Other => {}
-        }
-    }
-    if let Some((b, begin, _)) = current {
-        return Err(fmt_err(
-            path,
-            begin,
-            format!("bone '{}' has no 'end' (file ends at line {last_line})", b.name),
-        ));
-    }
-    if in_hierarchy_block {
-        return Err(fmt_err(path, last_line, "hierarchy has no 'end'"));
-    }
+/// The rotation of Euler angles given in the file's angle unit.
+fn axis_frame(angles: Vector3<f64>, order: [usize; 3], degrees: bool) -> Matrix3<f64> {
     let s = angle_scale(degrees);
-    root.axis =
-        euler([root_orientation.x * s, root_orientation.y * s, root_orientation.z * s], root.order);
-    let mut all = vec![root];
-    all.extend(bones);
+    euler([angles.x * s, angles.y * s, angles.z * s], order)
+}
+
+/// The ASF section a line belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Section {
+    None,
+    Units,
+    Root,
+    Bones,
+    Hierarchy,
+    Other,
+}
+
+/// A bone between its `begin` and `end`: the bone, the line of its `begin`
+/// and its `axis` angles (turned into its frame at `end`, once the angle
+/// unit is known for sure).
+struct OpenBone {
+    bone: Bone,
+    begin: usize,
+    axis_angles: Vector3<f64>,
+}
+
+/// What an ASF file has said so far, line by line.
+struct AsfReader<'a> {
+    path: &'a Path,
+    length_unit: f64,
+    degrees: bool,
+    root: Bone,
+    root_orientation: Vector3<f64>,
+    bones: Vec<Bone>,
+    current: Option<OpenBone>,
+    /// Parent, child and the line naming them.
+    edges: Vec<(String, String, usize)>,
+    in_hierarchy_block: bool,
+}
+
+impl<'a> AsfReader<'a> {
+    fn new(path: &'a Path) -> Self {
+        AsfReader {
+            path,
+            length_unit: 1.0,
+            degrees: true,
+            root: Bone::rest("root"),
+            root_orientation: Vector3::zeros(),
+            bones: Vec::new(),
+            current: None,
+            edges: Vec::new(),
+            in_hierarchy_block: false,
+        }
+    }
+
+    fn err(&self, line: usize, msg: impl Into<String>) -> ReadError {
+        fmt_err(self.path, line, msg)
+    }
+
+    /// `:units`: `length L`, `angle deg|rad` (mass is ignored).
+    fn units(&mut self, line: usize, w: &[&str]) -> Result<(), ReadError> {
+        match w[0] {
+            "length" => {
+                self.length_unit = num(self.path, line, "units length", w.get(1).copied())?;
+                if self.length_unit <= 0.0 {
+                    return Err(self.err(line, "units length must be positive"));
+                }
+            }
+            "angle" => {
+                self.degrees = match w.get(1).map(|s| s.to_ascii_lowercase()).as_deref() {
+                    Some("deg") => true,
+                    Some("rad") => false,
+                    other => {
+                        return Err(
+                            self.err(line, format!("angle unit {other:?} is not deg or rad"))
+                        );
+                    }
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// `:root`: `order`, `axis`, `orientation` (the rest position is
+    /// replaced by the AMC's TX TY TZ).
+    fn root(&mut self, line: usize, w: &[&str]) -> Result<(), ReadError> {
+        match w[0] {
+            "order" => self.root.dofs = dofs(self.path, line, "root order: ", w)?,
+            "axis" => {
+                self.root.order = w
+                    .get(1)
+                    .and_then(|s| parse_order(s))
+                    .ok_or_else(|| self.err(line, "root axis is not an axis order like XYZ"))?;
+            }
+            "orientation" => self.root_orientation = vec3(self.path, line, "root orientation", w)?,
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// `:bonedata`: `begin`, the bone's fields, `end`.
+    fn bonedata(&mut self, line: usize, w: &[&str]) -> Result<(), ReadError> {
+        let key = w[0];
+        match key {
+            "begin" => {
+                if self.current.is_some() {
+                    return Err(self.err(line, "'begin' inside a bone (missing 'end')"));
+                }
+                let bone = Bone::rest("");
+                self.current = Some(OpenBone { bone, begin: line, axis_angles: Vector3::zeros() });
+                return Ok(());
+            }
+            "end" => return self.end_bone(line),
+            _ => {}
+        }
+        let path = self.path;
+        let Some(open) = self.current.as_mut() else {
+            return Err(fmt_err(path, line, format!("'{key}' outside a bone's begin/end")));
+        };
+        let bone = &mut open.bone;
+        match key {
+            "name" => bone.name = w.get(1).copied().unwrap_or("").to_string(),
+            "direction" => {
+                let d = vec3(path, line, "direction", w)?;
+                bone.direction = d
+                    .try_normalize(1e-12)
+                    .ok_or_else(|| fmt_err(path, line, "direction is zero"))?;
+            }
+            "length" => bone.length = num(path, line, "length", w.get(1).copied())?,
+            "axis" => {
+                open.axis_angles = vec3(path, line, "axis", w)?;
+                bone.order = w.get(4).and_then(|s| parse_order(s)).ok_or_else(|| {
+                    fmt_err(path, line, "axis needs an order like XYZ after its angles")
+                })?;
+            }
+            "dof" => bone.dofs = dofs(path, line, "", w)?,
+            // id, limits and their continuation lines "(lo hi)", bodymass, cofmass.
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// A bone's `end`: checks its name and keeps it.
+    fn end_bone(&mut self, line: usize) -> Result<(), ReadError> {
+        let Some(OpenBone { mut bone, begin, axis_angles }) = self.current.take() else {
+            return Err(self.err(line, "'end' outside a bone's begin/end"));
+        };
+        if bone.name.is_empty() {
+            return Err(self.err(begin, "bone without a name"));
+        }
+        if self.bones.iter().any(|o| o.name == bone.name) || bone.name == "root" {
+            return Err(self.err(begin, format!("bone '{}' defined twice", bone.name)));
+        }
+        bone.axis = axis_frame(axis_angles, bone.order, self.degrees);
+        self.bones.push(bone);
+        Ok(())
+    }
+
+    /// `:hierarchy`: `begin`, lines `parent child...`, `end`.
+    fn hierarchy(&mut self, line: usize, w: &[&str]) -> Result<(), ReadError> {
+        match w[0] {
+            "begin" => self.in_hierarchy_block = true,
+            "end" => self.in_hierarchy_block = false,
+            parent if self.in_hierarchy_block => {
+                for c in &w[1..] {
+                    self.edges.push((parent.to_string(), c.to_string(), line));
+                }
+            }
+            _ => return Err(self.err(line, "hierarchy line outside begin/end")),
+        }
+        Ok(())
+    }
+
+    /// After the last line: every block closed, the root's frame, the
+    /// hierarchy linked and ordered parents first.
+    fn finish(self, last_line: usize) -> Result<AsfSkeleton, ReadError> {
+        if let Some(open) = &self.current {
+            return Err(self.err(
+                open.begin,
+                format!("bone '{}' has no 'end' (file ends at line {last_line})", open.bone.name),
+            ));
+        }
+        if self.in_hierarchy_block {
+            return Err(self.err(last_line, "hierarchy has no 'end'"));
+        }
+        let mut root = self.root;
+        root.axis = axis_frame(self.root_orientation, root.order, self.degrees);
+        let mut all = vec![root];
+        all.extend(self.bones);
+        link_parents(self.path, &mut all, &self.edges)?;
+        let order = parents_first(self.path, &all)?;
+        Ok(AsfSkeleton {
+            bones: all,
+            mm_per_unit: 25.4 / self.length_unit,
+            degrees: self.degrees,
+            order,
+        })
+    }
+}
+
+/// Sets each bone's parent from the hierarchy's (parent, child, line) edges.
+fn link_parents(
+    path: &Path,
+    all: &mut [Bone],
+    edges: &[(String, String, usize)],
+) -> Result<(), ReadError> {
     let index: HashMap<String, usize> =
         all.iter().enumerate().map(|(i, b)| (b.name.clone(), i)).collect();
-    for (p, c, line) in &edges {
-        let pi = *index
-            .get(p)
-            .ok_or_else(|| fmt_err(path, *line, format!("hierarchy names unknown bone '{p}'")))?;
-        let ci = *index
-            .get(c)
-            .ok_or_else(|| fmt_err(path, *line, format!("hierarchy names unknown bone '{c}'")))?;
+    for (p, c, line) in edges {
+        let known = |name: &String| {
+            index.get(name).copied().ok_or_else(|| {
+                fmt_err(path, *line, format!("hierarchy names unknown bone '{name}'"))
+            })
+        };
+        let (pi, ci) = (known(p)?, known(c)?);
         if ci == 0 || all[ci].parent.is_some() {
             return Err(fmt_err(path, *line, format!("bone '{c}' is given a second parent")));
         }
         all[ci].parent = Some(pi);
     }
-    // Parents-first order by walking down from the root; a bone never
-    // reached has no parent, which the hierarchy must give.
+    Ok(())
+}
+
+/// Parents-first order by walking down from the root; a bone never reached
+/// has no parent, which the hierarchy must give.
+fn parents_first(path: &Path, all: &[Bone]) -> Result<Vec<usize>, ReadError> {
     let mut order = vec![0];
     let mut k = 0;
     while k < order.len() {
@@ -372,12 +414,57 @@ pub fn parse_asf(path: &Path, text: &str) -> Result<Skeleton, ReadError> {
             format!("bone '{}' is not connected to the root", all[b].name),
         ));
     }
-    Ok(Skeleton { bones: all, mm_per_unit: 25.4 / length_unit, degrees, order })
+    Ok(order)
+}
+
+/// Parses ASF text.
+pub fn parse_asf(path: &Path, text: &str) -> Result<AsfSkeleton, ReadError> {
+    let mut reader = AsfReader::new(path);
+    let mut section = Section::None;
+    let mut last_line = 0;
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
+        last_line = line;
+        let w: Vec<&str> = raw.split_whitespace().collect();
+        let Some(&key) = w.first() else { continue };
+        if key.starts_with('#') {
+            continue;
+        }
+        if key.starts_with(':') {
+            if reader.current.is_some() {
+                return Err(fmt_err(
+                    path,
+                    line,
+                    format!("section '{key}' starts inside a bone (missing 'end')"),
+                ));
+            }
+            section = match key {
+                ":units" => Section::Units,
+                ":root" => Section::Root,
+                ":bonedata" => Section::Bones,
+                ":hierarchy" => Section::Hierarchy,
+                _ => Section::Other,
+            };
+            continue;
+        }
+        match section {
+            Section::Units => reader.units(line, &w)?,
+            Section::Root => reader.root(line, &w)?,
+            Section::Bones => reader.bonedata(line, &w)?,
+            Section::Hierarchy => reader.hierarchy(line, &w)?,
+            Section::None | Section::Other => {}
+        }
+    }
+    reader.finish(last_line)
 }
 
 /// AMC frames: per frame, per bone, the DOF values (empty for bones that
 /// have none).
-pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f64>>>, ReadError> {
+pub fn parse_amc(
+    path: &Path,
+    text: &str,
+    sk: &AsfSkeleton,
+) -> Result<Vec<Vec<Vec<f64>>>, ReadError> {
     let index: HashMap<&str, usize> =
         sk.bones.iter().enumerate().map(|(i, b)| (b.name.as_str(), i)).collect();
     let mut degrees = sk.degrees;
@@ -484,7 +571,7 @@ pub fn parse_amc(path: &Path, text: &str, sk: &Skeleton) -> Result<Vec<Vec<Vec<f
     Ok(out)
 }
 
-impl Skeleton {
+impl AsfSkeleton {
     /// Start and end of every bone (root: both at the root position) for one
     /// frame's values, source units and axes.
     pub fn pose(&self, values: &[Vec<f64>]) -> Vec<(Vector3<f64>, Vector3<f64>)> {
@@ -791,5 +878,33 @@ mod tests {
                 "expected '{msg}' in: {err}"
             );
         }
+    }
+
+    #[test]
+    fn the_hierarchy_links_each_bone_once_and_to_the_root() {
+        let bones = |names: &[&str]| -> Vec<Bone> {
+            std::iter::once("root").chain(names.iter().copied()).map(Bone::rest).collect()
+        };
+        let p = Path::new("h.asf");
+        let edge = |a: &str, b: &str, line| (a.to_string(), b.to_string(), line);
+        let mut all = bones(&["a", "b"]);
+        link_parents(p, &mut all, &[edge("root", "a", 3), edge("a", "b", 4)]).unwrap();
+        assert_eq!((all[1].parent, all[2].parent), (Some(0), Some(1)));
+        assert_eq!(parents_first(p, &all).unwrap(), vec![0, 1, 2]);
+        // Children listed before their parents still come out parents first.
+        let mut all = bones(&["b", "a"]);
+        link_parents(p, &mut all, &[edge("a", "b", 3), edge("root", "a", 4)]).unwrap();
+        assert_eq!(parents_first(p, &all).unwrap(), vec![0, 2, 1]);
+        let mut all = bones(&["a", "b"]);
+        let err = link_parents(p, &mut all, &[edge("root", "a", 3), edge("b", "a", 7)]);
+        let err = err.unwrap_err().to_string();
+        assert!(
+            err.contains("line 7") && err.contains("bone 'a' is given a second parent"),
+            "{err}"
+        );
+        let mut all = bones(&["a", "b"]);
+        link_parents(p, &mut all, &[edge("root", "a", 3)]).unwrap();
+        let err = parents_first(p, &all).unwrap_err().to_string();
+        assert!(err.contains("bone 'b' is not connected to the root"), "{err}");
     }
 }
