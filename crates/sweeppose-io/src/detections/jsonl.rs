@@ -137,7 +137,6 @@ impl<'a> LineParser<'a> {
         line_no: usize,
         raw: &str,
     ) -> Result<Option<ParsedLine>, ReadError> {
-        let (rig, options) = (self.rig, self.options);
         if raw.trim().is_empty() {
             return Ok(None);
         }
@@ -148,93 +147,142 @@ impl<'a> LineParser<'a> {
                 bare_message(&e),
             )
         })?;
-        let line_skeleton = match &line.skeleton {
-            None => None,
-            Some(name) => {
-                let sk: Skeleton = name
-                    .parse()
-                    .map_err(|m: String| ReadError::format(path, format!("line {line_no}"), m))?;
-                if !sk.is_detector_set() {
-                    return Err(ReadError::format(
-                        path,
-                        format!("line {line_no}"),
-                        format!(
-                            "skeleton \"{sk}\" is not a 2D detector joint set \
-                             (coco17, coco18, body25, body25b, halpe26)"
-                        ),
-                    ));
-                }
-                if let Some(given) = options.skeleton.filter(|g| *g != sk) {
-                    return Err(ReadError::format(
-                        path,
-                        format!("line {line_no}"),
-                        format!("the line says skeleton \"{sk}\" but --skeleton {given} was given"),
-                    ));
-                }
-                Some(sk)
-            }
-        };
+        let line_skeleton = line_skeleton(path, line_no, line.skeleton.as_deref(), self.options)?;
         // Committed only when the whole line parses.
-        let mut source = self.source;
-        let mut new_cameras: Vec<(String, String)> = Vec::new();
+        let mut pending = Pending { source: self.source, new_cameras: Vec::new() };
         let mut views = Vec::with_capacity(line.views.len());
         for (camera, value) in line.views {
-            let place = |rest: &str| format!("line {line_no}, camera \"{camera}\"{rest}");
-            let cam = map_camera(rig, options, &camera)
-                .ok_or_else(|| unknown_camera(path, place(""), rig, options, &camera))?;
-            let to = rig.cameras[cam].name.clone();
-            let known = |(f, _): &(String, String)| *f == camera;
-            if !self.camera_map.iter().any(known) && !new_cameras.iter().any(known) {
-                new_cameras.push((camera.clone(), to));
-            }
-            let poses: Vec<InPose> = serde_json::from_value(value)
-                .map_err(|e| ReadError::format(path, place(""), bare_message(&e)))?;
-            if poses.len() > options.max_persons {
-                let n = poses.len();
-                return Err(super::too_many_persons(path, place(""), n, options.max_persons));
-            }
-            let mut out = Vec::with_capacity(poses.len());
-            for (p, pose) in poses.iter().enumerate() {
-                let place = place(&format!(", person {p}"));
-                let mut flat = Vec::with_capacity(pose.keypoints.len() * 3);
-                for (k, kp) in pose.keypoints.iter().enumerate() {
-                    if kp.len() != 3 {
-                        return Err(ReadError::format(
-                            path,
-                            format!("{place}, keypoint {k}"),
-                            format!("expected [x, y, c], got {} numbers", kp.len()),
-                        ));
-                    }
-                    flat.extend(kp.iter().map(|v| v.unwrap_or(f64::NAN)));
-                }
-                let sk = resolve_skeleton(
-                    path,
-                    &place,
-                    line_skeleton.or(options.skeleton),
-                    pose.keypoints.len(),
-                )?;
-                match source {
-                    Some((first, first_line)) if first != sk => {
-                        return Err(ReadError::format(
-                            path,
-                            place,
-                            format!(
-                                "this pose is {sk} but line {first_line} has {first}; \
-                                 one file holds one joint set"
-                            ),
-                        ));
-                    }
-                    Some(_) => {}
-                    None => source = Some((sk, line_no)),
-                }
-                out.push(super::pose_from_triples(sk, &flat));
-            }
-            views.push((cam, out));
+            views.push(self.view(path, line_no, &camera, value, line_skeleton, &mut pending)?);
         }
-        self.source = source;
-        self.camera_map.extend(new_cameras);
+        self.source = pending.source;
+        self.camera_map.extend(pending.new_cameras);
         Ok(Some(ParsedLine { frame: line.frame, views }))
     }
+
+    /// One camera's entry of line `line_no`: its rig camera index and its
+    /// poses.
+    fn view(
+        &self,
+        path: &Path,
+        line_no: usize,
+        camera: &str,
+        value: serde_json::Value,
+        line_skeleton: Option<Skeleton>,
+        pending: &mut Pending,
+    ) -> Result<(usize, Vec<Pose2d>), ReadError> {
+        let (rig, options) = (self.rig, self.options);
+        let place = |rest: &str| format!("line {line_no}, camera \"{camera}\"{rest}");
+        let cam = map_camera(rig, options, camera)
+            .ok_or_else(|| unknown_camera(path, place(""), rig, options, camera))?;
+        let known = |(f, _): &(String, String)| f == camera;
+        if !self.camera_map.iter().any(known) && !pending.new_cameras.iter().any(known) {
+            pending.new_cameras.push((camera.to_string(), rig.cameras[cam].name.clone()));
+        }
+        let poses: Vec<InPose> = serde_json::from_value(value)
+            .map_err(|e| ReadError::format(path, place(""), bare_message(&e)))?;
+        if poses.len() > options.max_persons {
+            let n = poses.len();
+            return Err(super::too_many_persons(path, place(""), n, options.max_persons));
+        }
+        let mut out = Vec::with_capacity(poses.len());
+        for (p, pose) in poses.iter().enumerate() {
+            let place = place(&format!(", person {p}"));
+            let flat = flat_keypoints(path, &place, pose)?;
+            let sk = resolve_skeleton(
+                path,
+                &place,
+                line_skeleton.or(options.skeleton),
+                pose.keypoints.len(),
+            )?;
+            pending.one_joint_set(path, place, sk, line_no)?;
+            out.push(super::pose_from_triples(sk, &flat));
+        }
+        Ok((cam, out))
+    }
+}
+
+/// What a line adds to a [`LineParser`]'s state, committed only once the
+/// whole line parses.
+struct Pending {
+    /// The joint set of the first pose, with the line that set it.
+    source: Option<(Skeleton, usize)>,
+    /// Camera names first seen on this line -> rig camera names.
+    new_cameras: Vec<(String, String)>,
+}
+
+impl Pending {
+    /// Checks that a pose (at `place`, on line `line_no`) of joint set `sk`
+    /// agrees with the first one; the first one sets it.
+    fn one_joint_set(
+        &mut self,
+        path: &Path,
+        place: String,
+        sk: Skeleton,
+        line_no: usize,
+    ) -> Result<(), ReadError> {
+        match self.source {
+            Some((first, first_line)) if first != sk => Err(ReadError::format(
+                path,
+                place,
+                format!(
+                    "this pose is {sk} but line {first_line} has {first}; \
+                     one file holds one joint set"
+                ),
+            )),
+            Some(_) => Ok(()),
+            None => {
+                self.source = Some((sk, line_no));
+                Ok(())
+            }
+        }
+    }
+}
+
+/// The joint set a line names in its `skeleton` field, which must be a 2D
+/// detector's and agree with `--skeleton`.
+fn line_skeleton(
+    path: &Path,
+    line_no: usize,
+    name: Option<&str>,
+    options: &DetectionOptions,
+) -> Result<Option<Skeleton>, ReadError> {
+    let Some(name) = name else { return Ok(None) };
+    let sk: Skeleton =
+        name.parse().map_err(|m: String| ReadError::format(path, format!("line {line_no}"), m))?;
+    if !sk.is_detector_set() {
+        return Err(ReadError::format(
+            path,
+            format!("line {line_no}"),
+            format!(
+                "skeleton \"{sk}\" is not a 2D detector joint set \
+                 (coco17, coco18, body25, body25b, halpe26)"
+            ),
+        ));
+    }
+    if let Some(given) = options.skeleton.filter(|g| *g != sk) {
+        return Err(ReadError::format(
+            path,
+            format!("line {line_no}"),
+            format!("the line says skeleton \"{sk}\" but --skeleton {given} was given"),
+        ));
+    }
+    Ok(Some(sk))
+}
+
+/// A pose's `[x, y, c]` triples, flat; `null` becomes NaN (missing).
+fn flat_keypoints(path: &Path, place: &str, pose: &InPose) -> Result<Vec<f64>, ReadError> {
+    let mut flat = Vec::with_capacity(pose.keypoints.len() * 3);
+    for (k, kp) in pose.keypoints.iter().enumerate() {
+        if kp.len() != 3 {
+            return Err(ReadError::format(
+                path,
+                format!("{place}, keypoint {k}"),
+                format!("expected [x, y, c], got {} numbers", kp.len()),
+            ));
+        }
+        flat.extend(kp.iter().map(|v| v.unwrap_or(f64::NAN)));
+    }
+    Ok(flat)
 }
 
 /// JSON has no NaN or infinity; such a value can only be a bug upstream, and

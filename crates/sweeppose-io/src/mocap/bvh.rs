@@ -325,14 +325,10 @@ fn header_value<'a>(line: &'a str, label: &str) -> Option<&'a str> {
     Some(rest.strip_prefix(':')?.trim())
 }
 
-/// Parses BVH text; `path` is only used in errors.
-pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
-    let lines: Vec<&str> = text.lines().collect();
-    let motion_at = lines
-        .iter()
-        .position(|l| l.trim().eq_ignore_ascii_case("MOTION"))
-        .ok_or_else(|| ReadError::format(path, "whole file", "no MOTION line"))?;
-    let toks: Vec<(&str, usize)> = lines[..motion_at]
+/// Parses the hierarchy (the tokens before `MOTION`): the joints, parents
+/// first, with their channels numbered in file order.
+fn parse_hierarchy(path: &Path, header: &[&str]) -> Result<Vec<Joint>, ReadError> {
+    let toks: Vec<(&str, usize)> = header
         .iter()
         .enumerate()
         .flat_map(|(i, l)| l.split_whitespace().map(move |t| (t, i + 1)))
@@ -350,8 +346,27 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
             format!("unexpected '{t}' after the root joint (only one ROOT is supported)"),
         ));
     }
+    Ok(joints)
+}
 
-    // Motion header: the two lines after MOTION.
+/// The two lines after `MOTION`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MotionHeader {
+    frames: usize,
+    /// 1-based line of `Frames:`.
+    frames_line: usize,
+    frame_time: f64,
+    /// Index (0-based) of the first line after the header.
+    data_start: usize,
+}
+
+/// Reads `Frames:` and `Frame Time:` from the lines after `lines[motion_at]`
+/// (blank lines between are skipped).
+fn parse_motion_header(
+    path: &Path,
+    lines: &[&str],
+    motion_at: usize,
+) -> Result<MotionHeader, ReadError> {
     let mut at = motion_at + 1;
     let mut header = |label: &str| -> Result<(&str, usize), ReadError> {
         while at < lines.len() && lines[at].trim().is_empty() {
@@ -364,11 +379,11 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
         at += 1;
         Ok((v, line))
     };
-    let (n, n_line) = header("Frames")?;
-    let n_frames: usize = n.parse().map_err(|_| {
+    let (n, frames_line) = header("Frames")?;
+    let frames: usize = n.parse().map_err(|_| {
         ReadError::format(
             path,
-            format!("line {n_line}"),
+            format!("line {frames_line}"),
             format!("frame count '{n}' is not a whole number"),
         )
     })?;
@@ -381,64 +396,87 @@ pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
                 format!("frame time '{ft}' is not a positive number"),
             )
         })?;
+    Ok(MotionHeader { frames, frames_line, frame_time, data_start: at })
+}
 
-    let width = next_channel;
+/// The values of one frame line (`line_no` 1-based, frame `f` from 1): one
+/// finite number per channel of `joints`.
+fn parse_frame_line(
+    path: &Path,
+    joints: &[Joint],
+    width: usize,
+    line: &str,
+    line_no: usize,
+    f: usize,
+) -> Result<Vec<f64>, ReadError> {
+    let place = || format!("line {line_no} (frame {f})");
+    let mut values = Vec::with_capacity(width);
+    for (k, t) in line.split_whitespace().enumerate() {
+        let what = || {
+            // Name the joint and channel the value belongs to.
+            match joints
+                .iter()
+                .find(|j| k >= j.first_channel && k < j.first_channel + j.channels.len())
+            {
+                Some(j) => format!("value {} (joint '{}')", k + 1, j.name),
+                None => format!("value {}", k + 1),
+            }
+        };
+        match t.parse::<f64>() {
+            Ok(v) if v.is_finite() => values.push(v),
+            Ok(_) => {
+                return Err(ReadError::format(
+                    path,
+                    place(),
+                    format!("{} is not finite: '{t}'", what()),
+                ));
+            }
+            Err(_) => {
+                return Err(ReadError::format(
+                    path,
+                    place(),
+                    format!("{} is not a number: '{t}'", what()),
+                ));
+            }
+        }
+    }
+    if values.len() != width {
+        return Err(ReadError::format(
+            path,
+            place(),
+            format!("{} values, but the hierarchy has {width} channels", values.len()),
+        ));
+    }
+    Ok(values)
+}
+
+/// Parses BVH text; `path` is only used in errors.
+pub fn parse(path: &Path, text: &str) -> Result<Bvh, ReadError> {
+    let lines: Vec<&str> = text.lines().collect();
+    let motion_at = lines
+        .iter()
+        .position(|l| l.trim().eq_ignore_ascii_case("MOTION"))
+        .ok_or_else(|| ReadError::format(path, "whole file", "no MOTION line"))?;
+    let joints = parse_hierarchy(path, &lines[..motion_at])?;
+    let header = parse_motion_header(path, &lines, motion_at)?;
+    let width = joints.iter().map(|j| j.channels.len()).sum();
     // `Frames:` is a claim: reserve no more than the lines that follow.
-    let mut frames = Vec::with_capacity(n_frames.min(lines.len().saturating_sub(at)));
-    for (i, line) in lines.iter().enumerate().skip(at) {
+    let mut frames =
+        Vec::with_capacity(header.frames.min(lines.len().saturating_sub(header.data_start)));
+    for (i, line) in lines.iter().enumerate().skip(header.data_start) {
         if line.trim().is_empty() {
             continue;
         }
-        let line_no = i + 1;
-        let f = frames.len() + 1;
-        let place = || format!("line {line_no} (frame {f})");
-        let mut values = Vec::with_capacity(width);
-        for (k, t) in line.split_whitespace().enumerate() {
-            let what = || {
-                // Name the joint and channel the value belongs to.
-                match joints
-                    .iter()
-                    .find(|j| k >= j.first_channel && k < j.first_channel + j.channels.len())
-                {
-                    Some(j) => format!("value {} (joint '{}')", k + 1, j.name),
-                    None => format!("value {}", k + 1),
-                }
-            };
-            match t.parse::<f64>() {
-                Ok(v) if v.is_finite() => values.push(v),
-                Ok(_) => {
-                    return Err(ReadError::format(
-                        path,
-                        place(),
-                        format!("{} is not finite: '{t}'", what()),
-                    ));
-                }
-                Err(_) => {
-                    return Err(ReadError::format(
-                        path,
-                        place(),
-                        format!("{} is not a number: '{t}'", what()),
-                    ));
-                }
-            }
-        }
-        if values.len() != width {
-            return Err(ReadError::format(
-                path,
-                place(),
-                format!("{} values, but the hierarchy has {width} channels", values.len()),
-            ));
-        }
-        frames.push(values);
+        frames.push(parse_frame_line(path, &joints, width, line, i + 1, frames.len() + 1)?);
     }
-    if frames.len() != n_frames {
+    if frames.len() != header.frames {
         return Err(ReadError::format(
             path,
-            format!("line {n_line}"),
-            format!("header says {n_frames} frames, the file has {}", frames.len()),
+            format!("line {}", header.frames_line),
+            format!("header says {} frames, the file has {}", header.frames, frames.len()),
         ));
     }
-    Ok(Bvh { joints, frame_time, frames })
+    Ok(Bvh { joints, frame_time: header.frame_time, frames })
 }
 
 /// How one family of BVH files names its joints, and its units.
@@ -973,5 +1011,38 @@ End Site\n{\nOFFSET 1 0 0\n}\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 5 
         assert_eq!(cmu_60fps_subject("60_01"), Some(60));
         assert_eq!(cmu_60fps_subject("02_01"), None);
         assert_eq!(cmu_60fps_subject("dataset-1_walk"), None);
+    }
+
+    #[test]
+    fn the_motion_header_skips_blank_lines() {
+        let lines = ["HIERARCHY", "MOTION", "", "Frames:  2", "  ", "Frame Time: 0.0083333", "1 2"];
+        let h = parse_motion_header(Path::new("h.bvh"), &lines, 1).unwrap();
+        assert_eq!((h.frames, h.frames_line, h.data_start), (2, 4, 6));
+        assert!((h.frame_time - 0.0083333).abs() < 1e-12);
+        let lines = ["MOTION", "Frames: 2", "Frame Time: -1"];
+        let err = parse_motion_header(Path::new("h.bvh"), &lines, 0).unwrap_err().to_string();
+        assert!(err.contains("line 3") && err.contains("not a positive number"), "{err}");
+    }
+
+    #[test]
+    fn a_frame_line_names_the_joint_of_a_bad_value() {
+        let joint = |name: &str, first_channel, n| Joint {
+            name: name.into(),
+            parent: None,
+            offset: Vector3::zeros(),
+            channels: vec![Channel::Rotation(0); n],
+            first_channel,
+            end_site: None,
+        };
+        let joints = [joint("Hips", 0, 2), joint("Spine", 2, 1)];
+        let p = Path::new("f.bvh");
+        assert_eq!(parse_frame_line(p, &joints, 3, " 1 2.5\t-3 ", 9, 2).unwrap(), [1.0, 2.5, -3.0]);
+        let err = parse_frame_line(p, &joints, 3, "1 2 x", 9, 2).unwrap_err().to_string();
+        assert!(
+            err.contains("line 9 (frame 2)") && err.contains("value 3 (joint 'Spine')"),
+            "{err}"
+        );
+        let err = parse_frame_line(p, &joints, 3, "1 2", 9, 2).unwrap_err().to_string();
+        assert!(err.contains("2 values, but the hierarchy has 3 channels"), "{err}");
     }
 }
