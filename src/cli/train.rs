@@ -2,20 +2,13 @@
 //! rig (`--calibration`) or for random rigs (`--random-rigs`, a generic model).
 
 use super::{CalibrationArgs, Output};
-use anyhow::{Context, bail};
 use std::path::PathBuf;
 use sweeppose_core::config::{SigmaUnit, SoftArgmax, SweepConfig};
 use sweeppose_core::nets::DEFAULT_HIDDEN;
-use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::synth::rigs::RandomRigConfig;
 use sweeppose_core::synth::scene::SceneConfig;
-use sweeppose_io::calibration::read_calibration;
-use sweeppose_io::mocap::pool::build_pools;
-use sweeppose_io::mocap::read_motion_dir;
-use sweeppose_train::data::{BatchMaker, RigSource};
-use sweeppose_train::nets::BurnModel;
-use sweeppose_train::run::{RunOptions, run};
-use sweeppose_train::step::{AdamSettings, Trainer};
+use sweeppose_io::mocap::pool::Pools;
+use sweeppose_train::session::{Progress, Rigs, TrainOptions, beside, train};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -113,49 +106,53 @@ fn parse_softargmax(s: &str) -> Result<SoftArgmax, String> {
     }
 }
 
-fn checkpoint_path(out: &std::path::Path) -> PathBuf {
-    let mut p = out.as_os_str().to_owned();
-    p.push(".ckpt");
-    PathBuf::from(p)
+impl Args {
+    /// The library's options for these arguments.
+    fn options(&self) -> TrainOptions {
+        TrainOptions {
+            rigs: match &self.calibration {
+                Some(path) => {
+                    Rigs::Calibration { path: path.clone(), options: self.calib.options() }
+                }
+                None => Rigs::Random(RandomRigConfig::default()),
+            },
+            mocap: self.mocap.clone(),
+            hold_out: self.hold_out.clone(),
+            pose_rate: self.pose_rate,
+            out: self.out.clone(),
+            steps: self.steps,
+            seed: self.seed,
+            batch_size: self.batch,
+            resume: self.resume,
+            validate_every: self.validate_every,
+            validation_frames: self.validation_frames,
+            checkpoint_every: self.checkpoint_every,
+            scene: SceneConfig {
+                persons: [*self.persons.start() as usize, *self.persons.end() as usize],
+                region: self.region,
+                ..Default::default()
+            },
+            sweep: SweepConfig {
+                depth_range_mm: self.depth_range,
+                pose_sigma: self.pose_sigma,
+                joint_sigma: self.joint_sigma,
+                sigma_unit: self.sigma_unit,
+                person_softargmax: self.person_softargmax,
+                depth_planes: self.depth_planes as usize,
+                relative_planes: self.relative_planes as usize,
+                score_function: self.score_function,
+                ..SweepConfig::default()
+            },
+            hidden: self.hidden,
+            lr: self.lr,
+            final_lr_ratio: self.final_lr_ratio,
+            training_command: std::env::args().collect::<Vec<_>>().join(" "),
+        }
+    }
 }
 
-pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
-    if args.batch == 0 || args.steps == 0 {
-        bail!("--batch and --steps must be positive");
-    }
-    if !(args.lr > 0.0 && args.lr.is_finite()) {
-        bail!("--lr must be a positive number");
-    }
-    if !(0.0..=1.0).contains(&args.final_lr_ratio) {
-        bail!("--final-lr-ratio must lie in 0..1");
-    }
-    let sweep = SweepConfig {
-        depth_range_mm: args.depth_range,
-        pose_sigma: args.pose_sigma,
-        joint_sigma: args.joint_sigma,
-        sigma_unit: args.sigma_unit,
-        person_softargmax: args.person_softargmax,
-        depth_planes: args.depth_planes as usize,
-        relative_planes: args.relative_planes as usize,
-        score_function: args.score_function,
-        ..SweepConfig::default()
-    };
-    let rigs = match &args.calibration {
-        Some(path) => {
-            let cal = read_calibration(path, &args.calib.options())?;
-            for n in &cal.notes {
-                out.note(&format!("note: {n}"));
-            }
-            RigSource::Fixed(cal.rig)
-        }
-        None => RigSource::Random(RandomRigConfig::default()),
-    };
-    let mut motions = Vec::new();
-    for dir in &args.mocap {
-        motions.extend(read_motion_dir(dir)?);
-    }
-    let pools = build_pools(&motions, &args.hold_out, args.pose_rate);
-    out.note(&format!(
+fn pools_note(pools: &Pools) -> String {
+    format!(
         "pose pool: {} training poses from {} motions, {} validation poses from {} motions{}",
         pools.train.len(),
         pools.train_motions.len(),
@@ -166,93 +163,69 @@ pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
         } else {
             ""
         }
-    ));
-    let scene = SceneConfig {
-        persons: [*args.persons.start() as usize, *args.persons.end() as usize],
-        region: args.region,
-        ..Default::default()
-    };
-    let maker =
-        BatchMaker::new(sweep.clone(), scene, rigs).context("setting up the rig for training")?;
-    let ckpt = checkpoint_path(&args.out);
-    let mut trainer = if args.resume && ckpt.exists() {
-        let t = Trainer::load_checkpoint(&ckpt)?;
-        out.note(&format!("resuming from {} at step {}", ckpt.display(), t.steps_done()));
-        t
-    } else {
-        let mut model = BurnModel::new(args.seed, Skeleton::Coco17, args.hidden, sweep);
-        model.training_command = std::env::args().collect::<Vec<_>>().join(" ");
-        Trainer::with_adam(
-            model,
-            AdamSettings {
-                lr: args.lr,
-                decay_steps: if args.final_lr_ratio == 1.0 { 0 } else { args.steps },
-                final_lr_ratio: args.final_lr_ratio,
-                ..AdamSettings::default()
-            },
-        )
-    };
-    let log = {
-        let mut p = args.out.as_os_str().to_owned();
-        p.push(".csv");
-        PathBuf::from(p)
-    };
-    let options = RunOptions {
-        steps: args.steps,
-        batch_size: args.batch,
-        seed: args.seed,
-        validate_every: args.validate_every,
-        validation_frames: args.validation_frames,
-        checkpoint_every: args.checkpoint_every,
-        checkpoint: Some(ckpt.clone()),
-        log: Some(log.clone()),
-    };
-    let bar = out.progress(args.steps, "steps");
-    bar.set_position(trainer.steps_done());
+    )
+}
+
+pub fn run_train(args: Args, out: Output) -> anyhow::Result<()> {
+    let options = args.options();
+    // Made once the notes before the first step are out.
+    let mut bar = None;
     let mut last_val = String::from("-");
-    let started = std::time::Instant::now();
-    run(&mut trainer, &maker, &pools, &options, &mut |r| {
-        if let Some(v) = r.validation {
-            last_val = format!("{:.1} mm ({:.0} % found)", v.mpjpe_mm, v.recall_500 * 100.0);
-            if bar.is_hidden() {
-                out.note(&format!(
-                    "step {}/{}: loss {:.1} + {:.1} mm, validation MPJPE {last_val}",
-                    r.step, r.steps, r.person_loss_mm, r.relative_loss_mm
-                ));
-            }
+    let outcome = train(&options, &mut |p| match p {
+        Progress::CalibrationNote(n) => out.note(&format!("note: {n}")),
+        Progress::Pools(pools) => out.note(&pools_note(pools)),
+        Progress::Resumed { checkpoint, step } => {
+            out.note(&format!("resuming from {} at step {step}", checkpoint.display()))
         }
-        bar.set_message(format!(
-            "loss {:.1}+{:.1} mm, val {last_val}",
-            r.person_loss_mm, r.relative_loss_mm
-        ));
-        bar.set_position(r.step);
+        Progress::Started { step, steps } => {
+            let b = out.progress(steps, "steps");
+            b.set_position(step);
+            bar = Some(b);
+        }
+        Progress::Step(r) => {
+            let Some(bar) = &bar else { return };
+            if let Some(v) = r.validation {
+                last_val = format!("{:.1} mm ({:.0} % found)", v.mpjpe_mm, v.recall_500 * 100.0);
+                if bar.is_hidden() {
+                    out.note(&format!(
+                        "step {}/{}: loss {:.1} + {:.1} mm, validation MPJPE {last_val}",
+                        r.step, r.steps, r.person_loss_mm, r.relative_loss_mm
+                    ));
+                }
+            }
+            bar.set_message(format!(
+                "loss {:.1}+{:.1} mm, val {last_val}",
+                r.person_loss_mm, r.relative_loss_mm
+            ));
+            bar.set_position(r.step);
+        }
     })?;
-    bar.finish_and_clear();
-    let model = trainer.model();
-    model.save(&args.out)?;
-    let png = {
-        let mut p = args.out.as_os_str().to_owned();
-        p.push(".png");
-        PathBuf::from(p)
-    };
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    let png = beside(&outcome.model, ".png");
     // The model is saved: a picture that cannot be drawn is a note, not a failure.
-    let drawn = sweeppose_render::curves::read_training_log(&log)
+    let drawn = sweeppose_render::curves::read_training_log(&outcome.log)
         .map_err(anyhow::Error::from)
         .and_then(|c| {
-            sweeppose_render::curves::training_curves_png(&c, &args.out.display().to_string(), &png)
-                .map_err(anyhow::Error::from)
+            sweeppose_render::curves::training_curves_png(
+                &c,
+                &outcome.model.display().to_string(),
+                &png,
+            )
+            .map_err(anyhow::Error::from)
         });
     if let Err(e) = drawn {
         out.note(&format!("note: no curves drawn: {e:#}"));
     }
     out.note(&format!(
         "wrote {} after {} steps in {:.0} s; log {} (curves {}), checkpoint {}",
-        args.out.display(),
-        trainer.steps_done(),
-        started.elapsed().as_secs_f64(),
-        log.display(),
+        outcome.model.display(),
+        outcome.steps_done,
+        outcome.seconds,
+        outcome.log.display(),
         png.display(),
-        ckpt.display()
+        outcome.checkpoint.display()
     ));
     Ok(())
 }

@@ -14,6 +14,7 @@ pub mod data;
 pub mod loss;
 pub mod nets;
 pub mod run;
+pub mod session;
 pub mod step;
 #[cfg(test)]
 mod test_fixtures;
