@@ -9,4 +9,5 @@
 pub mod benchmark;
 pub mod panoptic;
 pub mod pcp;
+pub mod speed;
 pub mod synthetic;
