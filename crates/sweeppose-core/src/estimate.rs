@@ -431,19 +431,11 @@ impl<R: DepthReader> Estimator<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pose::mpjpe_mm;
     use crate::skeleton::coco;
     use crate::synth::{ObserveParams, observe, person_depth};
     use crate::test_support::{shelf_people, shelf_rig};
-    use nalgebra::Point3;
     use rand::SeedableRng;
-
-    fn mpjpe(a: &[Point3<f64>; 17], b: &Pose3d) -> f64 {
-        a.iter()
-            .zip(&b.keypoints)
-            .map(|(g, k)| (g - Point3::new(k.x, k.y, k.z)).norm())
-            .sum::<f64>()
-            / 17.0
-    }
 
     #[test]
     fn person_volume_peaks_within_one_plane_of_the_true_depth() {
@@ -515,7 +507,8 @@ mod tests {
             let out = est.estimate(&frame, &mut Workspace::default());
             assert_eq!(out.poses.len(), people.len(), "range {range:?}");
             for person in &people {
-                let best = out.poses.iter().map(|p| mpjpe(person, p)).fold(f64::INFINITY, f64::min);
+                let best =
+                    out.poses.iter().map(|p| mpjpe_mm(person, p)).fold(f64::INFINITY, f64::min);
                 assert!(best < 50.0, "range {range:?}: MPJPE {best:.1} mm");
             }
         }

@@ -166,6 +166,35 @@ mod tests {
     }
 
     #[test]
+    fn joint_errors_and_mpjpe_against_the_truth() {
+        let truth: Joints = std::array::from_fn(|j| Point3::new(j as f64, 10.0, 100.0));
+        // Joint j is off by j mm along y; joint 16 is also missing (at the
+        // origin, confidence 0), and still counts at its position.
+        let mut keypoints: Vec<Keypoint3d> = (0..17)
+            .map(|j| Keypoint3d { x: j as f64, y: 10.0 + j as f64, z: 100.0, confidence: 1.0 })
+            .collect();
+        keypoints[16] = Keypoint3d::default();
+        let pose = Pose3d { keypoints, score: 1.0, track_id: None };
+        assert_eq!(pose.point(3), Point3::new(3.0, 13.0, 100.0));
+        let errors = joint_errors_mm(&truth, &pose);
+        for (j, e) in errors.iter().enumerate().take(16) {
+            assert_eq!(*e, j as f64, "joint {j}");
+        }
+        let far = (16.0f64 * 16.0 + 10.0 * 10.0 + 100.0 * 100.0).sqrt();
+        assert_eq!(errors[16], far);
+        // (0 + 1 + ... + 15 + far) / 17.
+        assert!((mpjpe_mm(&truth, &pose) - (120.0 + far) / 17.0).abs() < 1e-12);
+        let exact = Pose3d {
+            keypoints: truth
+                .iter()
+                .map(|p| Keypoint3d { x: p.x, y: p.y, z: p.z, confidence: 0.5 })
+                .collect(),
+            ..Default::default()
+        };
+        assert_eq!(mpjpe_mm(&truth, &exact), 0.0);
+    }
+
+    #[test]
     fn shared_joint_distance_skips_joints_missing_in_either() {
         let k = |x: f64, confidence: f64| Keypoint3d { x, y: 0.0, z: 0.0, confidence };
         let a = [k(0.0, 1.0), k(0.0, 1.0), k(0.0, 0.0), k(0.0, 1.0)];

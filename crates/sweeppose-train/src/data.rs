@@ -20,6 +20,7 @@ use nalgebra::Point3;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use sweeppose_core::config::SweepConfig;
+use sweeppose_core::pose::Joints;
 use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::coco;
 use sweeppose_core::sweep::{Planes, ReferenceView, SweepParams, Sweeper, derive_depth_range};
@@ -28,8 +29,6 @@ use sweeppose_core::synth::rigs::{RandomRigConfig, random_rig};
 use sweeppose_core::synth::scene::{
     GroundRegion, SceneConfig, derive_ground_region, observe_scene, sample_people,
 };
-
-type Joints = [Point3<f64>; 17];
 
 /// Where scenes are staged.
 #[derive(Debug, Clone)]

@@ -9,15 +9,12 @@
 use super::data::BatchMaker;
 use super::step::Trainer;
 use crate::nets::BurnModel;
-use nalgebra::Point3;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use sweeppose_core::estimate::{Estimator, Workspace};
-use sweeppose_core::pose::Frame;
+use sweeppose_core::pose::{Frame, Joints, mpjpe_mm};
 use sweeppose_core::rig::Rig;
 use sweeppose_io::mocap::pool::Pools;
-
-type Joints = [Point3<f64>; 17];
 
 /// How long and how to train.
 #[derive(Debug, Clone, PartialEq)]
@@ -67,16 +64,6 @@ pub enum RunError {
     Checkpoint(#[from] sweeppose_core::nets::ModelError),
 }
 
-/// The mean per-joint error between a true pose and a fused one.
-fn mpjpe(truth: &Joints, pose: &sweeppose_core::pose::Pose3d) -> f64 {
-    truth
-        .iter()
-        .zip(&pose.keypoints)
-        .map(|(g, k)| (g - Point3::new(k.x, k.y, k.z)).norm())
-        .sum::<f64>()
-        / 17.0
-}
-
 /// Runs the current model over a validation set.
 pub fn validate(model: &BurnModel, set: &[(Rig, Frame, Vec<Joints>)]) -> Validation {
     let (mut sum, mut found, mut total) = (0.0, 0usize, 0usize);
@@ -88,7 +75,7 @@ pub fn validate(model: &BurnModel, set: &[(Rig, Frame, Vec<Joints>)]) -> Validat
         let out = estimator.estimate(frame, &mut ws);
         for truth in people {
             total += 1;
-            let best = out.poses.iter().map(|p| mpjpe(truth, p)).fold(f64::INFINITY, f64::min);
+            let best = out.poses.iter().map(|p| mpjpe_mm(truth, p)).fold(f64::INFINITY, f64::min);
             if best < 500.0 {
                 sum += best;
                 found += 1;

@@ -15,14 +15,12 @@
 //! lowered for distal joints), and, each at its configured rate, missed
 //! joints, missed people, left/right swaps and false-positive partial poses.
 
-use crate::pose::{Frame, Keypoint2d, Pose2d};
+use crate::pose::{Frame, Joints, Keypoint2d, Pose2d};
 use crate::rig::Rig;
 use crate::skeleton::coco;
 use nalgebra::{Point2, Point3};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
-
-type Joints = [Point3<f64>; 17];
 
 /// Where people stand: an axis-aligned floor rectangle, world mm.
 #[derive(Debug, Clone, Copy, PartialEq)]

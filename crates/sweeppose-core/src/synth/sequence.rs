@@ -4,9 +4,8 @@
 //! motion (its steps and jumps) and only turns and moves the whole clip, so
 //! tracking and smoothing see real trajectories.
 
+use crate::pose::Joints;
 use nalgebra::Point3;
-
-type Joints = [Point3<f64>; 17];
 
 /// The clip `frames` turned by `yaw` (radians, about the vertical) around its
 /// first frame's hip centre, which is moved to floor point `(x, y)`. Heights

@@ -6,9 +6,7 @@
 //! a held-out pattern go to the validation pool instead.
 
 use super::Motion;
-use nalgebra::Point3;
-
-type Joints = [Point3<f64>; 17];
+use sweeppose_core::pose::Joints;
 
 /// Training and validation poses.
 #[derive(Debug, Clone, Default, PartialEq)]
