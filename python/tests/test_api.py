@@ -150,15 +150,18 @@ def test_run_releases_the_gil(shelf_pipeline, shelf_detections):
     t = threading.Thread(target=count)
     t.start()
     try:
+        time.sleep(0.02)
+        before = ticks
         started = time.perf_counter()
         shelf_pipeline.run(frames)
         seconds = time.perf_counter() - started
-        during = ticks
+        during = ticks - before
     finally:
         stop.set()
         t.join()
-    # While run holds no GIL, the counter thread ticks about once per ms.
-    assert during > 0.2 * seconds * 1000, (during, seconds)
+    # Holding the GIL, run would let the counter thread tick at most once or twice; with
+    # it released, the thread ticks about once per ms (less on a loaded machine).
+    assert during >= max(5, 0.02 * seconds * 1000), (during, seconds)
 
 
 def test_models_by_name_path_and_learning_free(shelf_rig, shelf_detections):
