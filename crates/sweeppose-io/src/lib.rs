@@ -9,6 +9,7 @@ pub mod calibration;
 pub mod detections;
 pub mod mat;
 pub mod mocap;
+mod numpy_pickle;
 pub mod output;
 
 use std::fmt;

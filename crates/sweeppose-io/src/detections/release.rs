@@ -14,14 +14,10 @@
 //!
 //! * Which one: a file starting with the pickle PROTO byte `0x80` is a
 //!   pickle, anything else is read as JSON.
-//! * Arrays: numpy ndarrays of float64 or float32, little-endian, C or
-//!   Fortran order, shape (J, 3); a plain nested list also works. serde-pickle
-//!   keeps an array only as its `__setstate__` tuple (version, shape, dtype
-//!   state, Fortran flag, raw bytes), in which the dtype's type code is lost,
-//!   so the element type is taken from the byte count (8 bytes: float64, 4:
-//!   float32). Big-endian arrays are refused where the byte order is visible
-//!   (the first array of each dtype; later ones share it through the memo). An int64 array would pass that test; its small integers decode
-//!   to subnormal floats, which no pixel coordinate is, so those are refused.
+//! * Arrays: numpy ndarrays of float64 or float32, either byte order, C or
+//!   Fortran order, shape (J, 3), decoded by [`crate::numpy_pickle`] (which
+//!   says how the element type and byte order are told, and why integer
+//!   arrays are refused); a plain nested list also works.
 //! * serde-pickle cannot add items to a `defaultdict` (it does not know the
 //!   class), so the reader rewrites the one `defaultdict(...)` construction at
 //!   the start of the stream into an empty dict before parsing.
@@ -36,6 +32,7 @@
 use super::{
     DetectionOptions, bare_message, frames_from_map, map_camera, pose_from_triples, unknown_camera,
 };
+use crate::numpy_pickle::{self, Arrays, kind};
 use crate::{ReadError, read_bytes};
 use serde_pickle::{HashableValue, Value};
 use std::collections::BTreeMap;
@@ -198,13 +195,6 @@ fn rewrite_defaultdict(b: &[u8]) -> Option<Vec<u8>> {
     Some(out)
 }
 
-fn as_usize(v: &Value) -> Option<usize> {
-    match v {
-        Value::I64(i) => usize::try_from(*i).ok(),
-        _ => None,
-    }
-}
-
 fn as_f64(v: &Value) -> Option<f64> {
     match v {
         Value::F64(f) => Some(*f),
@@ -215,7 +205,7 @@ fn as_f64(v: &Value) -> Option<f64> {
 
 /// A (J, 3) array as flat row-major values and J, from a numpy ndarray
 /// state tuple or a nested list.
-fn decode_array(v: &Value) -> Result<(usize, Vec<f64>), String> {
+fn decode_array(arrays: &Arrays, v: &Value) -> Result<(usize, Vec<f64>), String> {
     match v {
         Value::List(rows) | Value::Tuple(rows)
             if rows.iter().all(|r| matches!(r, Value::List(_) | Value::Tuple(_))) =>
@@ -237,7 +227,16 @@ fn decode_array(v: &Value) -> Result<(usize, Vec<f64>), String> {
             }
             Ok((rows.len(), flat))
         }
-        Value::Tuple(state) => decode_ndarray_state(state),
+        Value::Tuple(_) => {
+            let array = arrays.decode(v).map_err(|e| format!("\"pred\": {e}"))?;
+            let [joints, 3] = array.shape[..] else {
+                return Err(format!(
+                    "the array has shape {:?}, expected (joints, 3) of [x, y, score]",
+                    array.shape
+                ));
+            };
+            Ok((joints, array.f64s()?))
+        }
         Value::None => Err("\"pred\" is an object this reader does not know \
                             (expected a numpy array or a list of [x, y, score])"
             .to_string()),
@@ -245,89 +244,6 @@ fn decode_array(v: &Value) -> Result<(usize, Vec<f64>), String> {
             "\"pred\" is {}, expected a numpy array or a list of [x, y, score]",
             kind(other)
         )),
-    }
-}
-
-/// numpy's `ndarray.__setstate__` argument: `(1, shape, dtype_state,
-/// is_fortran, raw_bytes)`, dtype_state = `(3, byteorder, ...)`.
-fn decode_ndarray_state(state: &[Value]) -> Result<(usize, Vec<f64>), String> {
-    let [_, Value::Tuple(shape), dtype, Value::Bool(fortran), data] = state else {
-        return Err("\"pred\" is a tuple that is not a numpy array's state".to_string());
-    };
-    let shape: Vec<usize> = shape
-        .iter()
-        .map(as_usize)
-        .collect::<Option<_>>()
-        .ok_or("the array's shape is not a list of sizes")?;
-    let [joints, 3] = shape[..] else {
-        return Err(format!(
-            "the array has shape {shape:?}, expected (joints, 3) of [x, y, score]"
-        ));
-    };
-    // A dtype pickled once is referenced from the memo afterwards, and
-    // serde-pickle resolves such a reference to the unresolved global
-    // (`None`), not to its state: only the first array shows its byte order.
-    let byteorder = match dtype {
-        Value::Tuple(d) => match d.get(1) {
-            Some(Value::String(s)) => Some(s.as_str()),
-            _ => None,
-        },
-        _ => None,
-    };
-    // '=' is native order; every machine that made these files is
-    // little-endian, and so is every target this crate is built for.
-    if let Some(order) = byteorder.filter(|o| !matches!(*o, "<" | "=" | "|")) {
-        return Err(format!(
-            "the array's byte order is '{order}'; only little-endian float arrays are read"
-        ));
-    }
-    let Value::Bytes(raw) = data else {
-        return Err(format!(
-            "the array holds {} instead of raw numbers (an object array?)",
-            kind(data)
-        ));
-    };
-    let count = joints * 3;
-    let values: Vec<f64> = if raw.len() == count * 8 {
-        raw.chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().expect("chunks of 8")))
-            .collect()
-    } else if raw.len() == count * 4 {
-        raw.chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().expect("chunks of 4")) as f64)
-            .collect()
-    } else {
-        return Err(format!(
-            "the array has {} bytes for {count} values: not float64 or float32",
-            raw.len()
-        ));
-    };
-    if values.iter().any(|v| v.is_subnormal()) {
-        return Err("the array's values are subnormal floats: it is probably an integer array, \
-             expected float64 or float32"
-            .to_string());
-    }
-    let flat = if *fortran {
-        // Column-major: element (j, k) sits at k * joints + j.
-        (0..count).map(|i| values[(i % 3) * joints + i / 3]).collect()
-    } else {
-        values
-    };
-    Ok((joints, flat))
-}
-
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::None => "None",
-        Value::Bool(_) => "a bool",
-        Value::I64(_) | Value::Int(_) => "an integer",
-        Value::F64(_) => "a float",
-        Value::Bytes(_) => "bytes",
-        Value::String(_) => "a string",
-        Value::List(_) => "a list",
-        Value::Tuple(_) => "a tuple",
-        Value::Set(_) | Value::FrozenSet(_) => "a set",
-        Value::Dict(_) => "a dict",
     }
 }
 
@@ -348,6 +264,7 @@ fn read_pickle(path: &Path, bytes: &[u8]) -> Result<Vec<Entry>, ReadError> {
     let opts = serde_pickle::DeOptions::new().replace_unresolved_globals();
     let top = serde_pickle::value_from_slice(stream, opts)
         .map_err(|e| ReadError::format(path, "pickle stream", e.to_string()))?;
+    let arrays = Arrays::of(&top);
     let Value::Dict(dict) = top else {
         return Err(ReadError::format(
             path,
@@ -385,10 +302,10 @@ fn read_pickle(path: &Path, bytes: &[u8]) -> Result<Vec<Entry>, ReadError> {
                     format!("expected a dict with \"pred\", found {}", kind(det)),
                 ));
             };
-            let pred = d
-                .get(&HashableValue::String("pred".to_string()))
+            let pred = numpy_pickle::dict_get(d, "pred")
                 .ok_or_else(|| ReadError::format(path, place.clone(), "no \"pred\" field"))?;
-            detections.push(decode_array(pred).map_err(|m| ReadError::format(path, place, m))?);
+            detections
+                .push(decode_array(&arrays, pred).map_err(|m| ReadError::format(path, place, m))?);
         }
         entries.push(Entry { key, detections });
     }
@@ -599,6 +516,19 @@ mod tests {
     }
 
     #[test]
+    fn big_endian_float64() {
+        // One (17, 3) '>f8' array: x = j, y = 2 j, score 0.5.
+        let det = read(&fixture("release/bigendian.pkl"), &rig(&["0"]), &opts()).unwrap();
+        assert_eq!(det.frames.len(), 1);
+        assert_eq!(det.frames[0].number, 1);
+        let p = &det.frames[0].views[0][0];
+        for j in 0..17 {
+            let jf = j as f64;
+            assert_eq!(p.keypoints[j], Keypoint2d::from_raw(jf, 2.0 * jf, 0.5), "joint {j}");
+        }
+    }
+
+    #[test]
     fn plain_dict_of_lists() {
         let det = read(&fixture("release/plain_lists.pkl"), &rig(&["0"]), &opts()).unwrap();
         assert_eq!(det.frames[0].number, 3);
@@ -607,11 +537,10 @@ mod tests {
 
     #[test]
     fn refused_pickles_say_why() {
-        let cases: [(&str, &[&str]); 4] = [
+        let cases: [(&str, &[&str]); 3] = [
             ("release/p5.pkl", &["pickle header", "protocol 5", "protocol=4"]),
             ("release/shape17x2.pkl", &["key \"0_1\", detection 0", "shape [17, 2]"]),
             ("release/int64.pkl", &["key \"0_1\", detection 0", "integer array"]),
-            ("release/bigendian.pkl", &["key \"0_1\", detection 0", "'>'"]),
         ];
         for (file, parts) in cases {
             let p = fixture(file);

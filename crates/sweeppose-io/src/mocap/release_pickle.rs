@@ -4,19 +4,16 @@
 //! Wire format: a pickle (protocol 2+) of a list of dicts
 //! `{'pose': ndarray float64 (17, 3), 'vis': ndarray bool (17, 3)}`: COCO-17
 //! joints in **mm, world z up** (feet near z ≈ 100), so no conversion is
-//! needed. numpy arrays are pickled as `_reconstruct(ndarray, (0,), b'b')`
-//! followed by BUILD with the state `(version, shape, dtype, fortran, raw
-//! bytes)`. serde-pickle with `replace_unresolved_globals` keeps that state
-//! tuple (BUILD replaces the stand-in object by its state); the dtype comes
-//! back as *its* state `(3, byteorder, ...)`, which has lost the type name,
-//! so the element type is told from the item size (bytes / element count):
-//! 8 → float64, 4 → float32 for `pose`, 1 → bool for `vis`.
+//! needed. The arrays are decoded by [`crate::numpy_pickle`] (float64 or
+//! float32 for `pose`, bool for `vis`; either byte order, C or Fortran
+//! order, Python 2 or 3 pickles).
 //!
 //! [`read`] returns every pose with its per-joint visibility (a joint is
 //! visible when all three of its `vis` entries are true); [`read_motion`]
 //! applies the release's rule, keeping only poses visible in every joint.
 
 use super::Motion;
+use crate::numpy_pickle::{self, Arrays};
 use crate::{ReadError, read_bytes};
 use nalgebra::Point3;
 use serde_pickle::{DeOptions, HashableValue, Value};
@@ -31,117 +28,19 @@ pub struct TrainingPose {
     pub vis: [bool; 17],
 }
 
-/// A decoded numpy array: shape, item size, byte order, raw bytes.
-struct NdArray {
-    shape: Vec<usize>,
-    item_size: usize,
-    big_endian: bool,
-    fortran: bool,
-    data: Vec<u8>,
-}
-
-fn int(v: &Value) -> Option<i64> {
-    match v {
-        Value::I64(i) => Some(*i),
-        _ => None,
-    }
-}
-
-/// Reads an ndarray from its BUILD state as serde-pickle leaves it. Kept in
-/// one function so that a shared decoder can replace it.
-fn decode_ndarray(v: &Value) -> Result<NdArray, String> {
-    let Value::Tuple(state) = v else {
-        return Err("not a numpy array (expected its pickled state tuple)".into());
-    };
-    let [_version, shape, dtype, fortran, data] = state.as_slice() else {
-        return Err(format!("numpy array state has {} fields, expected 5", state.len()));
-    };
-    let shape = match shape {
-        Value::Tuple(s) | Value::List(s) => s
-            .iter()
-            .map(|d| int(d).and_then(|d| usize::try_from(d).ok()))
-            .collect::<Option<Vec<usize>>>()
-            .ok_or("array shape is not a tuple of sizes")?,
-        _ => return Err("array shape is not a tuple".into()),
-    };
-    let big_endian = match dtype {
-        Value::Tuple(d) => matches!(d.get(1), Some(Value::String(s)) if s == ">"),
-        _ => false,
-    };
-    let fortran = matches!(fortran, Value::Bool(true));
-    let data = match data {
-        Value::Bytes(b) => b.clone(),
-        // Python 2 pickles carry the raw data as a latin-1 str.
-        Value::String(s) => s.chars().map(|c| c as u32 as u8).collect(),
-        _ => return Err("array data is not bytes (object arrays are not supported)".into()),
-    };
-    let count: usize = shape.iter().product();
-    if count == 0 || data.len() % count != 0 {
-        return Err(format!("array of shape {shape:?} has {} data bytes", data.len()));
-    }
-    Ok(NdArray { shape, item_size: data.len() / count, big_endian, fortran, data })
-}
-
-impl NdArray {
-    /// Element at C-order index `i` of a 2D array.
-    fn flat_index(&self, i: usize) -> usize {
-        if self.fortran && self.shape.len() == 2 {
-            let (r, c) = (i / self.shape[1], i % self.shape[1]);
-            c * self.shape[0] + r
-        } else {
-            i
-        }
-    }
-
-    fn f64s(&self) -> Result<Vec<f64>, String> {
-        let n = self.data.len() / self.item_size;
-        let raw: Vec<f64> = match self.item_size {
-            8 => self
-                .data
-                .chunks_exact(8)
-                .map(|c| {
-                    let b: [u8; 8] = c.try_into().unwrap_or([0; 8]);
-                    if self.big_endian { f64::from_be_bytes(b) } else { f64::from_le_bytes(b) }
-                })
-                .collect(),
-            4 => self
-                .data
-                .chunks_exact(4)
-                .map(|c| {
-                    let b: [u8; 4] = c.try_into().unwrap_or([0; 4]);
-                    f64::from(if self.big_endian {
-                        f32::from_be_bytes(b)
-                    } else {
-                        f32::from_le_bytes(b)
-                    })
-                })
-                .collect(),
-            s => return Err(format!("{s}-byte elements are not float32/float64")),
-        };
-        Ok((0..n).map(|i| raw[self.flat_index(i)]).collect())
-    }
-
-    fn bools(&self) -> Result<Vec<bool>, String> {
-        if self.item_size != 1 {
-            return Err(format!("{}-byte elements are not bool", self.item_size));
-        }
-        Ok((0..self.data.len()).map(|i| self.data[self.flat_index(i)] != 0).collect())
-    }
-}
-
 fn field<'a>(
     dict: &'a std::collections::BTreeMap<HashableValue, Value>,
     key: &str,
 ) -> Result<&'a Value, String> {
-    dict.get(&HashableValue::String(key.to_string())).ok_or_else(|| format!("no '{key}' key"))
+    numpy_pickle::dict_get(dict, key).ok_or_else(|| format!("no '{key}' key"))
 }
 
-fn pose_of(v: &Value) -> Result<TrainingPose, String> {
+fn pose_of(arrays: &Arrays, v: &Value) -> Result<TrainingPose, String> {
     let Value::Dict(d) = v else {
-        return Err("entry is not a dict".into());
+        return Err(format!("entry is {}, not a dict", numpy_pickle::kind(v)));
     };
-    let pose = decode_ndarray(field(d, "pose")?).map_err(|e| format!("'pose': {e}"))?;
-    let vis = decode_ndarray(field(d, "vis")?).map_err(|e| format!("'vis': {e}"))?;
+    let pose = arrays.decode(field(d, "pose")?).map_err(|e| format!("'pose': {e}"))?;
+    let vis = arrays.decode(field(d, "vis")?).map_err(|e| format!("'vis': {e}"))?;
     if pose.shape != [17, 3] {
         return Err(format!("'pose' has shape {:?}, expected (17, 3)", pose.shape));
     }
@@ -169,17 +68,20 @@ pub fn read(path: &Path) -> Result<Vec<TrainingPose>, ReadError> {
             .map_err(|e| {
                 ReadError::format(path, "whole file", format!("not a readable pickle: {e}"))
             })?;
-    let Value::List(items) = value else {
+    let Value::List(items) = &value else {
         return Err(ReadError::format(
             path,
             "top level",
             "expected a list of {'pose', 'vis'} dicts",
         ));
     };
+    let arrays = Arrays::of(&value);
     items
         .iter()
         .enumerate()
-        .map(|(i, v)| pose_of(v).map_err(|e| ReadError::format(path, format!("pose {i}"), e)))
+        .map(|(i, v)| {
+            pose_of(&arrays, v).map_err(|e| ReadError::format(path, format!("pose {i}"), e))
+        })
         .collect()
 }
 
