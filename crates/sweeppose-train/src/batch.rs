@@ -80,7 +80,8 @@ mod tests {
     #[test]
     fn check_names_every_field_of_the_wrong_length_or_not_finite() {
         assert_eq!(batch(3, 0).check(), Ok(()));
-        let cut: [(&str, fn(&mut Batch) -> &mut Vec<f32>); 6] = [
+        type Field = fn(&mut Batch) -> &mut Vec<f32>;
+        let cut: [(&str, Field); 6] = [
             ("person_volumes", |b| &mut b.person_volumes),
             ("person_target", |b| &mut b.person_target),
             ("person_step_mm", |b| &mut b.person_step_mm),

@@ -258,16 +258,26 @@ mod tests {
         assert_eq!(resumed.jointnet_adam, straight.jointnet_adam);
     }
 
-    #[test]
-    fn checkpoint_holds_documented_optimiser_tensors() {
+    /// A trainer after one step with its checkpoint written in a fresh
+    /// folder: the folder, the file, the trainer, the file's bytes and its
+    /// metadata.
+    fn one_step_checkpoint(
+        seed: u64,
+    ) -> (tempfile::TempDir, std::path::PathBuf, Trainer, Vec<u8>, HashMap<String, String>) {
         let dir = tempfile::tempdir().expect("temp dir");
         let path = dir.path().join("ckpt.safetensors");
-        let mut trainer = Trainer::new(tiny_model(5));
+        let mut trainer = Trainer::new(tiny_model(seed));
         trainer.step(&batch(2, 0));
         trainer.save_checkpoint(&path).expect("save");
         let buffer = std::fs::read(&path).expect("file");
         let (_, header) = SafeTensors::read_metadata(&buffer).expect("valid");
         let meta = header.metadata().clone().unwrap_or_default();
+        (dir, path, trainer, buffer, meta)
+    }
+
+    #[test]
+    fn checkpoint_holds_documented_optimiser_tensors() {
+        let (dir, path, trainer, buffer, meta) = one_step_checkpoint(5);
         assert_eq!(meta["format"], CHECKPOINT_FORMAT);
         assert_eq!(meta["steps_done"], "1");
         assert_eq!(meta["optim.posenet.step"], "1");
@@ -303,15 +313,8 @@ mod tests {
 
     #[test]
     fn checkpoint_missing_a_moment_is_an_error() {
-        let dir = tempfile::tempdir().expect("temp dir");
-        let path = dir.path().join("ckpt.safetensors");
-        let mut trainer = Trainer::new(tiny_model(6));
-        trainer.step(&batch(2, 0));
-        trainer.save_checkpoint(&path).expect("save");
         // Rewrite without one moment.
-        let buffer = std::fs::read(&path).expect("file");
-        let (_, header) = SafeTensors::read_metadata(&buffer).expect("valid");
-        let meta = header.metadata().clone().unwrap_or_default();
+        let (dir, _, _, buffer, meta) = one_step_checkpoint(6);
         let tensors = SafeTensors::deserialize(&buffer).expect("valid");
         let gone = "optim.jointnet.res.1.block.6.bn.beta.exp_avg_sq";
         let mut kept = NamedTensorsForTests::new();

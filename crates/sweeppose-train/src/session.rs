@@ -301,7 +301,7 @@ mod tests {
         ];
         for o in bad {
             let mut events = 0;
-            let err = train(&o, &mut |_| events += 1).err().expect("rejected");
+            let err = train(&o, &mut |_| events += 1).expect_err("rejected");
             assert!(matches!(err, TrainError::Options(_)), "{err}");
             assert_eq!(events, 0);
         }
@@ -318,8 +318,7 @@ mod tests {
                 pools_seen = Some(pools.train.len());
             }
         })
-        .err()
-        .expect("no MoCap, no training");
+        .expect_err("no MoCap, no training");
         assert!(matches!(err, TrainError::Run(RunError::EmptyPool)), "{err}");
         assert_eq!(pools_seen, Some(0));
         assert!(!out.exists());
