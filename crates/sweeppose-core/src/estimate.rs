@@ -13,7 +13,8 @@ use crate::fuse::{ViewPose, fuse};
 use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
 use crate::rig::Rig;
 use crate::softargmax::argmax_refined;
-use crate::sweep::{Planes, ReferenceView, Simd, SweepParams, Sweeper, derive_depth_range};
+use crate::sweep::planes::person_planes;
+use crate::sweep::{Planes, ReferenceView, Simd, SweepParams, Sweeper};
 use nalgebra::Point2;
 use std::sync::Arc;
 
@@ -166,24 +167,7 @@ impl<R: DepthReader> Estimator<R> {
 
     /// [`Estimator::new`] on a rig shared with its caller.
     pub fn shared(rig: Arc<Rig>, config: SweepConfig, reader: R) -> Result<Self, EstimateError> {
-        if rig.len() < 2 {
-            return Err(EstimateError::TooFewCameras(rig.len()));
-        }
-        let mut person_planes = Vec::with_capacity(rig.len());
-        for (c, cam) in rig.cameras.iter().enumerate() {
-            let (lo, hi) = match config.depth_range_mm {
-                Some([lo, hi]) => (lo, hi),
-                None => {
-                    let r = derive_depth_range(&rig, c)
-                        .ok_or_else(|| EstimateError::NoOverlap(cam.name.clone()))?;
-                    (r.min_mm, r.max_mm)
-                }
-            };
-            if !(lo > 0.0 && hi > lo) {
-                return Err(EstimateError::BadRange(lo, hi));
-            }
-            person_planes.push(Planes::new(lo, hi, config.depth_planes));
-        }
+        let person_planes = person_planes(&rig, &config)?;
         Ok(Estimator {
             rig,
             config,

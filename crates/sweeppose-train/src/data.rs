@@ -20,10 +20,12 @@ use nalgebra::Point3;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use sweeppose_core::config::SweepConfig;
+use sweeppose_core::estimate::EstimateError;
 use sweeppose_core::pose::Joints;
 use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::coco;
-use sweeppose_core::sweep::{Planes, ReferenceView, SweepParams, Sweeper, derive_depth_range};
+use sweeppose_core::sweep::planes::{check_depth_range, person_planes};
+use sweeppose_core::sweep::{Planes, ReferenceView, SweepParams, Sweeper};
 use sweeppose_core::synth::person_depth;
 use sweeppose_core::synth::rigs::{RandomRigConfig, random_rig};
 use sweeppose_core::synth::scene::{
@@ -53,15 +55,18 @@ pub struct Stage {
 pub enum StageError {
     #[error("no floor area is seen by two cameras of this rig")]
     NoGround,
-    #[error("camera \"{0}\" shares no field of view with another camera")]
-    NoOverlap(String),
+    /// The person planes cannot be set up (no shared view, a bad range),
+    /// as inference would refuse them.
+    #[error(transparent)]
+    Planes(#[from] EstimateError),
     #[error("the rig has fewer than 2 cameras")]
     TooFewCameras,
 }
 
 impl Stage {
-    /// Derives the ground region and (unless the config fixes it) the depth
-    /// range of every camera.
+    /// Derives the ground region and the person planes of every camera, by
+    /// inference's constructor ([`person_planes`]: the config's range, else one
+    /// derived per camera, checked).
     pub fn new(
         rig: Rig,
         region: Option<GroundRegion>,
@@ -74,18 +79,7 @@ impl Stage {
             Some(r) => r,
             None => derive_ground_region(&rig).ok_or(StageError::NoGround)?,
         };
-        let mut planes = Vec::with_capacity(rig.len());
-        for (c, cam) in rig.cameras.iter().enumerate() {
-            let [lo, hi] = match config.depth_range_mm {
-                Some(r) => r,
-                None => {
-                    let r = derive_depth_range(&rig, c)
-                        .ok_or_else(|| StageError::NoOverlap(cam.name.clone()))?;
-                    [r.min_mm, r.max_mm]
-                }
-            };
-            planes.push(Planes::new(lo, hi, config.depth_planes));
-        }
+        let planes = person_planes(&rig, config)?;
         Ok(Stage { rig, region, planes })
     }
 }
@@ -115,6 +109,11 @@ impl BatchMaker {
         scene: SceneConfig,
         rigs: RigSource,
     ) -> Result<Self, StageError> {
+        // A configured range is the same for every rig: refuse a bad one here,
+        // before random rigs are drawn in vain.
+        if let Some([lo, hi]) = sweep.depth_range_mm {
+            check_depth_range(lo, hi)?;
+        }
         let fixed = match &rigs {
             RigSource::Fixed(rig) => Some(Stage::new(rig.clone(), scene.region, &sweep)?),
             RigSource::Random(_) => None,
@@ -123,7 +122,8 @@ impl BatchMaker {
     }
 
     fn random_stage(&self, config: &RandomRigConfig, rng: &mut StdRng) -> Stage {
-        // A random rig may (rarely) have no overlap; draw until one works.
+        // A random rig may (rarely) have no overlap; draw until one works (a
+        // configured range was checked in `new`).
         loop {
             let rig = random_rig(config, rng);
             if let Ok(stage) = Stage::new(rig, None, &self.sweep) {
@@ -335,5 +335,24 @@ mod tests {
         assert!(b.person_step_mm.iter().all(|&s| s > 0.0));
         let val = maker.validation_set(&pool(), 3, 3);
         assert_eq!(val.len(), 3);
+    }
+
+    #[test]
+    fn a_bad_depth_range_is_refused_as_inference_refuses_it() {
+        let bad = SweepConfig { depth_range_mm: Some([8000.0, 1000.0]), ..Default::default() };
+        for rigs in [RigSource::Fixed(shelf_rig()), RigSource::Random(RandomRigConfig::default())] {
+            let err = BatchMaker::new(bad.clone(), SceneConfig::default(), rigs)
+                .err()
+                .expect("a bad range is an error");
+            assert!(
+                matches!(err, StageError::Planes(EstimateError::BadRange(8000.0, 1000.0))),
+                "{err}"
+            );
+            assert!(err.to_string().contains("invalid depth range"), "{err}");
+        }
+        // The stage's planes are inference's.
+        let good = SweepConfig { depth_range_mm: Some([1000.0, 8000.0]), ..Default::default() };
+        let stage = Stage::new(shelf_rig(), None, &good).unwrap();
+        assert_eq!(stage.planes, person_planes(&shelf_rig(), &good).unwrap());
     }
 }

@@ -9,8 +9,13 @@
 //! camera from the rig: the depths at which rays of the target image are also
 //! seen by at least one other camera, up to a little beyond the farthest other
 //! camera (people stand inside the rig, not behind its cameras).
+//!
+//! [`person_planes`] makes every camera's person-level planes: the one
+//! constructor that inference (`Estimator`) and training share.
 
 use crate::camera::{Camera, Undistortion};
+use crate::config::SweepConfig;
+use crate::estimate::EstimateError;
 use crate::rig::Rig;
 use nalgebra::Point2;
 
@@ -107,6 +112,40 @@ pub fn derive_depth_range(rig: &Rig, target: usize) -> Option<DerivedRange> {
     if lo.is_finite() { Some(DerivedRange { min_mm: lo, max_mm: hi }) } else { None }
 }
 
+/// Checks a person-level depth range, mm: `0 < dmin < dmax`.
+pub fn check_depth_range(dmin_mm: f64, dmax_mm: f64) -> Result<(), EstimateError> {
+    if dmin_mm > 0.0 && dmax_mm > dmin_mm {
+        Ok(())
+    } else {
+        Err(EstimateError::BadRange(dmin_mm, dmax_mm))
+    }
+}
+
+/// The person-level planes of every camera of `rig`, in rig order:
+/// `config.depth_planes` planes over the config's depth range, else over the
+/// range derived for that camera ([`derive_depth_range`]). Each range must
+/// pass [`check_depth_range`]; a camera that shares no view with another
+/// needs a configured range.
+pub fn person_planes(rig: &Rig, config: &SweepConfig) -> Result<Vec<Planes>, EstimateError> {
+    if rig.len() < 2 {
+        return Err(EstimateError::TooFewCameras(rig.len()));
+    }
+    let mut planes = Vec::with_capacity(rig.len());
+    for (c, cam) in rig.cameras.iter().enumerate() {
+        let (lo, hi) = match config.depth_range_mm {
+            Some([lo, hi]) => (lo, hi),
+            None => {
+                let r = derive_depth_range(rig, c)
+                    .ok_or_else(|| EstimateError::NoOverlap(cam.name.clone()))?;
+                (r.min_mm, r.max_mm)
+            }
+        };
+        check_depth_range(lo, hi)?;
+        planes.push(Planes::new(lo, hi, config.depth_planes));
+    }
+    Ok(planes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,5 +159,26 @@ mod tests {
         assert!((p.index_of(p.depth_at(17.5)) - 17.5).abs() < 1e-9);
         let r = Planes::relative(3000.0, 1000.0, 64);
         assert!((r.step_mm() - 31.746).abs() < 1e-3);
+    }
+
+    #[test]
+    fn person_planes_take_the_config_range_else_derive_one_and_check_it() {
+        let rig = crate::test_support::shelf_rig();
+        let fixed = SweepConfig { depth_range_mm: Some([1000.0, 8000.0]), ..Default::default() };
+        let planes = person_planes(&rig, &fixed).unwrap();
+        assert_eq!(planes, vec![Planes::new(1000.0, 8000.0, fixed.depth_planes); rig.len()]);
+        let derived = SweepConfig { depth_planes: 32, ..Default::default() };
+        let planes = person_planes(&rig, &derived).unwrap();
+        for (c, p) in planes.iter().enumerate() {
+            let r = derive_depth_range(&rig, c).unwrap();
+            assert_eq!(*p, Planes::new(r.min_mm, r.max_mm, 32), "camera {c}");
+        }
+        for range in [[0.0, 5000.0], [5000.0, 4000.0], [3000.0, 3000.0], [f64::NAN, 5000.0]] {
+            let config = SweepConfig { depth_range_mm: Some(range), ..Default::default() };
+            let err = person_planes(&rig, &config).unwrap_err();
+            assert!(matches!(err, EstimateError::BadRange(..)), "{range:?}: {err}");
+        }
+        let one = Rig::new(vec![rig.cameras[0].clone()]);
+        assert!(matches!(person_planes(&one, &fixed), Err(EstimateError::TooFewCameras(1))));
     }
 }
