@@ -1,7 +1,9 @@
 //! End-to-end tests of `sweeppose eval`: synthetic test sets from the shipped
 //! MoCap clip on the shipped Shelf rig, scored through the binary, and the
-//! benchmark folders where ../shared has them.
+//! benchmark folders where ../shared has them. Results are read from
+//! `--json`; one test checks that the table says the same.
 
+use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -27,29 +29,45 @@ fn shelf_model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors")
 }
 
-/// The numbers of the table's one result row.
-fn row(stdout: &str) -> Vec<String> {
-    let line = stdout.lines().last().expect("a row");
-    line.split('|').map(|c| c.trim().trim_end_matches(" %").to_string()).collect()
+/// The one JSON document a `--json` run printed, after checking it succeeded.
+fn json(o: &std::process::Output) -> Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!("stdout is not one JSON document ({e}): {}", String::from_utf8_lossy(&o.stdout))
+    })
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap_or_else(|| panic!("{v} is not a number"))
 }
 
 #[test]
 fn learning_free_scores_the_shelf_region_well() {
-    let o = eval_on_shelf(
-        "synthetic",
-        &["--no-model", "--frames", "12", "--persons", "2..3", "--region=-1000..2000,-1600..1600"],
-    );
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let args =
+        ["--no-model", "--frames", "12", "--persons", "2..3", "--region=-1000..2000,-1600..1600"];
+    let r = json(&eval_on_shelf("synthetic", &[&args[..], &["--json"]].concat()));
+    assert_eq!(r["rig"], "calibration_shelf.json");
+    assert_eq!(r["method"], "learning-free");
+    assert_eq!(r["frames"], 12);
+    let people = r["people"].as_u64().expect("people");
+    assert!((24..=36).contains(&people), "{r}");
+    assert!(num(&r["mpjpe_mm"]) < 40.0 && num(&r["found_percent"]) > 90.0, "{r}");
+    assert!(num(&r["pcp_percent"]) > 80.0 && num(&r["frames_per_second"]) > 0.0, "{r}");
+    assert!(r.get("kernels").is_none(), "no kernel comparison asked: {r}");
+
+    // Without --json the same run prints the table of the docs, same figures.
+    let o = eval_on_shelf("synthetic", &args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r = row(&stdout);
-    // | rig | method | frames | people | MPJPE | found | PCP | ghosts | fps |
-    assert_eq!(r[1], "calibration_shelf.json");
-    assert_eq!(r[3], "12");
-    let people: usize = r[4].parse().unwrap();
-    assert!((24..=36).contains(&people), "{stdout}");
-    let mpjpe: f64 = r[5].parse().unwrap();
-    let found: f64 = r[6].parse().unwrap();
-    assert!(mpjpe < 40.0 && found > 90.0, "{stdout}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 3, "{stdout}");
+    assert!(lines[0].starts_with("| rig | method | frames | people | MPJPE (mm) |"), "{stdout}");
+    let cells: Vec<&str> = lines[2].split('|').map(str::trim).collect();
+    assert_eq!(cells[1..5], ["calibration_shelf.json", "learning-free", "12", &people.to_string()]);
+    assert_eq!(cells[5], format!("{:.1}", num(&r["mpjpe_mm"])), "{stdout}");
+    assert_eq!(cells[6], format!("{:.1} %", num(&r["found_percent"])), "{stdout}");
+    assert_eq!(cells[7], format!("{:.1}", num(&r["pcp_percent"])), "{stdout}");
+    assert_eq!(cells[8], format!("{:.2}", num(&r["ghosts_per_frame"])), "{stdout}");
 }
 
 #[test]
@@ -82,21 +100,28 @@ fn depth_recall_compares_methods_and_draws_the_curve() {
             "--learning-free",
             "--png",
             png.to_str().unwrap(),
+            "--json",
         ],
     );
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let rows: Vec<Vec<String>> = stdout
-        .lines()
-        .skip(2)
-        .map(|l| l.split('|').map(|c| c.trim().trim_end_matches(" %").to_string()).collect())
-        .collect();
-    // | method | detections | <=25 | <=50 | <=100 | <=200 | <=500 | median |
-    assert_eq!(rows.len(), 2, "{stdout}");
-    assert_eq!((rows[0][1].as_str(), rows[1][1].as_str()), ("shelf", "learning-free"));
-    assert_eq!(rows[0][2], rows[1][2], "same detections for both");
-    let at_100 = |r: &Vec<String>| r[5].parse::<f64>().unwrap();
-    assert!(at_100(&rows[0]) > 90.0 && at_100(&rows[0]) > at_100(&rows[1]), "{stdout}");
+    let t = json(&o);
+    assert_eq!(t["frames"], 10);
+    assert_eq!(t["thresholds_mm"], serde_json::json!([25.0, 50.0, 100.0, 200.0, 500.0]));
+    let rows = t["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 2, "{t}");
+    assert_eq!(
+        (&rows[0]["method"], &rows[1]["method"]),
+        (&"shelf".into(), &"learning-free".into())
+    );
+    assert_eq!(rows[0]["detections"], rows[1]["detections"], "same detections for both");
+    assert!(rows[0]["detections"].as_u64().expect("count") > 0);
+    let at_100 = |r: &Value| num(&r["recall_percent"][2]);
+    assert!(at_100(&rows[0]) > 90.0 && at_100(&rows[0]) > at_100(&rows[1]), "{t}");
+    for r in rows {
+        let recall: Vec<f64> =
+            r["recall_percent"].as_array().expect("list").iter().map(num).collect();
+        assert!(recall.windows(2).all(|w| w[0] <= w[1]), "recall grows with the threshold: {t}");
+        assert!(num(&r["median_error_mm"]) > 0.0);
+    }
     assert!(std::fs::metadata(&png).unwrap().len() > 1000);
 
     let o = eval_on_shelf("depth-recall", &[]);
@@ -118,19 +143,20 @@ fn shared(rel: &str) -> Option<PathBuf> {
 #[test]
 fn campus_runs_end_to_end_on_the_mmpose_fixture_folder() {
     let Some(dir) = shared("mmpose-testdata/campus") else { return };
-    let o = sweeppose(&[
-        "eval",
-        "campus",
-        "--data",
-        dir.to_str().unwrap(),
-        "--no-model",
-        "--frames",
-        "0..2",
-    ]);
+    let args =
+        ["eval", "campus", "--data", dir.to_str().unwrap(), "--no-model", "--frames", "0..2"];
+    let o = sweeppose(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(stdout.contains("Campus PCP (%), learning-free"), "{stdout}");
     assert!(stdout.contains("| **Total PCP** |"), "{stdout}");
+    let r = json(&sweeppose(&[&args[..], &["--json"]].concat()));
+    assert_eq!((&r["method"], &r["pcp"]["dataset"]), (&"learning-free".into(), &"Campus".into()));
+    assert_eq!(r["pcp"]["frames"], 3);
+    assert_eq!(r["pcp"]["average"]["name"], "Average");
+    let groups = r["pcp"]["average"]["groups"].as_array().expect("groups");
+    assert_eq!(groups.len(), 6);
+    assert_eq!(groups[0]["group"], "Head");
 }
 
 #[test]
@@ -143,20 +169,20 @@ fn campus_with_real_detections_scores_like_the_documented_table() {
         std::fs::copy(dir.join(f), tmp.path().join(f)).unwrap();
     }
     std::fs::copy(&cal, tmp.path().join("calibration_campus.json")).unwrap();
-    let o = sweeppose(&[
+    let r = json(&sweeppose(&[
         "--quiet",
         "eval",
         "campus",
         "--data",
         tmp.path().to_str().unwrap(),
         "--triangulate",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let total = stdout.lines().find(|l| l.starts_with("| **Total PCP**")).expect("total row");
-    let average: f64 = total.rsplit('|').nth(1).unwrap().trim().trim_matches('*').parse().unwrap();
+        "--json",
+    ]));
+    assert_eq!(r["method"], "triangulation (baseline)");
+    let average = num(&r["pcp"]["average"]["total_percent"]);
     // docs/results.md: the triangulation baseline scores 95.8.
-    assert!((average - 95.8).abs() < 0.05, "{stdout}");
+    assert!((average - 95.8).abs() < 0.05, "{r}");
+    assert_eq!(r["pcp"]["actors"].as_array().map(Vec::len), Some(3));
 }
 
 #[test]
@@ -179,7 +205,13 @@ fn camera_subsets_and_shape_flags_are_checked() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("fixed by the model"));
     let o = run(&["--no-model", "--cameras", "0,1,2", "--frames", "3", "--depth-planes", "16"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("calibration_shelf.json [0,1,2]"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("| calibration_shelf.json [0,1,2] |"));
+    let flags = ["--no-model", "--cameras", "0,1,2", "--frames", "3", "--json"];
+    let r = json(&run(&[&flags[..], &["--depth-planes", "16"]].concat()));
+    assert_eq!((&r["rig"], &r["frames"]), (&"calibration_shelf.json [0,1,2]".into(), &3.into()));
+    let o = run(&["--no-model", "--persons", "0..2"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--persons"));
 }
 
 #[test]
@@ -215,34 +247,75 @@ fn trc_comparison_agrees_with_pose2sim_on_its_demo() {
         "--reference",
         reference.to_str().unwrap(),
     ];
-    let o = sweeppose(&[&args[..], &["--y-up"]].concat());
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r = row(&String::from_utf8_lossy(&o.stdout));
-    // | reference | compared | without | median | mean | p90 | poses/frame |
-    assert_eq!(r[2], "100");
-    let median: f64 = r[4].parse().unwrap();
+    let r = json(&sweeppose(&[&args[..], &["--y-up", "--json"]].concat()));
+    assert_eq!(r["reference"], "S00_P01_T02_Participants1-2_P1_0-100.trc");
+    assert_eq!(r["frames_compared"], 100);
+    assert!(r["markers"].as_array().expect("markers").len() >= 8, "{r}");
     // Pose2Sim's file is itself a triangulation of these detections.
-    assert!(median < 5.0, "{r:?}");
+    assert!(num(&r["median_mm"]) < 5.0, "{r}");
+    assert!(num(&r["median_mm"]) <= num(&r["p90_mm"]), "{r}");
     // Without --y-up the axes do not line up and nothing matches within reason.
-    let o = sweeppose(&args);
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(!o.status.success() || row(&stdout)[4].parse::<f64>().unwrap() > 300.0, "{stdout}");
+    let o = sweeppose(&[&args[..], &["--json"]].concat());
+    assert!(!o.status.success() || num(&json(&o)["median_mm"]) > 300.0);
 }
 
 #[test]
 fn panoptic_runs_end_to_end_on_the_mmpose_fixture_folders() {
     for seq in ["160906_band1", "160906_band2"] {
         let Some(dir) = shared(&format!("mmpose-testdata/panoptic_body3d/{seq}")) else { return };
-        let out = sweeppose(&["eval", "panoptic", "--data", dir.to_str().unwrap(), "--no-model"]);
-        let stdout = String::from_utf8_lossy(&out.stdout);
+        let args = ["eval", "panoptic", "--data", dir.to_str().unwrap(), "--no-model"];
+        let r = json(&sweeppose(&[&args[..], &["--json"]].concat()));
+        assert_eq!(r["sequence"], seq, "{r}");
+        assert_eq!(r["frames"], 2, "two frame files: {r}");
+        assert!(r["bodies"].as_u64().expect("bodies") >= 2, "{r}");
+        let ap = r["ap"].as_array().expect("ap");
+        assert_eq!(ap.len(), 4);
+        assert_eq!(ap[3]["threshold_mm"], 150.0);
+        assert!(num(&ap[3]["percent"]) > 90.0, "projected ground truth is found: {r}");
+        // The table has the same row.
+        let out = sweeppose(&args);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let r = row(&stdout);
-        // | seq | cameras | method | frames | bodies | AP25 | AP50 | AP100 | AP150 | MPJPE | recall | fps |
-        assert_eq!(r[1], seq, "{stdout}");
-        assert_eq!(r[4], "2", "two frame files: {stdout}");
-        let bodies: usize = r[5].parse().unwrap();
-        assert!(bodies >= 2, "{stdout}");
-        let ap150: f64 = r[9].parse().unwrap();
-        assert!(ap150 > 90.0, "projected ground truth is found: {stdout}");
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let last = stdout.lines().last().expect("a row");
+        assert!(last.starts_with(&format!("| {seq} | ")), "{stdout}");
+        assert!(last.contains(&format!(" | {:.1} | ", num(&ap[3]["percent"]))), "{stdout}");
     }
+}
+
+/// `--compare-kernel portable` runs the model on the reference kernel too:
+/// one JSON document with both, or the two tables one after the other.
+#[test]
+fn kernel_comparison_is_part_of_the_synthetic_result() {
+    let model = shelf_model();
+    let args = [
+        "--model",
+        model.to_str().unwrap(),
+        "--frames",
+        "3",
+        "--region=-1000..2000,-1600..1600",
+        "--compare-kernel",
+        "portable",
+    ];
+    let r = json(&eval_on_shelf("synthetic", &[&args[..], &["--json"]].concat()));
+    let k = &r["kernels"];
+    assert_eq!(k["other"]["kernel"], "portable", "{r}");
+    assert!(k["base"]["kernel"].is_string());
+    assert!(k["joints"].as_u64().expect("joints") > 0, "{r}");
+    // fp32 kernels differ in rounding only.
+    assert!(num(&k["mean_move_mm"]) < 1.0, "{r}");
+    assert!(num(&k["max_move_mm"]) >= num(&k["p999_move_mm"]));
+    assert_eq!(k["base"]["mpjpe_mm"], r["mpjpe_mm"], "the base run is the scored run");
+
+    let o = eval_on_shelf("synthetic", &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let lines: Vec<&str> = stdout.lines().collect();
+    assert_eq!(lines.len(), 7, "{stdout}");
+    assert_eq!(lines[3], "");
+    assert!(lines[4].starts_with("| kernels | per-view joints |"), "{stdout}");
+    assert!(lines[6].contains(" → portable | "), "{stdout}");
+
+    let o = eval_on_shelf("synthetic", &["--no-model", "--compare-kernel", "portable"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give --model"));
 }

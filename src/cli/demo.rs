@@ -4,45 +4,28 @@
 //! (and, for comparison, the learning-free mode) reconstructs them, and the
 //! demo prints accuracy and speed and writes poses, detections and a picture.
 
-use super::Output;
+use super::{Output, print_report};
 use anyhow::Context;
-use rand::rngs::StdRng;
-use rand::{Rng, SeedableRng};
 use std::path::{Path, PathBuf};
 use sweeppose_core::Pipeline;
 use sweeppose_core::nets::Model;
-use sweeppose_core::pose::{Frame, Frame3d};
+use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
-use sweeppose_core::synth::scene::{SceneConfig, observe_scene};
-use sweeppose_core::synth::sequence::place_motion;
 use sweeppose_core::track::{Tracker, TrackerConfig};
-use sweeppose_eval::synthetic::SyntheticScore;
+use sweeppose_eval::demo::{DemoReport, DemoRow, DemoScene, FPS, clip_poses};
 use sweeppose_io::calibration::{CalibrationOptions, voxelpose};
-use sweeppose_io::mocap::bvh;
 use sweeppose_io::output::PoseWriter;
 use sweeppose_io::output::jsonl::JsonlWriter;
 
 const RIG_NAME: &str = "calibration_shelf.json";
 const RIG: &str = include_str!("../../tests/data/calibration_shelf.json");
+/// Two clips of CMU subject 13, held out of training (assets/demo/README.md).
 const CLIPS: [(&str, &str); 2] = [
     ("13_11.bvh", include_str!("../../assets/demo/13_11.bvh")),
     ("13_39.bvh", include_str!("../../assets/demo/13_39.bvh")),
 ];
 pub(super) const MODEL_NAME: &str = "models/shelf.safetensors";
 pub(super) const MODEL: &[u8] = include_bytes!("../../models/shelf.safetensors");
-
-/// The clips are 120 fps; the demo runs at 30.
-const CLIP_STRIDE: usize = 4;
-const FPS: f64 = 30.0;
-/// Where the people start (world mm, inside Shelf's capture area) and face.
-const STARTS: [(f64, f64, f64); 6] = [
-    (-300.0, -900.0, 0.3),
-    (1400.0, -700.0, 2.0),
-    (300.0, 900.0, -1.2),
-    (1600.0, 1000.0, 3.0),
-    (-700.0, 500.0, -2.4),
-    (700.0, -100.0, 1.0),
-];
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -60,73 +43,25 @@ pub struct Args {
     /// Another model instead of the built-in Shelf model.
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Print the accuracy and speed table as one JSON document instead.
+    #[arg(long)]
+    json: bool,
 }
 
-/// Each person's 3D pose per frame: a clip, started at a random point,
-/// played forwards and backwards so it never jumps.
-fn people_over_time(
-    frames: usize,
-    persons: usize,
-    rng: &mut StdRng,
-) -> anyhow::Result<Vec<Vec<[nalgebra::Point3<f64>; 17]>>> {
-    let mut clips = Vec::new();
-    for (name, text) in CLIPS {
-        let path = Path::new(name);
-        let motion = bvh::to_motion(path, &bvh::parse(path, text)?)?;
-        // The reader has already dropped the T-pose cgspeed adds as frame 1.
-        let poses: Vec<_> = motion
-            .frames
-            .iter()
-            .zip(&motion.valid)
-            .step_by(CLIP_STRIDE)
-            .filter(|(_, v)| v.iter().all(|&ok| ok))
-            .map(|(f, _)| *f)
-            .collect();
-        anyhow::ensure!(poses.len() >= 2, "built-in clip {name} has no usable poses");
-        clips.push(poses);
-    }
-    let mut out = Vec::with_capacity(persons);
-    for (p, &(x, y, yaw)) in STARTS.iter().enumerate().take(persons) {
-        let clip = &clips[p % clips.len()];
-        let placed = place_motion(clip, yaw + rng.random_range(-0.3..0.3), x, y);
-        let period = 2 * (placed.len() - 1);
-        let offset = rng.random_range(0..period);
-        out.push(
-            (0..frames)
-                .map(|t| {
-                    let i = (offset + t) % period;
-                    placed[if i < placed.len() { i } else { period - i }]
-                })
-                .collect(),
-        );
-    }
-    Ok(out)
-}
-
-struct MethodRun {
-    name: String,
-    frames: Vec<Frame3d>,
-    seconds: f64,
-    score: SyntheticScore,
-}
-
+/// Runs `pipeline` over the scene's detections with a progress bar, and
+/// scores it; returns the poses too.
 fn run_method(
     name: String,
     pipeline: &Pipeline,
-    detections: &[Frame],
-    truth: &[Vec<[nalgebra::Point3<f64>; 17]>],
+    scene: &DemoScene,
     out: Output,
-) -> anyhow::Result<MethodRun> {
-    let bar = out.progress(detections.len() as u64, "frames");
+) -> anyhow::Result<(DemoRow, Vec<Frame3d>)> {
+    let bar = out.progress(scene.detections.len() as u64, "frames");
     let started = std::time::Instant::now();
-    let frames = pipeline.run_with_progress(detections, &|| bar.inc(1))?;
+    let frames = pipeline.run_with_progress(&scene.detections, &|| bar.inc(1))?;
     let seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let mut score = SyntheticScore::default();
-    for (f, people) in frames.iter().zip(truth) {
-        score.add_frame(people, &f.poses);
-    }
-    Ok(MethodRun { name, frames, seconds, score })
+    Ok((DemoRow::new(name, scene, &frames, seconds), frames))
 }
 
 fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
@@ -143,17 +78,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         }
     };
     let frames = args.frames as usize;
-    let mut rng = StdRng::seed_from_u64(args.seed);
-    let tracks = people_over_time(frames, args.persons as usize, &mut rng)?;
-    let truth: Vec<Vec<_>> = (0..frames).map(|t| tracks.iter().map(|p| p[t]).collect()).collect();
-    // 1 px noise and the training's detector failures: missed joints and
-    // people, left/right swaps, false positives.
-    let scene = SceneConfig::default();
-    let detections: Vec<Frame> = truth
-        .iter()
-        .enumerate()
-        .map(|(t, people)| observe_scene(&rig, people, &scene, t as u64, &mut rng).frame)
-        .collect();
+    let mut clips = Vec::with_capacity(CLIPS.len());
+    for (name, text) in CLIPS {
+        clips.push(clip_poses(name, text).with_context(|| format!("built-in clip {name}"))?);
+    }
+    let scene =
+        sweeppose_eval::demo::scene(&rig, &clips, frames, args.persons as usize, args.seed)?;
     out.note(&format!(
         "demo: {} people from CMU subject 13 (held out of training) on the Shelf rig ({} cameras), {frames} frames at {FPS} fps, 1 px noise with detector failures",
         args.persons,
@@ -162,28 +92,18 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let kernel = super::kernel_from_env()?;
     let networks = Pipeline::builder(rig.clone()).model(model).kernel(kernel).build()?;
     let learning_free = Pipeline::builder(rig.clone()).kernel(kernel).build()?;
-    let mut runs = vec![
-        run_method(model_name, &networks, &detections, &truth, out)?,
-        run_method("learning-free".into(), &learning_free, &detections, &truth, out)?,
-    ];
-
-    println!("| method | MPJPE (mm) | PCP (%) | people found | ghosts per frame | frames/s |");
-    println!("|---|---:|---:|---:|---:|---:|");
-    for r in &runs {
-        println!(
-            "| {} | {:.1} | {:.1} | {:.1} % | {:.2} | {:.0} |",
-            r.name,
-            r.score.mpjpe_mm(),
-            r.score.pcp_percent(),
-            100.0 * r.score.recall(),
-            r.score.ghosts_per_frame(),
-            frames as f64 / r.seconds.max(1e-9)
-        );
-    }
+    let (row, mut poses) = run_method(model_name, &networks, &scene, out)?;
+    let (free_row, _) = run_method("learning-free".into(), &learning_free, &scene, out)?;
+    let report = DemoReport {
+        frames,
+        persons: args.persons as usize,
+        cameras: rig.len(),
+        rows: vec![row, free_row],
+    };
+    print_report(&report, args.json)?;
 
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let mut poses = runs.swap_remove(0).frames;
     let mut tracker = Tracker::new(TrackerConfig::default());
     for f in &mut poses {
         tracker.update(f);
@@ -196,7 +116,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     w.finish().with_context(|| format!("writing {}", poses_path.display()))?;
     let det_path = args.out.join("detections.jsonl");
     let mut d = create(&det_path)?;
-    sweeppose_io::detections::jsonl::write(&mut d, &rig, &detections)
+    sweeppose_io::detections::jsonl::write(&mut d, &rig, &scene.detections)
         .and_then(|()| std::io::Write::flush(&mut d))
         .with_context(|| format!("writing {}", det_path.display()))?;
     let shown = frames / 2;
@@ -205,7 +125,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         &png,
         &rig,
         &poses[shown],
-        Some(&detections[shown]),
+        Some(&scene.detections[shown]),
         &sweeppose_render::RenderOptions::default(),
     )?;
     out.note(&format!(

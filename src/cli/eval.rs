@@ -1,19 +1,23 @@
 //! `sweeppose eval`: the benchmark tables.
 
-use super::{CalibrationArgs, MethodArgs, Output};
+use super::{CalibrationArgs, MethodArgs, Output, print_report};
 use anyhow::bail;
 use std::path::PathBuf;
-use sweeppose_core::synth::scene::SceneConfig;
+use sweeppose_core::Pipeline;
 use sweeppose_eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
-use sweeppose_eval::pcp::{Dataset, evaluate};
-use sweeppose_eval::synthetic::{SyntheticScore, test_set};
+use sweeppose_eval::kernels::compare_kernels;
+use sweeppose_eval::pcp::{BenchmarkResult, Dataset, PcpTable, evaluate};
+use sweeppose_eval::scenes::{SceneError, SceneOptions, SceneSet};
+use sweeppose_eval::synthetic::{SyntheticResult, SyntheticScore};
+use sweeppose_eval::trc::{TrcError, TrcOptions, compare_trc};
 use sweeppose_io::calibration::read_calibration;
-use sweeppose_io::mocap::pool::build_pools;
-use sweeppose_io::mocap::read_motion_dir;
 use sweeppose_io::output::jsonl::read_poses;
 
 #[derive(clap::Args)]
 pub struct Args {
+    /// Print the result as one JSON document instead of a Markdown table.
+    #[arg(long, global = true)]
+    json: bool,
     #[command(subcommand)]
     what: What,
 }
@@ -50,7 +54,7 @@ struct TrcArgs {
     #[arg(long)]
     y_up: bool,
     /// Frame number of TRC row `Frame#` is `Frame#` + this (Pose2Sim: -1).
-    #[arg(long, default_value_t = -1, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = TrcOptions::default().frame_offset, allow_hyphen_values = true)]
     frame_offset: i64,
 }
 
@@ -143,187 +147,107 @@ struct PcpArgs {
     frames: Option<std::ops::RangeInclusive<u64>>,
 }
 
-/// The rig (cut to `--cameras`) and the seeded test set the scene
-/// arguments describe.
-pub(super) fn scene_set(
-    a: &SceneArgs,
-    out: Output,
-) -> anyhow::Result<(sweeppose_core::rig::Rig, Vec<sweeppose_eval::synthetic::SyntheticFrame>)> {
-    if a.frames == 0 {
-        bail!("--frames must be positive");
-    }
-    if !(a.noise >= 0.0 && a.noise.is_finite()) {
-        bail!("--noise must be a non-negative number of pixels");
-    }
-    let mut cal = read_calibration(&a.calibration, &a.calib.options())?;
-    if !a.cameras.is_empty() {
-        let mut kept = Vec::with_capacity(a.cameras.len());
-        for name in &a.cameras {
-            let Some(i) = cal.rig.camera_index(name) else {
-                bail!(
-                    "--cameras: {} has no camera \"{name}\" (it has {})",
-                    a.calibration.display(),
-                    cal.rig.names().join(", ")
-                );
-            };
-            kept.push(cal.rig.cameras[i].clone());
+impl SceneArgs {
+    /// The library's options for these arguments.
+    pub(super) fn options(&self) -> SceneOptions {
+        SceneOptions {
+            calibration: self.calibration.clone(),
+            calibration_options: self.calib.options(),
+            mocap: self.mocap.clone(),
+            hold_out: self.hold_out.clone(),
+            frames: self.frames,
+            seed: self.seed,
+            persons: [*self.persons.start() as usize, *self.persons.end() as usize],
+            region: self.region,
+            noise_px: self.noise,
+            detector_failures: self.detector_failures,
+            pose_rate_hz: self.pose_rate,
+            cameras: self.cameras.clone(),
         }
-        cal.rig = sweeppose_core::rig::Rig::new(kept);
     }
-    let mut motions = Vec::new();
-    for dir in &a.mocap {
-        motions.extend(read_motion_dir(dir)?);
-    }
-    let pools = build_pools(&motions, &a.hold_out, a.pose_rate);
-    let (pool, names) = if a.hold_out.is_empty() {
-        (&pools.train, &pools.train_motions)
-    } else {
-        (&pools.validation, &pools.validation_motions)
-    };
-    if pool.is_empty() {
-        bail!(
-            "no usable pose in the MoCap given{}",
-            if a.hold_out.is_empty() { "" } else { " matching --hold-out" }
-        );
-    }
+}
+
+/// The rig (cut to `--cameras`) and the seeded test set the scene
+/// arguments describe; errors name the flags.
+pub(super) fn scene_set(a: &SceneArgs, out: Output) -> anyhow::Result<SceneSet> {
+    let set = sweeppose_eval::scenes::scene_set(&a.options()).map_err(|e| match e {
+        SceneError::NoFrames => anyhow::anyhow!("--frames must be positive"),
+        SceneError::BadNoise(_) => {
+            anyhow::anyhow!("--noise must be a non-negative number of pixels")
+        }
+        SceneError::BadPersons { .. } => anyhow::anyhow!("--persons: {e}"),
+        SceneError::UnknownCamera { .. } => anyhow::anyhow!("--cameras: {e}"),
+        SceneError::NoPose { held_out: true } => {
+            anyhow::anyhow!("no usable pose in the MoCap given matching --hold-out")
+        }
+        e => e.into(),
+    })?;
     out.note(&format!(
         "test poses: {} from {} motions ({})",
-        pool.len(),
-        names.len(),
-        names.join(", ")
+        set.pool_poses,
+        set.motions.len(),
+        set.motions.join(", ")
     ));
-    let base = if a.detector_failures {
-        SceneConfig::default()
-    } else {
-        SceneConfig {
-            missed_joint_rate: 0.0,
-            missed_person_rate: 0.0,
-            swap_rate: 0.0,
-            false_positives: 0.0,
-            ..SceneConfig::default()
-        }
-    };
-    let scene = SceneConfig {
-        persons: [*a.persons.start() as usize, *a.persons.end() as usize],
-        noise_px: a.noise,
-        region: a.region,
-        ..base
-    };
-    let set = test_set(&cal.rig, pool, &scene, a.frames, a.seed)?;
-    Ok((cal.rig, set))
+    Ok(set)
 }
 
-/// The name `--calibration` (and `--cameras`) give the rig in tables.
-fn rig_name(a: &SceneArgs) -> String {
-    let file = a
-        .calibration
-        .file_name()
-        .map_or_else(|| a.calibration.display().to_string(), |n| n.to_string_lossy().into_owned());
-    if a.cameras.is_empty() { file } else { format!("{file} [{}]", a.cameras.join(",")) }
-}
-
-fn run_synthetic(a: SyntheticArgs, out: Output) -> anyhow::Result<()> {
+fn run_synthetic(a: SyntheticArgs, json: bool, out: Output) -> anyhow::Result<()> {
     if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
         bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
     }
     let method = super::method_name(&a.method);
-    let (rig, set) = scene_set(&a.scene, out)?;
-    let frames: Vec<_> = set.iter().map(|f| f.frame.clone()).collect();
-    let (estimates, elapsed) = super::run_method(&a.method, &rig, &frames, out)?;
+    let scenes = scene_set(&a.scene, out)?;
+    let pipeline = a.method.pipeline(&scenes.rig, None)?;
+    let frames: Vec<_> = scenes.frames.iter().map(|f| f.frame.clone()).collect();
+    let (estimates, elapsed) = super::run_pipeline(&pipeline, &frames, out)?;
     let mut score = SyntheticScore::default();
-    for (f, e) in set.iter().zip(&estimates) {
+    for (f, e) in scenes.frames.iter().zip(&estimates) {
         score.add_frame(&f.people, &e.poses);
     }
-    println!(
-        "| rig | method | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame | frames/s |"
-    );
-    println!("|---|---|---:|---:|---:|---:|---:|---:|---:|");
-    println!(
-        "| {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} | {:.2} | {:.1} |",
-        rig_name(&a.scene),
-        method,
-        score.frames,
-        score.people,
-        score.mpjpe_mm(),
-        100.0 * score.recall(),
-        score.pcp_percent(),
-        score.ghosts_per_frame(),
-        score.frames as f64 / elapsed.max(1e-9)
-    );
+    let mut result = SyntheticResult::new(a.scene.options().rig_name(), method, &score, elapsed);
     if let Some(name) = &a.compare_kernel {
-        let Some(path) = &a.method.model else {
-            bail!("--compare-kernel compares a model's engine kernels; give --model");
-        };
-        compare_kernels(path, name, &a.method, &rig, &set)?;
+        let other = other_kernel_pipeline(&a.method, name, &scenes.rig)?;
+        result.kernels = Some(compare_kernels(&pipeline, &other, &scenes.frames)?);
     }
-    Ok(())
+    print_report(&result, json)
 }
 
-/// Runs the test set through the model on the default kernel and on
-/// `other`, and prints how far each per-view joint (before fusion) moved,
-/// with both kernels' scores after fusion.
-fn compare_kernels(
-    path: &std::path::Path,
-    other: &str,
-    method: &super::MethodArgs,
+/// The `--model` pipeline of `method` on engine kernel `name` instead of
+/// the default one (the method's other settings kept).
+fn other_kernel_pipeline(
+    method: &MethodArgs,
+    name: &str,
     rig: &sweeppose_core::rig::Rig,
-    set: &[sweeppose_eval::synthetic::SyntheticFrame],
-) -> anyhow::Result<()> {
-    use sweeppose_core::estimate::{Estimator, Workspace};
-    use sweeppose_core::nets::{Engine, Kernel};
-    let model = super::load_model(path)?;
-    let base = super::kernel_from_env()?;
-    let other = Kernel::from_name(other)
+) -> anyhow::Result<Pipeline> {
+    use sweeppose_core::nets::Kernel;
+    let Some(path) = &method.model else {
+        bail!("--compare-kernel compares a model's engine kernels; give --model");
+    };
+    let kernel = Kernel::from_name(name)
         .filter(|k| k.is_available())
-        .ok_or_else(|| anyhow::anyhow!("--compare-kernel {other}: not a kernel this CPU has"))?;
-    let config = method.config(rig)?;
-    let a = Estimator::new(rig, config.clone(), Engine::new(&model, base)?)?.with_simd(base.simd());
-    let b = Estimator::new(rig, config, Engine::new(&model, other)?)?.with_simd(other.simd());
-    let (mut ws_a, mut ws_b) = (Workspace::default(), Workspace::default());
-    let mut moves = Vec::new();
-    let (mut score_a, mut score_b) = (SyntheticScore::default(), SyntheticScore::default());
-    for f in set {
-        let (va, vb) = (a.view_poses(&f.frame, &mut ws_a), b.view_poses(&f.frame, &mut ws_b));
-        for (pa, pb) in va.iter().zip(&vb) {
-            for (ka, kb) in pa.pose.keypoints.iter().zip(&pb.pose.keypoints) {
-                if ka.confidence > 0.0 {
-                    let d = ((ka.x - kb.x).powi(2) + (ka.y - kb.y).powi(2) + (ka.z - kb.z).powi(2))
-                        .sqrt();
-                    moves.push(d);
-                }
-            }
-        }
-        score_a.add_frame(&f.people, &a.estimate(&f.frame, &mut ws_a).poses);
-        score_b.add_frame(&f.people, &b.estimate(&f.frame, &mut ws_b).poses);
+        .ok_or_else(|| anyhow::anyhow!("--compare-kernel {name}: not a kernel this CPU has"))?;
+    let mut builder = Pipeline::builder(rig.clone()).model(super::load_model(path)?).kernel(kernel);
+    if let Some(range) = method.depth_range {
+        builder = builder.depth_range_mm(range);
     }
-    println!();
-    moves.sort_by(f64::total_cmp);
-    let n = moves.len().max(1);
-    let quantile = |q: f64| moves.get(((n - 1) as f64 * q) as usize).copied().unwrap_or(0.0);
-    let over = moves.iter().filter(|d| **d > 0.5).count();
-    println!(
-        "| kernels | per-view joints | mean move (mm) | 99th / 99.9th percentile (mm) | max (mm) | over 0.5 mm | MPJPE (mm) | PCP (%) |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
-    println!(
-        "| {} → {} | {} | {:.4} | {:.3} / {:.3} | {:.3} | {over} ({:.2} %) | {:.2} → {:.2} | {:.1} → {:.1} |",
-        base.name(),
-        other.name(),
-        moves.len(),
-        moves.iter().sum::<f64>() / n as f64,
-        quantile(0.99),
-        quantile(0.999),
-        quantile(1.0),
-        100.0 * over as f64 / n as f64,
-        score_a.mpjpe_mm(),
-        score_b.mpjpe_mm(),
-        score_a.pcp_percent(),
-        score_b.pcp_percent()
-    );
-    Ok(())
+    if let Some(t) = method.fusion_threshold {
+        builder = builder.fusion_threshold_mm(t);
+    }
+    if let Some(m) = method.min_views {
+        builder = builder.min_views(m);
+    }
+    if method.refine {
+        builder = builder.refine(true);
+    }
+    Ok(builder.build()?)
 }
 
-fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Result<()> {
+fn run_benchmark(
+    dataset: Dataset,
+    a: BenchmarkArgs,
+    json: bool,
+    out: Output,
+) -> anyhow::Result<()> {
     use sweeppose_io::detections::{DetectionOptions, read_detections};
     let name = dataset.name().to_lowercase();
     let calibration = a.data.join(format!("calibration_{name}.json"));
@@ -381,108 +305,43 @@ fn run_benchmark(dataset: Dataset, a: BenchmarkArgs, out: Output) -> anyhow::Res
         sweeppose_io::output::PoseWriter::finish(&mut w)?;
     }
     let report = evaluate(dataset, &gt, &poses, &ranges, EVALUATED_ACTORS);
-    println!(
-        "{} PCP (%), {} ({:.0} frames/s)\n",
-        dataset.name(),
-        super::method_name(&a.method),
-        frames.len() as f64 / elapsed.max(1e-9)
-    );
-    print!("{}", report.to_markdown());
-    Ok(())
+    let result = BenchmarkResult {
+        method: super::method_name(&a.method),
+        frames_run: frames.len(),
+        frames_per_second: frames.len() as f64 / elapsed.max(1e-9),
+        pcp: PcpTable::from(&report),
+    };
+    print_report(&result, json)
 }
 
-fn run_trc(a: TrcArgs, out: Output) -> anyhow::Result<()> {
-    use sweeppose_core::skeleton::coco17_index_of_marker;
+fn run_trc(a: TrcArgs, json: bool, out: Output) -> anyhow::Result<()> {
     use sweeppose_io::output::trc::read_trc;
     let trc = read_trc(&a.reference)?;
     let pred = read_poses(&a.pred)?;
-    let map: Vec<(usize, usize)> = trc
-        .markers
-        .iter()
-        .enumerate()
-        .filter_map(|(m, name)| coco17_index_of_marker(name).map(|c| (m, c)))
-        .collect();
-    if map.len() < 8 {
-        bail!("{}: only {} markers name COCO-17 joints (need 8)", a.reference.display(), map.len());
-    }
-    out.note(&format!(
-        "comparing {} joints: {}",
-        map.len(),
-        map.iter().map(|&(m, _)| trc.markers[m].as_str()).collect::<Vec<_>>().join(", ")
-    ));
-    let by_number: std::collections::HashMap<u64, &sweeppose_core::pose::Frame3d> =
-        pred.iter().map(|f| (f.number, f)).collect();
-    let (mut errors, mut unmatched) = (Vec::new(), 0usize);
-    for (frame_no, points) in &trc.rows {
-        let Some(number) = u64::try_from(*frame_no as i64 + a.frame_offset).ok() else { continue };
-        let reference: Vec<(usize, [f64; 3])> = map
-            .iter()
-            .filter_map(|&(m, c)| {
-                points[m].map(|p| (c, if a.y_up { [p[2], p[0], p[1]] } else { p }))
-            })
-            .collect();
-        if reference.len() < 8 {
-            continue;
-        }
-        let best = by_number
-            .get(&number)
-            .into_iter()
-            .flat_map(|f| &f.poses)
-            .filter_map(|p| {
-                let e: Vec<f64> = reference
-                    .iter()
-                    .filter_map(|(c, r)| {
-                        let k = p.keypoints.get(*c).filter(|k| k.confidence > 0.0)?;
-                        Some(
-                            ((k.x - r[0]).powi(2) + (k.y - r[1]).powi(2) + (k.z - r[2]).powi(2))
-                                .sqrt(),
-                        )
-                    })
-                    .collect();
-                (e.len() >= 8).then(|| e.iter().sum::<f64>() / e.len() as f64)
-            })
-            .fold(None, |m: Option<f64>, e| Some(m.map_or(e, |m| m.min(e))));
-        match best {
-            Some(e) => errors.push(e),
-            None => unmatched += 1,
-        }
-    }
-    if errors.is_empty() {
-        bail!(
+    let name =
+        a.reference.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let options = TrcOptions { y_up: a.y_up, frame_offset: a.frame_offset };
+    let result = compare_trc(&name, &trc, &pred, &options).map_err(|e| match e {
+        TrcError::TooFewMarkers { .. } => anyhow::anyhow!("{}: {e}", a.reference.display()),
+        TrcError::NothingCompared => anyhow::anyhow!(
             "no frame of {} has a pose in {} to compare (check --frame-offset and --y-up)",
             a.reference.display(),
             a.pred.display()
-        );
-    }
-    errors.sort_by(f64::total_cmp);
-    let q = |f: f64| errors[((errors.len() - 1) as f64 * f).round() as usize];
-    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
-    let poses: usize = pred.iter().map(|f| f.poses.len()).sum();
-    println!(
-        "| reference | frames compared | frames without a pose | median (mm) | mean (mm) | p90 (mm) | poses per frame |"
-    );
-    println!("|---|---:|---:|---:|---:|---:|---:|");
-    println!(
-        "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.2} |",
-        a.reference.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
-        errors.len(),
-        unmatched,
-        q(0.5),
-        mean,
-        q(0.9),
-        poses as f64 / pred.len().max(1) as f64
-    );
-    Ok(())
+        ),
+    })?;
+    out.note(&format!("comparing {} joints: {}", result.markers.len(), result.markers.join(", ")));
+    print_report(&result, json)
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
+    let json = args.json;
     match args.what {
-        What::Trc(a) => run_trc(a, out),
-        What::Campus(a) => run_benchmark(Dataset::Campus, *a, out),
-        What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, out),
-        What::Synthetic(a) => run_synthetic(*a, out),
-        What::Panoptic(a) => super::eval_panoptic::run(*a, out),
-        What::DepthRecall(a) => super::eval_depth::run(*a, out),
+        What::Trc(a) => run_trc(a, json, out),
+        What::Campus(a) => run_benchmark(Dataset::Campus, *a, json, out),
+        What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, json, out),
+        What::Synthetic(a) => run_synthetic(*a, json, out),
+        What::Panoptic(a) => super::eval_panoptic::run(*a, json, out),
+        What::DepthRecall(a) => super::eval_depth::run(*a, json, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;
@@ -499,9 +358,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
                     a.pred.display()
                 ));
             }
-            println!("{} PCP (%)\n", a.dataset.name());
-            print!("{}", report.to_markdown());
-            Ok(())
+            print_report(&PcpTable::from(&report), json)
         }
     }
 }

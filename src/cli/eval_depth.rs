@@ -2,16 +2,12 @@
 //! lands within a threshold of the truth, per method, on synthetic scenes:
 //! a table and the paper's person-level depth recall curve as a PNG.
 
-use super::Output;
 use super::eval::{SceneArgs, scene_set};
+use super::{Output, print_report};
 use std::path::PathBuf;
-use sweeppose_core::config::SweepConfig;
-use sweeppose_core::estimate::LearningFree;
-use sweeppose_core::nets::Model;
-use sweeppose_eval::synthetic::{person_depth_errors, recall_at};
-
-/// Thresholds of the table, mm.
-const THRESHOLDS_MM: [f64; 5] = [25.0, 50.0, 100.0, 200.0, 500.0];
+use sweeppose_core::Pipeline;
+use sweeppose_eval::depth_recall::DepthRecallTable;
+use sweeppose_eval::synthetic::{SyntheticFrame, person_depth_errors};
 
 #[derive(clap::Args)]
 pub struct DepthRecallArgs {
@@ -35,7 +31,7 @@ pub struct DepthRecallArgs {
     max_mm: f64,
 }
 
-pub fn run(a: DepthRecallArgs, out: Output) -> anyhow::Result<()> {
+pub fn run(a: DepthRecallArgs, json: bool, out: Output) -> anyhow::Result<()> {
     if a.models.is_empty() && !a.learning_free {
         anyhow::bail!("give --models FILE... and/or --learning-free");
     }
@@ -45,44 +41,37 @@ pub fn run(a: DepthRecallArgs, out: Output) -> anyhow::Result<()> {
     if !(a.max_mm > 0.0 && a.max_mm.is_finite()) {
         anyhow::bail!("--max-mm must be a positive number");
     }
-    let (rig, set) = scene_set(&a.scene, out)?;
+    let scenes = scene_set(&a.scene, out)?;
+    let kernel = super::kernel_from_env()?;
     let mut series: Vec<(String, Vec<f64>)> = Vec::new();
     for (i, path) in a.models.iter().enumerate() {
-        let model = Model::load(path)?;
         let name = a.names.get(i).cloned().unwrap_or_else(|| {
             path.file_name()
                 .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into())
         });
-        let estimator = super::estimator(&rig, model.config.clone(), super::engine_for(&model)?)?;
-        series.push((name, person_depth_errors(&estimator, &set)));
+        let pipeline = Pipeline::builder(scenes.rig.clone())
+            .model(super::load_model(path)?)
+            .kernel(kernel)
+            .build()?;
+        series.push((name, depth_errors(&pipeline, &scenes.frames)?));
     }
     if a.learning_free {
-        let estimator = super::estimator(&rig, SweepConfig::default(), LearningFree)?;
-        series.push(("learning-free".into(), person_depth_errors(&estimator, &set)));
+        let pipeline = Pipeline::builder(scenes.rig.clone()).kernel(kernel).build()?;
+        series.push(("learning-free".into(), depth_errors(&pipeline, &scenes.frames)?));
     }
-    let header: Vec<String> = THRESHOLDS_MM.iter().map(|t| format!("≤ {t:.0} mm")).collect();
-    println!("| method | detections | {} | median error (mm) |", header.join(" | "));
-    println!("|---|---:|{}---:|", "---:|".repeat(THRESHOLDS_MM.len()));
-    for (name, errors) in &series {
-        let cells: Vec<String> = THRESHOLDS_MM
-            .iter()
-            .map(|&t| format!("{:.1} %", 100.0 * recall_at(errors, t)))
-            .collect();
-        println!("| {name} | {} | {} | {:.1} |", errors.len(), cells.join(" | "), median(errors));
-    }
+    print_report(&DepthRecallTable::new(scenes.frames.len(), &series), json)?;
     if let Some(png) = &a.png {
-        let caption = format!("person depth recall, {} synthetic frames", set.len());
+        let caption = format!("person depth recall, {} synthetic frames", scenes.frames.len());
         sweeppose_render::curves::depth_recall_png(&series, a.max_mm, &caption, png)?;
         out.note(&format!("wrote {}", png.display()));
     }
     Ok(())
 }
 
-fn median(values: &[f64]) -> f64 {
-    if values.is_empty() {
-        return f64::NAN;
-    }
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+/// The person depth errors of a plane-sweep pipeline's first stage on `set`.
+fn depth_errors(pipeline: &Pipeline, set: &[SyntheticFrame]) -> anyhow::Result<Vec<f64>> {
+    let estimator = pipeline
+        .estimator()
+        .ok_or_else(|| anyhow::anyhow!("person depth recall needs a plane-sweep method"))?;
+    Ok(person_depth_errors(estimator, set))
 }

@@ -265,25 +265,6 @@ pub fn kernel_from_env() -> anyhow::Result<sweeppose_core::nets::Kernel> {
     Ok(kernel)
 }
 
-/// An estimator whose plane sweep runs at the vector width of the kernel
-/// `kernel_from_env` picks (learning-free too), so that forcing a kernel
-/// measures the whole pipeline as that CPU would run it.
-pub fn estimator<R: sweeppose_core::estimate::DepthReader>(
-    rig: &sweeppose_core::rig::Rig,
-    config: sweeppose_core::config::SweepConfig,
-    reader: R,
-) -> anyhow::Result<sweeppose_core::estimate::Estimator<R>> {
-    let simd = kernel_from_env()?.simd();
-    Ok(sweeppose_core::estimate::Estimator::new(rig, config, reader)?.with_simd(simd))
-}
-
-/// A model's networks on the engine with the kernel `kernel_from_env` picks.
-pub fn engine_for(
-    model: &sweeppose_core::nets::Model,
-) -> anyhow::Result<sweeppose_core::nets::Engine> {
-    Ok(sweeppose_core::nets::Engine::new(model, kernel_from_env()?)?)
-}
-
 /// A model file, or a training checkpoint (`.ckpt`): a run can be scored
 /// while it goes on.
 pub fn load_model(path: &std::path::Path) -> anyhow::Result<sweeppose_core::nets::Model> {
@@ -363,17 +344,6 @@ impl MethodArgs {
             builder = builder.tracking(t);
         }
         Ok(builder.build()?)
-    }
-
-    /// The sweep's configuration these flags give (model or learning-free).
-    pub fn config(
-        &self,
-        rig: &sweeppose_core::rig::Rig,
-    ) -> anyhow::Result<sweeppose_core::config::SweepConfig> {
-        let pipeline = self.pipeline(rig, None)?;
-        pipeline.config().cloned().ok_or_else(|| {
-            anyhow::anyhow!("--triangulate is not available here; give --model or --no-model")
-        })
     }
 }
 
@@ -499,4 +469,17 @@ pub fn parse_range_mm(s: &str) -> Result<[f64; 2], String> {
         return Err(format!("'{s}': need 0 < A < B"));
     }
     Ok([a, b])
+}
+
+/// Prints a result on stdout: with `json` as one JSON document, else as
+/// the Markdown table it stands for.
+pub fn print_report(report: &impl sweeppose_eval::Report, json: bool) -> anyhow::Result<()> {
+    if json {
+        let text = serde_json::to_string_pretty(report)
+            .map_err(|e| anyhow::anyhow!("writing the result as JSON: {e}"))?;
+        println!("{text}");
+    } else {
+        print!("{}", report.to_markdown());
+    }
+    Ok(())
 }

@@ -6,9 +6,23 @@
 //! Each prediction of a frame is paired with its nearest ground-truth body
 //! there ([`score_frame`]); over all frames, predictions sorted by score
 //! decide true and false positives per threshold ([`average_precision`]).
+//!
+//! The protocol of `eval panoptic`: a sequence folder as downloaded
+//! ([`read_sequence_folder`]), its ground truth projected into the chosen HD
+//! cameras plus noise standing in for detections ([`test_frames`]; there
+//! are no shipped Panoptic detections), scored as above ([`score_sequence`])
+//! into a [`PanopticResult`].
 
-use sweeppose_core::pose::Pose3d;
+use std::ops::RangeInclusive;
+use std::path::{Path, PathBuf};
+
+use rand::SeedableRng;
+use sweeppose_core::pose::{Frame, Frame3d, Keypoint2d, Pose3d};
+use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::coco17_to_panoptic_eval14;
+use sweeppose_core::synth::scene::{SceneConfig, observe_scene};
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose_io::mocap::panoptic::read_sequence;
 
 type P3 = [f64; 3];
 
@@ -164,6 +178,181 @@ pub fn mpjpe_and_recall(scored: &[Scored], gt_count: usize) -> (f64, f64) {
     (mpjpe, if gt_count == 0 { 0.0 } else { errors.len() as f64 / gt_count as f64 })
 }
 
+/// A sequence folder as downloaded: its rig (`calibration_<seq>.json`) and
+/// its ground truth (`hdPose3d_stage1_coco19/`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanopticSequence {
+    /// The folder's name (the sequence, e.g. `160906_band1`).
+    pub name: String,
+    pub rig: Rig,
+    pub frames: Vec<sweeppose_io::mocap::panoptic::Frame>,
+}
+
+/// Why a sequence folder cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum PanopticError {
+    #[error("reading {}: {source}", path.display())]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{} holds no calibration_<seq>.json", .0.display())]
+    NoCalibration(PathBuf),
+    #[error("no ground-truth frames in {} (for the frames asked)", .0.display())]
+    NoFrames(PathBuf),
+    #[error(transparent)]
+    Read(#[from] sweeppose_io::ReadError),
+}
+
+/// Reads the sequence in `dir`, keeping the ground-truth frames whose
+/// number is in `frames` (all without it).
+pub fn read_sequence_folder(
+    dir: &Path,
+    calibration: &CalibrationOptions,
+    frames: Option<&RangeInclusive<u64>>,
+) -> Result<PanopticSequence, PanopticError> {
+    let io = |source| PanopticError::Io { path: dir.to_path_buf(), source };
+    let mut found = None;
+    for entry in std::fs::read_dir(dir).map_err(io)?.flatten() {
+        let path = entry.path();
+        let is_calibration = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(|n| n.starts_with("calibration_") && n.ends_with(".json"));
+        if is_calibration {
+            found = Some(path);
+            break;
+        }
+    }
+    let path = found.ok_or_else(|| PanopticError::NoCalibration(dir.to_path_buf()))?;
+    let rig = read_calibration(&path, calibration)?.rig;
+    let mut gt = read_sequence(&dir.join("hdPose3d_stage1_coco19"))?;
+    if let Some(r) = frames {
+        gt.retain(|f| r.contains(&f.frame));
+    }
+    if gt.is_empty() {
+        return Err(PanopticError::NoFrames(dir.to_path_buf()));
+    }
+    let name = dir.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    Ok(PanopticSequence { name, rig, frames: gt })
+}
+
+/// The detections of the test: each frame's ground truth projected into the
+/// rig's cameras and seen as `scene` says (noise, detector failures), seeded
+/// by `seed`; a joint the ground truth does not have is not detected either.
+pub fn test_frames(
+    rig: &Rig,
+    gt: &[sweeppose_io::mocap::panoptic::Frame],
+    scene: &SceneConfig,
+    seed: u64,
+) -> Vec<Frame> {
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    gt.iter()
+        .map(|f| {
+            let people: Vec<_> = f.bodies.iter().map(|b| b.joints).collect();
+            let mut s = observe_scene(rig, &people, scene, f.frame, &mut rng);
+            for (view, who) in s.frame.views.iter_mut().zip(&s.who) {
+                for (pose, w) in view.iter_mut().zip(who) {
+                    let Some(&p) = w.as_ref() else { continue };
+                    for (k, valid) in pose.keypoints.iter_mut().zip(&f.bodies[p].valid) {
+                        if !valid {
+                            *k = Keypoint2d::MISSING;
+                        }
+                    }
+                }
+            }
+            s.frame
+        })
+        .collect()
+}
+
+/// Scores each frame's estimate (in the order of `gt`) against its bodies.
+pub fn score_sequence(
+    estimates: &[Frame3d],
+    gt: &[sweeppose_io::mocap::panoptic::Frame],
+) -> PanopticReport {
+    let scored: Vec<_> = estimates
+        .iter()
+        .zip(gt)
+        .map(|(e, f)| (e.poses.clone(), f.bodies.iter().map(ground_truth_body).collect()))
+        .collect();
+    evaluate(&scored)
+}
+
+/// AP at one threshold.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ApAt {
+    pub threshold_mm: f64,
+    pub percent: f64,
+}
+
+/// The result of `eval panoptic`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PanopticResult {
+    pub sequence: String,
+    pub cameras: Vec<String>,
+    pub method: String,
+    pub frames: usize,
+    /// Ground-truth bodies over all frames.
+    pub bodies: usize,
+    /// At each of [`AP_THRESHOLDS_MM`].
+    pub ap: Vec<ApAt>,
+    /// NaN (JSON `null`) when no body was found.
+    pub mpjpe_mm: f64,
+    pub recall_500_percent: f64,
+    pub frames_per_second: f64,
+}
+
+impl PanopticResult {
+    /// The result of `report` for `method` on `sequence` (whose frames took
+    /// `seconds`).
+    pub fn new(
+        sequence: &PanopticSequence,
+        method: String,
+        report: &PanopticReport,
+        seconds: f64,
+    ) -> Self {
+        let frames = sequence.frames.len();
+        PanopticResult {
+            sequence: sequence.name.clone(),
+            cameras: sequence.rig.names().iter().map(|n| n.to_string()).collect(),
+            method,
+            frames,
+            bodies: report.bodies,
+            ap: AP_THRESHOLDS_MM
+                .iter()
+                .zip(report.ap)
+                .map(|(&threshold_mm, v)| ApAt { threshold_mm, percent: 100.0 * v })
+                .collect(),
+            mpjpe_mm: report.mpjpe_mm,
+            recall_500_percent: 100.0 * report.recall_500,
+            frames_per_second: frames as f64 / seconds.max(1e-9),
+        }
+    }
+}
+
+impl crate::report::Report for PanopticResult {
+    fn to_markdown(&self) -> String {
+        let header: Vec<String> =
+            self.ap.iter().map(|a| format!("AP{:.0}", a.threshold_mm)).collect();
+        let mut s = format!(
+            "| sequence | cameras | method | frames | bodies | {} | MPJPE (mm) | recall@500 | frames/s |\n",
+            header.join(" | ")
+        );
+        s.push_str("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} |\n",
+            self.sequence,
+            self.cameras.join(","),
+            self.method,
+            self.frames,
+            self.bodies,
+            self.ap.iter().map(|a| format!("{:.1}", a.percent)).collect::<Vec<_>>().join(" | "),
+            self.mpjpe_mm,
+            self.recall_500_percent,
+            self.frames_per_second
+        ));
+        s
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -248,5 +437,89 @@ mod tests {
         assert_eq!(out[0].gt, 11);
         assert!((out[0].mpjpe_mm - 30.0).abs() < 1e-9);
         assert!(score_frame(&[pose(0.0)], &[], 0).is_empty());
+    }
+
+    /// A panoptic frame of the shelf test people, joint 0 of body 1 invalid.
+    fn shelf_sequence() -> (Rig, Vec<sweeppose_io::mocap::panoptic::Frame>) {
+        use sweeppose_core::test_support::{shelf_people, shelf_rig};
+        use sweeppose_io::mocap::panoptic::{Body, Frame as GtFrame};
+        let bodies: Vec<Body> = shelf_people()
+            .into_iter()
+            .enumerate()
+            .map(|(i, joints)| {
+                let mut valid = [true; 17];
+                valid[0] = i != 1;
+                Body { id: i as i64, joints, valid }
+            })
+            .collect();
+        let frames = [7, 8].map(|frame| GtFrame { frame, bodies: bodies.clone() }).to_vec();
+        (shelf_rig(), frames)
+    }
+
+    #[test]
+    fn test_frames_see_the_truth_and_hide_its_missing_joints() {
+        let (rig, gt) = shelf_sequence();
+        let scene = crate::synthetic::observation(1.0, false);
+        let frames = test_frames(&rig, &gt, &scene, 3);
+        assert_eq!(frames, test_frames(&rig, &gt, &scene, 3), "seeded");
+        assert_eq!(frames.iter().map(|f| f.number).collect::<Vec<_>>(), [7, 8]);
+        let seen = frames[0].views.iter().flatten().count();
+        assert!(seen >= 2 * 3, "each person in at least two views: {seen}");
+        // Body 1's nose is missing wherever it is seen; the others' never.
+        let noses: Vec<bool> =
+            frames[0].views.iter().flatten().map(|p| p.keypoints[0].is_present()).collect();
+        assert!(noses.iter().any(|n| !n) && noses.iter().any(|n| *n), "{noses:?}");
+    }
+
+    #[test]
+    fn a_perfect_estimate_scores_full_marks_in_the_result() {
+        use crate::report::Report;
+        use sweeppose_core::pose::Keypoint3d;
+        let (rig, gt) = shelf_sequence();
+        let estimates: Vec<Frame3d> = gt
+            .iter()
+            .map(|f| Frame3d {
+                number: f.frame,
+                poses: f
+                    .bodies
+                    .iter()
+                    .map(|b| Pose3d {
+                        keypoints: b
+                            .joints
+                            .iter()
+                            .map(|p| Keypoint3d { x: p.x, y: p.y, z: p.z, confidence: 1.0 })
+                            .collect(),
+                        score: 1.0,
+                        track_id: None,
+                    })
+                    .collect(),
+            })
+            .collect();
+        let report = score_sequence(&estimates, &gt);
+        assert_eq!(report.bodies, 6);
+        let seq = PanopticSequence { name: "seq".into(), rig, frames: gt };
+        let r = PanopticResult::new(&seq, "m".into(), &report, 0.5);
+        assert_eq!(r.cameras, ["0", "1", "2", "3", "4"]);
+        assert_eq!((r.frames, r.frames_per_second, r.recall_500_percent), (2, 4.0, 100.0));
+        assert!(r.ap.iter().all(|a| (a.percent - 100.0).abs() < 1e-4), "{:?}", r.ap);
+        let md = r.to_markdown();
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(
+            lines[0],
+            "| sequence | cameras | method | frames | bodies | AP25 | AP50 | AP100 | AP150 | MPJPE (mm) | recall@500 | frames/s |"
+        );
+        assert_eq!(
+            lines[2],
+            "| seq | 0,1,2,3,4 | m | 2 | 6 | 100.0 | 100.0 | 100.0 | 100.0 | 0.0 | 100.0 % | 4.0 |"
+        );
+    }
+
+    #[test]
+    fn a_folder_without_a_calibration_is_refused() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let err = read_sequence_folder(dir.path(), &CalibrationOptions::default(), None);
+        assert!(matches!(err, Err(PanopticError::NoCalibration(_))), "{err:?}");
+        let err = read_sequence_folder(&dir.path().join("absent"), &Default::default(), None);
+        assert!(matches!(err, Err(PanopticError::Io { .. })), "{err:?}");
     }
 }

@@ -257,41 +257,154 @@ impl PcpReport {
         if n == 0 { 0.0 } else { r as f64 / n as f64 }
     }
 
-    /// The paper's table as Markdown: per actor and average, by part group.
+    /// The paper's table as Markdown: per actor and average, by part group
+    /// (see [`PcpTable::table_markdown`]).
     pub fn to_markdown(&self) -> String {
+        PcpTable::from(self).table_markdown()
+    }
+}
+
+/// One column of the paper's table (an actor, or the average): PCP per
+/// part group of [`PART_GROUPS`] and over all parts, percent.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PcpColumn {
+    /// `Actor 1`, ..., or `Average`.
+    pub name: String,
+    pub groups: Vec<GroupPcp>,
+    pub total_percent: f64,
+}
+
+/// PCP of one part group, percent.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct GroupPcp {
+    pub group: &'static str,
+    pub percent: f64,
+}
+
+/// The result of `eval pcp`: the paper's table of a [`PcpReport`] as data.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PcpTable {
+    /// `Shelf` or `Campus`.
+    pub dataset: &'static str,
+    pub actors: Vec<PcpColumn>,
+    /// Each group's mean over actors; the total is the paper's "Avg" (the
+    /// mean of the actors' totals).
+    pub average: PcpColumn,
+    /// Over all (actor, frame) pairs with ground truth.
+    pub recall_500_percent: f64,
+    /// Mean over those pairs with a prediction of the best MPJPE (TUM-14), mm.
+    pub mean_best_mpjpe_mm: f64,
+    /// Frames evaluated (with or without ground truth).
+    pub frames: usize,
+    /// (Actor, frame) pairs with ground truth.
+    pub actor_frames: usize,
+    /// Evaluated frames for which the predictions had no line.
+    pub frames_without_predictions: usize,
+}
+
+impl From<&PcpReport> for PcpTable {
+    fn from(r: &PcpReport) -> Self {
+        let actors = r.actors.len();
+        let columns: Vec<PcpColumn> = r
+            .actors
+            .iter()
+            .enumerate()
+            .map(|(i, a)| PcpColumn {
+                name: format!("Actor {}", i + 1),
+                groups: PART_GROUPS
+                    .iter()
+                    .map(|&(group, parts)| GroupPcp { group, percent: a.group_pcp(parts) * 100.0 })
+                    .collect(),
+                total_percent: a.pcp() * 100.0,
+            })
+            .collect();
+        let average = PcpColumn {
+            name: "Average".into(),
+            groups: PART_GROUPS
+                .iter()
+                .enumerate()
+                .map(|(g, &(group, _))| GroupPcp {
+                    group,
+                    percent: columns.iter().map(|c| c.groups[g].percent).sum::<f64>()
+                        / actors.max(1) as f64,
+                })
+                .collect(),
+            total_percent: r.average() * 100.0,
+        };
+        let (sum, n) =
+            r.actors.iter().fold((0.0, 0), |(s, n), a| (s + a.mpjpe_sum, n + a.mpjpe_count));
+        PcpTable {
+            dataset: r.dataset.name(),
+            actors: columns,
+            average,
+            recall_500_percent: r.recall_500() * 100.0,
+            mean_best_mpjpe_mm: if n == 0 { 0.0 } else { sum / n as f64 },
+            frames: r.frames,
+            actor_frames: r.actors.iter().map(|a| a.frames).sum(),
+            frames_without_predictions: r.frames_without_predictions,
+        }
+    }
+}
+
+impl PcpTable {
+    /// The paper's table as Markdown, then a line with recall, MPJPE and
+    /// frame counts.
+    pub fn table_markdown(&self) -> String {
         let mut s = String::new();
-        let actors = self.actors.len();
         s.push_str("| | ");
-        for a in 0..actors {
-            s.push_str(&format!("Actor {} | ", a + 1));
+        for a in &self.actors {
+            s.push_str(&format!("{} | ", a.name));
         }
         s.push_str("Average |\n|---|");
-        s.push_str(&"---|".repeat(actors + 1));
+        s.push_str(&"---|".repeat(self.actors.len() + 1));
         s.push('\n');
-        for (name, parts) in PART_GROUPS {
+        for (g, (name, _)) in PART_GROUPS.iter().enumerate() {
             s.push_str(&format!("| {name} | "));
-            let vals: Vec<f64> = self.actors.iter().map(|a| a.group_pcp(parts) * 100.0).collect();
-            for v in &vals {
-                s.push_str(&format!("{v:.1} | "));
+            for a in &self.actors {
+                s.push_str(&format!("{:.1} | ", a.groups[g].percent));
             }
-            s.push_str(&format!("{:.1} |\n", vals.iter().sum::<f64>() / actors.max(1) as f64));
+            s.push_str(&format!("{:.1} |\n", self.average.groups[g].percent));
         }
         s.push_str("| **Total PCP** | ");
         for a in &self.actors {
-            s.push_str(&format!("**{:.1}** | ", a.pcp() * 100.0));
+            s.push_str(&format!("**{:.1}** | ", a.total_percent));
         }
-        s.push_str(&format!("**{:.1}** |\n", self.average() * 100.0));
+        s.push_str(&format!("**{:.1}** |\n", self.average.total_percent));
         s.push_str(&format!(
             "\nRecall@500mm {:.1} %; mean best MPJPE {:.1} mm; {} frames, {} with ground truth poses.\n",
-            self.recall_500() * 100.0,
-            {
-                let (sum, n) = self.actors.iter().fold((0.0, 0), |(s, n), a| (s + a.mpjpe_sum, n + a.mpjpe_count));
-                if n == 0 { 0.0 } else { sum / n as f64 }
-            },
-            self.frames,
-            self.actors.iter().map(|a| a.frames).sum::<usize>(),
+            self.recall_500_percent, self.mean_best_mpjpe_mm, self.frames, self.actor_frames,
         ));
         s
+    }
+}
+
+impl crate::report::Report for PcpTable {
+    /// A title line, then [`PcpTable::table_markdown`].
+    fn to_markdown(&self) -> String {
+        format!("{} PCP (%)\n\n{}", self.dataset, self.table_markdown())
+    }
+}
+
+/// The result of `eval campus` and `eval shelf`: a method run on the
+/// benchmark's detections, and its PCP.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct BenchmarkResult {
+    pub method: String,
+    /// Frames run (those of the evaluated frames with detections).
+    pub frames_run: usize,
+    pub frames_per_second: f64,
+    pub pcp: PcpTable,
+}
+
+impl crate::report::Report for BenchmarkResult {
+    fn to_markdown(&self) -> String {
+        format!(
+            "{} PCP (%), {} ({:.0} frames/s)\n\n{}",
+            self.pcp.dataset,
+            self.method,
+            self.frames_per_second,
+            self.pcp.table_markdown()
+        )
     }
 }
 
@@ -325,4 +438,71 @@ pub fn evaluate(
         }
     }
     PcpReport { dataset, actors: scores, frames: count, frames_without_predictions: missing }
+}
+
+#[cfg(test)]
+mod table_tests {
+    use super::*;
+    use crate::report::Report;
+
+    /// Two actors: the first with every part right in 2 frames, the second
+    /// with the head right in 1 of 2 and nothing else.
+    fn report() -> PcpReport {
+        let mut a =
+            ActorScore { parts: [(2, 2); 10], frames: 2, recalled_500: 2, ..Default::default() };
+        a.mpjpe_sum = 40.0;
+        a.mpjpe_count = 2;
+        let mut b =
+            ActorScore { parts: [(0, 2); 10], frames: 2, recalled_500: 1, ..Default::default() };
+        b.parts[8] = (1, 2);
+        b.mpjpe_sum = 600.0;
+        b.mpjpe_count = 1;
+        PcpReport {
+            dataset: Dataset::Shelf,
+            actors: vec![a, b],
+            frames: 3,
+            frames_without_predictions: 1,
+        }
+    }
+
+    #[test]
+    fn the_table_holds_the_papers_columns() {
+        let t = PcpTable::from(&report());
+        assert_eq!(t.actors[1].groups[0], GroupPcp { group: "Head", percent: 50.0 });
+        assert_eq!(t.average.groups[0].percent, 75.0);
+        assert_eq!((t.actors[0].total_percent, t.actors[1].total_percent), (100.0, 5.0));
+        assert_eq!(t.average.total_percent, 52.5);
+        assert_eq!((t.recall_500_percent, t.mean_best_mpjpe_mm), (75.0, 640.0 / 3.0));
+        assert_eq!((t.frames, t.actor_frames, t.frames_without_predictions), (3, 4, 1));
+        let json = serde_json::to_value(&t).expect("json");
+        assert_eq!(json["dataset"], "Shelf");
+        assert_eq!(json["average"]["groups"][1]["group"], "Torso");
+    }
+
+    #[test]
+    fn the_markdown_is_the_papers_table() {
+        let md = report().to_markdown();
+        let expected = "| | Actor 1 | Actor 2 | Average |\n|---|---|---|---|\n\
+            | Head | 100.0 | 50.0 | 75.0 |\n\
+            | Torso | 100.0 | 0.0 | 50.0 |\n\
+            | Upper arms | 100.0 | 0.0 | 50.0 |\n\
+            | Lower arms | 100.0 | 0.0 | 50.0 |\n\
+            | Upper legs | 100.0 | 0.0 | 50.0 |\n\
+            | Lower legs | 100.0 | 0.0 | 50.0 |\n\
+            | **Total PCP** | **100.0** | **5.0** | **52.5** |\n\
+            \nRecall@500mm 75.0 %; mean best MPJPE 213.3 mm; 3 frames, 4 with ground truth poses.\n";
+        assert_eq!(md, expected);
+        let t = PcpTable::from(&report());
+        assert_eq!(t.to_markdown(), format!("Shelf PCP (%)\n\n{expected}"));
+        let b = BenchmarkResult {
+            method: "learning-free".into(),
+            frames_run: 3,
+            frames_per_second: 12.4,
+            pcp: t,
+        };
+        assert!(
+            b.to_markdown()
+                .starts_with("Shelf PCP (%), learning-free (12 frames/s)\n\n| | Actor 1")
+        );
+    }
 }

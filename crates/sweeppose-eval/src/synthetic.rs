@@ -8,20 +8,17 @@
 //! either side is a miss or a ghost. PCP uses the 10 TUM-14 parts with the
 //! Shelf head rule on both sides (truth and prediction are both COCO-17).
 
-use crate::pcp::{ActorScore, correct_parts};
-use nalgebra::Point3;
+use crate::pcp::{ActorScore, correct_parts, to_tum14};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use sweeppose_core::estimate::{DepthReader, Estimator, Workspace};
-use sweeppose_core::pose::{Frame, Pose3d};
+use sweeppose_core::pose::{Frame, Joints, Pose3d, joint_errors_mm, mpjpe_mm};
 use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::{HeadRule, coco17_to_tum14};
 use sweeppose_core::synth::person_depth;
 use sweeppose_core::synth::scene::{
     SceneConfig, derive_ground_region, observe_scene, sample_people,
 };
-
-type Joints = [Point3<f64>; 17];
 
 /// A pose farther than this (mean per-joint, mm) from a person is not theirs.
 pub const MATCH_MM: f64 = 500.0;
@@ -111,18 +108,6 @@ impl Default for SyntheticScore {
     }
 }
 
-fn errors(truth: &Joints, pose: &Pose3d) -> [f64; 17] {
-    let mut e = [0.0; 17];
-    for ((o, g), k) in e.iter_mut().zip(truth).zip(&pose.keypoints) {
-        *o = (g - Point3::new(k.x, k.y, k.z)).norm();
-    }
-    e
-}
-
-fn tum14(joints: &[[f64; 3]; 17]) -> [[f64; 3]; 14] {
-    coco17_to_tum14(joints, HeadRule::Shelf)
-}
-
 impl SyntheticScore {
     /// Adds one frame: `people` the truth, `poses` a method's fused poses.
     pub fn add_frame(&mut self, people: &[Joints], poses: &[Pose3d]) {
@@ -132,10 +117,9 @@ impl SyntheticScore {
         let mut pairs: Vec<(f64, usize, usize, [f64; 17])> = Vec::new();
         for (i, t) in people.iter().enumerate() {
             for (j, p) in poses.iter().enumerate() {
-                let e = errors(t, p);
-                let mean = e.iter().sum::<f64>() / 17.0;
+                let mean = mpjpe_mm(t, p);
                 if mean < MATCH_MM {
-                    pairs.push((mean, i, j, e));
+                    pairs.push((mean, i, j, joint_errors_mm(t, p)));
                 }
             }
         }
@@ -153,12 +137,9 @@ impl SyntheticScore {
             for (s, x) in self.joint_sums.iter_mut().zip(e) {
                 *s += x;
             }
-            let gt = tum14(&people[i].map(|p| [p.x, p.y, p.z]));
-            let mut pred = [[0.0; 3]; 17];
-            for (o, k) in pred.iter_mut().zip(&poses[j].keypoints) {
-                *o = [k.x, k.y, k.z];
-            }
-            self.add_parts(Some(correct_parts(&tum14(&pred), &gt)));
+            let gt = coco17_to_tum14(&people[i].map(|p| [p.x, p.y, p.z]), HeadRule::Shelf);
+            let pred = to_tum14(poses[j], HeadRule::Shelf);
+            self.add_parts(Some(correct_parts(&pred, &gt)));
         }
         for _ in person_taken.iter().filter(|t| !**t) {
             self.add_parts(None);
@@ -195,6 +176,89 @@ impl SyntheticScore {
     pub fn pcp_percent(&self) -> f64 {
         100.0 * self.pcp.pcp()
     }
+}
+
+/// The result of `eval synthetic`: one method's scores on one rig's test
+/// set, and optionally how far another engine kernel moves its joints.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SyntheticResult {
+    /// The rig as [`crate::scenes::SceneOptions::rig_name`] names it.
+    pub rig: String,
+    pub method: String,
+    pub frames: usize,
+    /// True people over all frames.
+    pub people: usize,
+    /// Mean per-joint error of the people found, mm.
+    pub mpjpe_mm: f64,
+    /// People with a pose within [`MATCH_MM`], percent.
+    pub found_percent: f64,
+    pub pcp_percent: f64,
+    pub ghosts_per_frame: f64,
+    pub frames_per_second: f64,
+    /// `--compare-kernel`: the other kernel against this run's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kernels: Option<crate::kernels::KernelComparison>,
+}
+
+impl SyntheticResult {
+    /// The row of `score`, measured in `seconds` of wall time.
+    pub fn new(rig: String, method: String, score: &SyntheticScore, seconds: f64) -> Self {
+        SyntheticResult {
+            rig,
+            method,
+            frames: score.frames,
+            people: score.people,
+            mpjpe_mm: score.mpjpe_mm(),
+            found_percent: 100.0 * score.recall(),
+            pcp_percent: score.pcp_percent(),
+            ghosts_per_frame: score.ghosts_per_frame(),
+            frames_per_second: score.frames as f64 / seconds.max(1e-9),
+            kernels: None,
+        }
+    }
+}
+
+impl crate::report::Report for SyntheticResult {
+    fn to_markdown(&self) -> String {
+        let mut s = String::from(
+            "| rig | method | frames | people | MPJPE (mm) | found within 500 mm | PCP (%) | ghosts per frame | frames/s |\n|---|---|---:|---:|---:|---:|---:|---:|---:|\n",
+        );
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} | {:.2} | {:.1} |\n",
+            self.rig,
+            self.method,
+            self.frames,
+            self.people,
+            self.mpjpe_mm,
+            self.found_percent,
+            self.pcp_percent,
+            self.ghosts_per_frame,
+            self.frames_per_second
+        ));
+        if let Some(k) = &self.kernels {
+            s.push('\n');
+            s.push_str(&k.to_markdown());
+        }
+        s
+    }
+}
+
+/// The observation model of the test sets: `noise_px` of 2D noise, and with
+/// `detector_failures` the training's missed joints and people, swaps and
+/// false positives (without, none of them).
+pub fn observation(noise_px: f64, detector_failures: bool) -> SceneConfig {
+    let base = if detector_failures {
+        SceneConfig::default()
+    } else {
+        SceneConfig {
+            missed_joint_rate: 0.0,
+            missed_person_rate: 0.0,
+            swap_rate: 0.0,
+            false_positives: 0.0,
+            ..SceneConfig::default()
+        }
+    };
+    SceneConfig { noise_px, ..base }
 }
 
 /// How far the first stage's person depth lands from the truth (camera z
