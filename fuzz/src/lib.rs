@@ -26,12 +26,12 @@ pub fn file(name: &str, data: &[u8]) -> PathBuf {
 }
 
 /// The Shelf rig (5 cameras), for readers that map detections to a rig.
-pub fn rig() -> &'static sweeppose::rig::Rig {
-    static RIG: OnceLock<sweeppose::rig::Rig> = OnceLock::new();
+pub fn rig() -> &'static sweeppose_core::rig::Rig {
+    static RIG: OnceLock<sweeppose_core::rig::Rig> = OnceLock::new();
     RIG.get_or_init(|| {
         let text = include_str!("../../tests/data/calibration_shelf.json");
-        let opts = sweeppose::io::calibration::CalibrationOptions::default();
-        sweeppose::io::calibration::voxelpose::parse(Path::new("shelf.json"), text, &opts)
+        let opts = sweeppose_io::calibration::CalibrationOptions::default();
+        sweeppose_io::calibration::voxelpose::parse(Path::new("shelf.json"), text, &opts)
             .expect("shipped fixture")
             .rig
     })
