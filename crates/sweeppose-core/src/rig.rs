@@ -9,8 +9,30 @@ use crate::camera::Camera;
 use nalgebra::Point3;
 use serde::Serialize;
 
-/// Camera centres closer than this are "at one spot" ([`Rig::warnings`]).
+/// Camera centres closer than this are "at one spot" ([`Rig::geometry_warnings`]).
 pub const MIN_BASELINE_MM: f64 = 10.0;
+
+/// A problem of a rig's geometry that does not stop the method
+/// ([`Rig::geometry_warnings`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum RigWarning {
+    /// Two camera centres closer than [`MIN_BASELINE_MM`]: depth between
+    /// their views is ill-posed.
+    CamerasAtOneSpot { first: String, second: String, distance_mm: f64 },
+}
+
+impl std::fmt::Display for RigWarning {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RigWarning::CamerasAtOneSpot { first, second, distance_mm } => write!(
+                f,
+                "cameras \"{first}\" and \"{second}\" are {distance_mm:.1} mm apart: \
+                 depth between them is ill-posed"
+            ),
+        }
+    }
+}
 
 /// The cameras of one calibration, in file order.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,24 +74,31 @@ impl Rig {
         Point3::from(sum / n)
     }
 
-    /// What about this rig makes depth ill-posed, in words: cameras whose
-    /// centres are within [`MIN_BASELINE_MM`] of each other see the scene
-    /// from one spot, so their views add no depth. Nothing is refused: the
-    /// estimator still runs, and relies on the other cameras.
-    pub fn warnings(&self) -> Vec<String> {
+    /// What about this rig makes depth ill-posed: cameras whose centres are
+    /// within [`MIN_BASELINE_MM`] of each other see the scene from one spot,
+    /// so their views add no depth. Nothing is refused: the estimator still
+    /// runs, and relies on the other cameras.
+    pub fn geometry_warnings(&self) -> Vec<RigWarning> {
         let mut out = Vec::new();
         for (i, a) in self.cameras.iter().enumerate() {
             for b in &self.cameras[i + 1..] {
-                let d = (a.center - b.center).norm();
-                if d < MIN_BASELINE_MM {
-                    out.push(format!(
-                        "cameras \"{}\" and \"{}\" are {d:.1} mm apart: depth between them is ill-posed",
-                        a.name, b.name
-                    ));
+                let distance_mm = (a.center - b.center).norm();
+                if distance_mm < MIN_BASELINE_MM {
+                    out.push(RigWarning::CamerasAtOneSpot {
+                        first: a.name.clone(),
+                        second: b.name.clone(),
+                        distance_mm,
+                    });
                 }
             }
         }
         out
+    }
+
+    /// [`Rig::geometry_warnings`] in words (their `Display`), for callers
+    /// that only print them.
+    pub fn warnings(&self) -> Vec<String> {
+        self.geometry_warnings().iter().map(ToString::to_string).collect()
     }
 
     /// The summary that `sweeppose cameras` prints.
@@ -126,4 +155,32 @@ pub struct CameraSummary {
     pub distortion: Vec<f64>,
     /// Camera from world, row-major.
     pub rotation: [[f64; 3]; 3],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::test_support::rig_of;
+
+    #[test]
+    fn cameras_at_one_spot_are_warned_about_in_todays_words() {
+        let mut rig = rig_of(&["a", "b", "c"]);
+        rig.cameras[1].center = rig.cameras[0].center + nalgebra::Vector3::new(3.0, 4.0, 0.0);
+        rig.cameras[2].center = rig.cameras[0].center + nalgebra::Vector3::new(0.0, 0.0, 2000.0);
+        let warnings = rig.geometry_warnings();
+        assert_eq!(
+            warnings,
+            [RigWarning::CamerasAtOneSpot {
+                first: "a".into(),
+                second: "b".into(),
+                distance_mm: 5.0
+            }]
+        );
+        assert_eq!(
+            rig.warnings(),
+            ["cameras \"a\" and \"b\" are 5.0 mm apart: depth between them is ill-posed"]
+        );
+        rig.cameras[1].center.x += 20.0;
+        assert!(rig.geometry_warnings().is_empty());
+    }
 }
