@@ -144,8 +144,10 @@ class Pipeline:
         smooth_d_cutoff: float = 1.0,
         fps: float = 30.0,
     ) -> None: ...
-    def estimate(self, views: _Views, *, skeleton: Optional[str] = None, frame: int = 0) -> Frame3d:
-        """One frame: camera name -> (N, K, 3) keypoints of `skeleton`; untracked."""
+    def estimate(
+        self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None
+    ) -> Frame3d:
+        """One frame: camera name -> (N, K, 3) keypoints of `skeleton`, or a Frame; untracked."""
     def run(
         self,
         frames: Union[Detections, Sequence[Union[Frame, _Views]]],

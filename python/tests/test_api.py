@@ -118,6 +118,11 @@ def test_run_is_estimate_frame_by_frame(shelf_pipeline, shelf_detections):
     assert [r.number for r in results] == [0, 1, 2]
     for frame, r in zip(shelf_detections, results):
         np.testing.assert_array_equal(shelf_pipeline.estimate(frame.views, frame=frame.number).poses, r.poses)
+    # estimate takes a Frame too, keeping its number unless told.
+    np.testing.assert_array_equal(shelf_pipeline.estimate(shelf_detections[1]).poses, results[1].poses)
+    assert shelf_pipeline.estimate(shelf_detections[1]).number == 1
+    assert shelf_pipeline.estimate(shelf_detections[1], frame=9).number == 9
+    assert shelf_pipeline.estimate(shelf_detections[1].views).number == 0
     # Frames and dicts go in too (dicts are numbered by position).
     as_frames = shelf_pipeline.run(list(shelf_detections))
     as_dicts = shelf_pipeline.run([f.views for f in shelf_detections])

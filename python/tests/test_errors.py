@@ -138,8 +138,12 @@ def test_frames_of_another_rig_are_refused(tmp_path, shelf_pipeline):
         shelf_pipeline.run(frames)
     with pytest.raises(sp.Error, match="this pipeline's rig has"):
         shelf_pipeline.run([frames[0]])
+    with pytest.raises(sp.Error, match="this pipeline's rig has"):
+        shelf_pipeline.estimate(frames[0])
     with pytest.raises(TypeError):
         shelf_pipeline.run([1])
+    with pytest.raises(TypeError):
+        shelf_pipeline.estimate([1])
 
 
 # -- options ------------------------------------------------------------------

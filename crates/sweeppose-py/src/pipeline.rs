@@ -9,7 +9,7 @@ use pyo3::types::{PyDict, PyString};
 use sweeppose_core::config::{ScoreFunction, SweepConfig};
 use sweeppose_core::nets::{Kernel, Model};
 use sweeppose_core::pipeline::Pipeline;
-use sweeppose_core::pose::Frame;
+use sweeppose_core::pose::{Frame, Pose2d};
 use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
 
 use crate::convert::{parse_skeleton, views_from_dict};
@@ -231,12 +231,7 @@ impl PyPipeline {
                 self.check_cameras(&f.cameras)?;
                 out.push(f.frame.clone());
             } else if let Ok(views) = item.cast::<PyDict>() {
-                let views = views_from_dict(views, skeleton)?;
-                let frame = self
-                    .inner
-                    .frame(i as u64, views.iter().map(|(n, p)| (n.as_str(), p.clone())))
-                    .map_err(pipeline_error)?;
-                out.push(frame);
+                out.push(self.frame_of(i as u64, views_from_dict(views, skeleton)?)?);
             } else {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                     "frames: each item is a Frame or a dict of camera name -> keypoints, not {}",
@@ -245,6 +240,14 @@ impl PyPipeline {
             }
         }
         Ok(Frames::Owned(out))
+    }
+
+    /// A core frame from views by camera name.
+    fn frame_of(&self, number: u64, views: Vec<(String, Vec<Pose2d>)>) -> PyResult<Frame> {
+        let (names, poses): (Vec<String>, Vec<Vec<Pose2d>>) = views.into_iter().unzip();
+        self.inner
+            .frame(number, names.iter().map(String::as_str).zip(poses))
+            .map_err(pipeline_error)
     }
 
     fn check_cameras(&self, cameras: &[String]) -> PyResult<()> {
@@ -418,10 +421,12 @@ impl PyPipeline {
     ///     views: camera name -> keypoints, a float32 or float64 numpy array
     ///         (N, K, 3): N people, K joints of `skeleton`, (x, y, confidence)
     ///         in pixels of the original image. Confidence 0 marks a missing
-    ///         joint. Cameras left out see nobody.
+    ///         joint. Cameras left out see nobody. Or a `Frame` of
+    ///         `read_detections` for this rig.
     ///     skeleton: the detector's joint set ("coco17", "coco18", "body25",
     ///         "body25b", "halpe26"); default: the one K implies (never 25).
-    ///     frame: the frame number the result carries.
+    ///     frame: the frame number the result carries (default: the
+    ///         `Frame`'s, else 0).
     ///
     /// Returns:
     ///     Frame3d: `.poses` (P, 17, 4) float64 (x, y, z world mm,
@@ -430,22 +435,33 @@ impl PyPipeline {
     /// Raises:
     ///     sweeppose.Error: a wrong shape or dtype, a NaN or infinite value,
     ///         an unknown camera or skeleton.
-    #[pyo3(signature = (views, *, skeleton = None, frame = 0))]
+    #[pyo3(signature = (views, *, skeleton = None, frame = None))]
     fn estimate(
         &self,
         py: Python<'_>,
-        views: &Bound<'_, PyDict>,
+        views: &Bound<'_, PyAny>,
         skeleton: Option<&str>,
-        frame: u64,
+        frame: Option<u64>,
     ) -> PyResult<PyFrame3d> {
-        let skeleton = skeleton.map(parse_skeleton).transpose()?;
-        let views = views_from_dict(views, skeleton)?;
-        let frame = self
-            .inner
-            .frame(frame, views.iter().map(|(n, p)| (n.as_str(), p.clone())))
-            .map_err(pipeline_error)?;
+        let mut input = if let Ok(f) = views.cast::<PyFrame>() {
+            let f = f.get();
+            self.check_cameras(&f.cameras)?;
+            f.frame.clone()
+        } else {
+            let Ok(views) = views.cast::<PyDict>() else {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "views: a dict of camera name -> keypoints (N, K, 3), or a Frame; not {}",
+                    views.get_type().name()?
+                )));
+            };
+            let skeleton = skeleton.map(parse_skeleton).transpose()?;
+            self.frame_of(0, views_from_dict(views, skeleton)?)?
+        };
+        if let Some(n) = frame {
+            input.number = n;
+        }
         let out = py
-            .detach(|| guard(|| self.inner.estimate(&frame)))
+            .detach(|| guard(|| self.inner.estimate(&input)))
             .map_err(|f| f.into_py(pipeline_error))?;
         Ok(self.result(out))
     }
