@@ -458,6 +458,79 @@ pub fn parse_asf(path: &Path, text: &str) -> Result<AsfSkeleton, ReadError> {
     reader.finish(last_line)
 }
 
+/// The values of one AMC bone line (`w` = `bone v1 v2 ...`): as many finite
+/// numbers as the bone has DOFs. `place` names the line, frame and bone in
+/// errors.
+fn amc_values(
+    path: &Path,
+    place: &dyn Fn() -> String,
+    w: &[&str],
+    want: usize,
+) -> Result<Vec<f64>, ReadError> {
+    if w.len() - 1 != want {
+        return Err(ReadError::format(
+            path,
+            place(),
+            format!("{} values, the bone has {want} DOFs", w.len() - 1),
+        ));
+    }
+    let mut vals = Vec::with_capacity(want);
+    for (k, t) in w[1..].iter().enumerate() {
+        match t.parse::<f64>() {
+            Ok(v) if v.is_finite() => vals.push(v),
+            _ => {
+                return Err(ReadError::format(
+                    path,
+                    place(),
+                    format!("value {}: '{t}' is not a finite number", k + 1),
+                ));
+            }
+        }
+    }
+    Ok(vals)
+}
+
+/// Every frame's values for every bone, angles in radians: a bone a frame
+/// does not list is all zeros, which a `:FULLY-SPECIFIED` file may not do
+/// for a bone with DOFs (`frame_lines`: the line of each frame's number).
+fn complete_frames(
+    path: &Path,
+    sk: &AsfSkeleton,
+    frames: Vec<Vec<Option<Vec<f64>>>>,
+    frame_lines: &[usize],
+    fully: bool,
+    degrees: bool,
+) -> Result<Vec<Vec<Vec<f64>>>, ReadError> {
+    let scale = angle_scale(degrees);
+    let mut out = Vec::with_capacity(frames.len());
+    for (f, fr) in frames.into_iter().enumerate() {
+        let mut bones = Vec::with_capacity(fr.len());
+        for (b, v) in fr.into_iter().enumerate() {
+            let dofs = &sk.bones[b].dofs;
+            let mut v = match v {
+                Some(v) => v,
+                None if fully && !dofs.is_empty() => {
+                    return Err(ReadError::format(
+                        path,
+                        format!("line {} (frame {})", frame_lines[f], f + 1),
+                        format!("bone '{}' missing in a :FULLY-SPECIFIED file", sk.bones[b].name),
+                    ));
+                }
+                None => vec![0.0; dofs.len()],
+            };
+            // Store angles in radians, translations as they are.
+            for (x, d) in v.iter_mut().zip(dofs) {
+                if let Dof::R(_) = d {
+                    *x *= scale;
+                }
+            }
+            bones.push(v);
+        }
+        out.push(bones);
+    }
+    Ok(out)
+}
+
 /// AMC frames: per frame, per bone, the DOF values (empty for bones that
 /// have none).
 pub fn parse_amc(
@@ -515,60 +588,13 @@ pub fn parse_amc(
                 format!("unknown bone '{key}' (not in the ASF skeleton)"),
             )
         })?;
-        let want = sk.bones[b].dofs.len();
-        if w.len() - 1 != want {
-            return Err(ReadError::format(
-                path,
-                place(),
-                format!("{} values, the bone has {want} DOFs", w.len() - 1),
-            ));
-        }
-        let mut vals = Vec::with_capacity(want);
-        for (k, t) in w[1..].iter().enumerate() {
-            match t.parse::<f64>() {
-                Ok(v) if v.is_finite() => vals.push(v),
-                _ => {
-                    return Err(ReadError::format(
-                        path,
-                        place(),
-                        format!("value {}: '{t}' is not a finite number", k + 1),
-                    ));
-                }
-            }
-        }
+        let vals = amc_values(path, &place, &w, sk.bones[b].dofs.len())?;
         if cur[b].is_some() {
             return Err(ReadError::format(path, place(), "bone listed twice in one frame"));
         }
         cur[b] = Some(vals);
     }
-    let scale = angle_scale(degrees);
-    let mut out = Vec::with_capacity(frames.len());
-    for (f, fr) in frames.into_iter().enumerate() {
-        let mut bones = Vec::with_capacity(fr.len());
-        for (b, v) in fr.into_iter().enumerate() {
-            let dofs = &sk.bones[b].dofs;
-            let mut v = match v {
-                Some(v) => v,
-                None if fully && !dofs.is_empty() => {
-                    return Err(ReadError::format(
-                        path,
-                        format!("line {} (frame {})", frame_lines[f], f + 1),
-                        format!("bone '{}' missing in a :FULLY-SPECIFIED file", sk.bones[b].name),
-                    ));
-                }
-                None => vec![0.0; dofs.len()],
-            };
-            // Store angles in radians, translations as they are.
-            for (x, d) in v.iter_mut().zip(dofs) {
-                if let Dof::R(_) = d {
-                    *x *= scale;
-                }
-            }
-            bones.push(v);
-        }
-        out.push(bones);
-    }
-    Ok(out)
+    complete_frames(path, sk, frames, &frame_lines, fully, degrees)
 }
 
 impl AsfSkeleton {
@@ -799,15 +825,41 @@ mod tests {
         );
     }
 
+    /// A root and one bone `b` along +x, its frame turned 90° about z, one
+    /// DOF `rx`.
+    const ONE_BONE_ASF: &str = "\
+:units\n  length 1\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n\
+:bonedata\n  begin\n    id 1\n    name b\n    direction 1 0 0\n    length 2\n    axis 0 0 90 XYZ\n    dof rx\n    limits (-180 180)\n  end\n\
+:hierarchy\n  begin\n    root b\n  end\n";
+
+    #[test]
+    fn frames_are_completed_with_zeros_and_angles_in_radians() {
+        let p = Path::new("t.amc");
+        let sk = parse_asf(Path::new("t.asf"), ONE_BONE_ASF).unwrap();
+        // Frame 1 lists both, frame 2 only the root: b is zero there.
+        let amc = ":DEGREES\n1\nroot 1 2 3 180 0 90\nb 90\n2\nroot 4 5 6 0 0 0\n";
+        let frames = parse_amc(p, amc, &sk).unwrap();
+        let pi = std::f64::consts::PI;
+        assert_eq!(frames.len(), 2);
+        // Translations as they are, rotations in radians.
+        assert_eq!(&frames[0][0][..3], &[1.0, 2.0, 3.0]);
+        assert!((frames[0][0][3] - pi).abs() < 1e-12 && (frames[0][0][5] - pi / 2.0).abs() < 1e-12);
+        assert!((frames[0][1][0] - pi / 2.0).abs() < 1e-12);
+        assert_eq!(frames[1][1], vec![0.0]);
+        // :RADIANS values are kept; a :FULLY-SPECIFIED file may not leave b out.
+        let amc = ":RADIANS\n1\nroot 0 0 0 0 0 0\nb 0.5\n";
+        assert_eq!(parse_amc(p, amc, &sk).unwrap()[0][1], vec![0.5]);
+        let amc = ":FULLY-SPECIFIED\n1\nroot 0 0 0 0 0 0\n";
+        let err = parse_amc(p, amc, &sk).unwrap_err().to_string();
+        assert!(err.contains("line 2 (frame 1)") && err.contains("bone 'b' missing"), "{err}");
+    }
+
     #[test]
     fn axis_frame_turns_the_dof_rotation() {
         // A bone along +x whose frame C is turned 90° about z: its local x
         // axis is world +y. A 90° rx then turns the bone about world +y,
         // sending +x to −z; without C it would not move.
-        let asf = "\
-:units\n  length 1\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n\
-:bonedata\n  begin\n    id 1\n    name b\n    direction 1 0 0\n    length 2\n    axis 0 0 90 XYZ\n    dof rx\n    limits (-180 180)\n  end\n\
-:hierarchy\n  begin\n    root b\n  end\n";
+        let asf = ONE_BONE_ASF;
         let (_d, p) = write_tmp("t.asf", asf);
         let sk = parse_asf(&p, asf).unwrap();
         assert!((sk.mm_per_unit - 25.4).abs() < 1e-12);
