@@ -248,47 +248,27 @@ fn run_benchmark(
     json: bool,
     out: Output,
 ) -> anyhow::Result<()> {
+    use sweeppose_eval::benchmark::{BenchmarkFolder, FolderError, evaluated_frames, in_ranges};
     use sweeppose_io::detections::{DetectionOptions, read_detections};
-    let name = dataset.name().to_lowercase();
-    let calibration = a.data.join(format!("calibration_{name}.json"));
-    let gt_path = a.data.join("actorsGT.mat");
-    let detections = match &a.detections {
-        Some(d) => d.clone(),
-        None => {
-            let stem = format!("pred_{name}_maskrcnn_hrnet_coco");
-            let candidates =
-                [".pkl", ".json", ".testframes.json"].map(|e| a.data.join(format!("{stem}{e}")));
-            match candidates.iter().find(|p| p.is_file()) {
-                Some(p) => p.clone(),
-                None => bail!(
-                    "{} holds no detections ({stem}.pkl or .json); give --detections",
-                    a.data.display()
-                ),
-            }
-        }
-    };
-    for p in [&calibration, &gt_path] {
-        if !p.is_file() {
-            bail!("{} is missing (expected in the dataset folder)", p.display());
-        }
-    }
+    let folder = BenchmarkFolder::locate(dataset, &a.data, a.detections.as_deref()).map_err(
+        |e| match e {
+            FolderError::NoDetections { .. } => anyhow::anyhow!("{e}; give --detections"),
+            e => e.into(),
+        },
+    )?;
     if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
         bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
     }
-    let cal = read_calibration(&calibration, &Default::default())?;
-    let gt = read_actors_gt(&gt_path)?;
-    let ranges: Vec<(u64, u64)> = match &a.frames {
-        Some(r) => vec![(*r.start(), *r.end())],
-        None => dataset.test_frames().to_vec(),
-    };
-    let det = read_detections(&detections, &cal.rig, &DetectionOptions::default())?;
-    let wanted = |n: u64| ranges.iter().any(|&(s, e)| (s..=e).contains(&n));
-    let frames: Vec<_> = det.frames.into_iter().filter(|f| wanted(f.number)).collect();
+    let cal = read_calibration(&folder.calibration, &Default::default())?;
+    let gt = read_actors_gt(&folder.ground_truth)?;
+    let ranges = evaluated_frames(dataset, a.frames.as_ref());
+    let det = read_detections(&folder.detections, &cal.rig, &DetectionOptions::default())?;
+    let frames: Vec<_> = det.frames.into_iter().filter(|f| in_ranges(&ranges, f.number)).collect();
     out.note(&format!(
         "{}: {} of the evaluated frames have detections in {}",
         dataset.name(),
         frames.len(),
-        detections.display()
+        folder.detections.display()
     ));
     let (poses, elapsed) = super::run_method(&a.method, &cal.rig, &frames, out)?;
     if let Some(path) = &a.out {
@@ -345,10 +325,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;
-            let frames: Vec<(u64, u64)> = match &a.frames {
-                Some(r) => vec![(*r.start(), *r.end())],
-                None => a.dataset.test_frames().to_vec(),
-            };
+            let frames = sweeppose_eval::benchmark::evaluated_frames(a.dataset, a.frames.as_ref());
             let report = evaluate(a.dataset, &gt, &pred, &frames, EVALUATED_ACTORS);
             if report.frames_without_predictions > 0 {
                 out.note(&format!(

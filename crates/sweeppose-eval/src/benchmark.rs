@@ -4,8 +4,14 @@
 //! `actor3D` is a 1xA cell of Fx1 cells, each a 14x3 double in **metres**
 //! (TUM-14 joints) or empty when the actor is absent in that 0-based frame.
 //! Loaded here in mm.
+//!
+//! A dataset folder as `eval campus` and `eval shelf` take it
+//! ([`BenchmarkFolder`]): `calibration_<name>.json`, `actorsGT.mat` and the
+//! release's detections `pred_<name>_maskrcnn_hrnet_coco` (`.pkl`, `.json`
+//! or the test frames' `.testframes.json`).
 
-use std::path::Path;
+use std::ops::RangeInclusive;
+use std::path::{Path, PathBuf};
 use sweeppose_io::ReadError;
 use sweeppose_io::mat::{MatArray, read_mat};
 
@@ -16,6 +22,71 @@ pub const SHELF_TEST_FRAMES: [(u64, u64); 1] = [(300, 600)];
 pub const CAMPUS_TEST_FRAMES: [(u64, u64); 2] = [(350, 470), (650, 750)];
 /// Both protocols evaluate the first three actors.
 pub const EVALUATED_ACTORS: usize = 3;
+
+/// The files of a Shelf or Campus folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BenchmarkFolder {
+    pub calibration: PathBuf,
+    pub ground_truth: PathBuf,
+    pub detections: PathBuf,
+}
+
+/// What a dataset folder lacks.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum FolderError {
+    #[error("{} holds no detections ({stem}.pkl or .json)", dir.display())]
+    NoDetections { dir: PathBuf, stem: String },
+    #[error("{} is missing (expected in the dataset folder)", .0.display())]
+    Missing(PathBuf),
+}
+
+impl BenchmarkFolder {
+    /// The files of `dataset` in `dir`; `detections` replaces the folder's.
+    pub fn locate(
+        dataset: crate::pcp::Dataset,
+        dir: &Path,
+        detections: Option<&Path>,
+    ) -> Result<Self, FolderError> {
+        let name = dataset.name().to_lowercase();
+        let calibration = dir.join(format!("calibration_{name}.json"));
+        let ground_truth = dir.join("actorsGT.mat");
+        let detections = match detections {
+            Some(d) => d.to_path_buf(),
+            None => {
+                let stem = format!("pred_{name}_maskrcnn_hrnet_coco");
+                let candidates =
+                    [".pkl", ".json", ".testframes.json"].map(|e| dir.join(format!("{stem}{e}")));
+                match candidates.into_iter().find(|p| p.is_file()) {
+                    Some(p) => p,
+                    None => return Err(FolderError::NoDetections { dir: dir.to_path_buf(), stem }),
+                }
+            }
+        };
+        for p in [&calibration, &ground_truth] {
+            if !p.is_file() {
+                return Err(FolderError::Missing(p.clone()));
+            }
+        }
+        Ok(BenchmarkFolder { calibration, ground_truth, detections })
+    }
+}
+
+/// The evaluated frames: `frames` if given, else the protocol's test frames
+/// (0-based, inclusive ranges).
+pub fn evaluated_frames(
+    dataset: crate::pcp::Dataset,
+    frames: Option<&RangeInclusive<u64>>,
+) -> Vec<(u64, u64)> {
+    match frames {
+        Some(r) => vec![(*r.start(), *r.end())],
+        None => dataset.test_frames().to_vec(),
+    }
+}
+
+/// Whether frame `number` is in one of `ranges`.
+pub fn in_ranges(ranges: &[(u64, u64)], number: u64) -> bool {
+    ranges.iter().any(|&(s, e)| (s..=e).contains(&number))
+}
 
 /// TUM-14 ground truth: `actors[a][f]` is actor a's pose in frame f, mm.
 #[derive(Debug, Clone, PartialEq)]
@@ -83,6 +154,39 @@ pub fn read_actors_gt(path: &Path) -> Result<ActorsGroundTruth, ReadError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pcp::Dataset;
+
+    #[test]
+    fn a_folder_is_located_by_the_release_names() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let d = dir.path();
+        let err = BenchmarkFolder::locate(Dataset::Campus, d, None);
+        let stem = "pred_campus_maskrcnn_hrnet_coco".to_string();
+        assert_eq!(err, Err(FolderError::NoDetections { dir: d.to_path_buf(), stem }));
+        std::fs::write(d.join("pred_campus_maskrcnn_hrnet_coco.testframes.json"), "[]").unwrap();
+        let err = BenchmarkFolder::locate(Dataset::Campus, d, None);
+        assert_eq!(err, Err(FolderError::Missing(d.join("calibration_campus.json"))));
+        std::fs::write(d.join("calibration_campus.json"), "{}").unwrap();
+        std::fs::write(d.join("actorsGT.mat"), "").unwrap();
+        let f = BenchmarkFolder::locate(Dataset::Campus, d, None).expect("complete");
+        assert_eq!(f.detections, d.join("pred_campus_maskrcnn_hrnet_coco.testframes.json"));
+        // A .json beats the test-frame file; --detections beats both.
+        std::fs::write(d.join("pred_campus_maskrcnn_hrnet_coco.json"), "[]").unwrap();
+        let f = BenchmarkFolder::locate(Dataset::Campus, d, None).expect("complete");
+        assert_eq!(f.detections, d.join("pred_campus_maskrcnn_hrnet_coco.json"));
+        let own = Path::new("/elsewhere/det.json");
+        let f = BenchmarkFolder::locate(Dataset::Campus, d, Some(own)).expect("complete");
+        assert_eq!((f.detections.as_path(), f.ground_truth), (own, d.join("actorsGT.mat")));
+        assert!(BenchmarkFolder::locate(Dataset::Shelf, d, None).is_err());
+    }
+
+    #[test]
+    fn evaluated_frames_are_the_protocols_unless_given() {
+        assert_eq!(evaluated_frames(Dataset::Campus, None), [(350, 470), (650, 750)]);
+        assert_eq!(evaluated_frames(Dataset::Shelf, Some(&(3..=9))), [(3, 9)]);
+        let r = evaluated_frames(Dataset::Campus, None);
+        assert!(in_ranges(&r, 350) && in_ranges(&r, 750) && !in_ranges(&r, 500));
+    }
 
     #[test]
     fn campus_counts_match_the_data_readme() {
