@@ -24,11 +24,12 @@ pub struct Args {
     out: Option<PathBuf>,
 }
 
-/// Detection options shared by every subcommand that reads detections.
+/// Detection options shared by every subcommand that reads detections
+/// (defaults: `DetectionOptions::default()`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct DetectionArgs {
     /// Detection format: auto, openpose, release, coco, jsonl.
-    #[arg(long, default_value = "auto")]
+    #[arg(long, default_value_t = DetectionOptions::default().format)]
     pub format: DetectionFormat,
     /// Detector joint set: coco17, coco18, body25, body25b, halpe26.
     #[arg(long)]
@@ -43,7 +44,7 @@ pub struct DetectionArgs {
     #[arg(long, value_parser = parse_range)]
     pub frames: Option<std::ops::RangeInclusive<u64>>,
     /// A view with more 2D poses than this in one frame is refused.
-    #[arg(long, default_value_t = sweeppose_io::detections::DEFAULT_MAX_PERSONS)]
+    #[arg(long, default_value_t = DetectionOptions::default().max_persons)]
     pub max_persons: usize,
 }
 

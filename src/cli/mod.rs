@@ -17,6 +17,8 @@ mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
+use sweeppose_io::calibration::CalibrationOptions;
 
 /// Multi-view multi-person 3D human pose by plane sweep stereo.
 #[derive(Parser)]
@@ -111,23 +113,24 @@ pub fn main() -> ExitCode {
     }
 }
 
-/// Shared calibration options of every subcommand that reads a rig.
+/// Shared calibration options of every subcommand that reads a rig
+/// (defaults: `sweeppose_io::calibration::CalibrationOptions::default()`).
 #[derive(clap::Args, Debug, Clone)]
 pub struct CalibrationArgs {
     /// Calibration format: auto, voxelpose, panoptic, opencv-yaml, pose2sim.
-    #[arg(long, default_value = "auto")]
+    #[arg(long, default_value_t = CalibrationOptions::default().format)]
     pub calibration_format: sweeppose_io::calibration::CalibrationFormat,
     /// Panoptic: cameras to use, comma separated.
-    #[arg(long, value_delimiter = ',', default_values_t = sweeppose_io::calibration::PANOPTIC_DEFAULT_CAMERAS.map(String::from))]
+    #[arg(long, value_delimiter = ',', default_values_t = CalibrationOptions::default().panoptic_cameras)]
     pub panoptic_cameras: Vec<String>,
     /// Panoptic: keep the file's y-down axes instead of the release's z-up swap.
     #[arg(long)]
     pub panoptic_keep_axes: bool,
     /// A calibration with more cameras than this is refused.
-    #[arg(long, default_value_t = sweeppose_io::calibration::DEFAULT_MAX_CAMERAS)]
+    #[arg(long, default_value_t = CalibrationOptions::default().max_cameras)]
     pub max_cameras: usize,
     /// OpenCV YAML: the file's length unit (m, cm, mm).
-    #[arg(long, default_value = "m", value_parser = parse_unit)]
+    #[arg(long, default_value = unit_name(CalibrationOptions::default().yaml_mm_per_unit), value_parser = parse_unit)]
     pub yaml_unit: f64,
     /// Image size WxH for every camera, for formats without one (VoxelPose JSON).
     #[arg(long, value_parser = parse_size)]
@@ -147,13 +150,21 @@ impl CalibrationArgs {
     }
 }
 
+/// The length units `--yaml-unit` takes, with their millimetres.
+const UNITS: [(&str, f64); 3] = [("m", 1000.0), ("cm", 10.0), ("mm", 1.0)];
+
 fn parse_unit(s: &str) -> Result<f64, String> {
-    match s {
-        "m" => Ok(1000.0),
-        "cm" => Ok(10.0),
-        "mm" => Ok(1.0),
-        _ => Err(format!("unknown unit '{s}' (m, cm or mm)")),
-    }
+    UNITS
+        .iter()
+        .find(|(name, _)| *name == s)
+        .map(|&(_, mm)| mm)
+        .ok_or_else(|| format!("unknown unit '{s}' (m, cm or mm)"))
+}
+
+/// The name of a unit of `mm_per_unit` millimetres (the help's default);
+/// a number clap's parsing refuses when it is none of [`UNITS`].
+fn unit_name(mm_per_unit: f64) -> &'static str {
+    UNITS.iter().find(|&&(_, mm)| mm == mm_per_unit).map_or("(no unit)", |&(name, _)| name)
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -410,35 +421,34 @@ pub struct TrackArgs {
     #[arg(long)]
     pub track: bool,
     /// Tracking gate: largest mean per-joint distance (mm) for a match.
-    #[arg(long, default_value_t = 500.0, value_parser = parse_positive)]
+    #[arg(long, default_value_t = TrackerConfig::default().max_distance_mm, value_parser = parse_positive)]
     pub track_max_distance: f64,
     /// Matched frames in a row before a track gets an id.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = TrackerConfig::default().birth_frames, value_parser = clap::value_parser!(u32).range(1..))]
     pub track_birth: u32,
     /// Missed frames a track survives and can be re-identified after.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = TrackerConfig::default().max_gap)]
     pub track_max_gap: u32,
     /// One-Euro smoothing of each track's joints (needs --track).
     #[arg(long, requires = "track")]
     pub smooth: bool,
     /// One-Euro cutoff at rest, Hz.
-    #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
+    #[arg(long, default_value_t = OneEuroConfig::default().min_cutoff_hz, value_parser = parse_positive)]
     pub smooth_min_cutoff: f64,
     /// One-Euro speed coefficient, s/mm.
-    #[arg(long, default_value_t = 0.005)]
+    #[arg(long, default_value_t = OneEuroConfig::default().beta)]
     pub smooth_beta: f64,
     /// One-Euro cutoff of the speed estimate, Hz.
-    #[arg(long, default_value_t = 1.0, value_parser = parse_positive)]
+    #[arg(long, default_value_t = OneEuroConfig::default().d_cutoff_hz, value_parser = parse_positive)]
     pub smooth_d_cutoff: f64,
     /// Frame rate of the input, Hz (smoothing time steps; TRC DataRate).
-    #[arg(long, default_value_t = 30.0, value_parser = parse_positive)]
+    #[arg(long, default_value_t = OneEuroConfig::default().rate_hz, value_parser = parse_positive)]
     pub fps: f64,
 }
 
 impl TrackArgs {
     /// The tracking stage's settings, when --track is given.
-    pub fn config(&self) -> Option<sweeppose_core::track::TrackerConfig> {
-        use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
+    pub fn config(&self) -> Option<TrackerConfig> {
         self.track.then(|| TrackerConfig {
             max_distance_mm: self.track_max_distance,
             birth_frames: self.track_birth,
@@ -482,4 +492,39 @@ pub fn print_report(report: &impl sweeppose_eval::Report, json: bool) -> anyhow:
         print!("{}", report.to_markdown());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    /// The shared argument groups alone, to parse their defaults.
+    #[derive(Parser)]
+    struct Shared {
+        #[command(flatten)]
+        calib: CalibrationArgs,
+        #[command(flatten)]
+        input: detections::DetectionArgs,
+        #[command(flatten)]
+        tracking: TrackArgs,
+    }
+
+    #[test]
+    fn cli_defaults_are_the_librarys() {
+        Cli::command().debug_assert();
+        let args = Shared::try_parse_from(["x", "--track", "--smooth"]).unwrap();
+        assert_eq!(args.calib.options(), CalibrationOptions::default());
+        assert_eq!(args.input.options(), sweeppose_io::detections::DetectionOptions::default());
+        assert_eq!(
+            args.tracking.config(),
+            Some(TrackerConfig { smoothing: Some(OneEuroConfig::default()), ..Default::default() })
+        );
+        let help = Shared::command().render_long_help().to_string();
+        for shown in ["[default: auto]", "[default: m]", "[default: 500]", "[default: 0.005]"] {
+            assert!(help.contains(shown), "{shown} in:\n{help}");
+        }
+        assert_eq!(unit_name(1000.0), "m");
+        assert_eq!(parse_unit(unit_name(10.0)), Ok(10.0));
+    }
 }
