@@ -93,9 +93,9 @@ pub(super) struct SceneArgs {
     /// training); without it every motion is used.
     #[arg(long, num_args = 1..)]
     hold_out: Vec<String>,
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = SceneOptions::default().frames)]
     frames: usize,
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = SceneOptions::default().seed)]
     seed: u64,
     /// People per scene, MIN..MAX.
     #[arg(long, default_value = "1..5", value_parser = super::detections::parse_range)]
@@ -105,14 +105,14 @@ pub(super) struct SceneArgs {
     #[arg(long, value_parser = super::parse_region)]
     region: Option<sweeppose_core::synth::scene::GroundRegion>,
     /// 2D noise, pixels per axis.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = SceneOptions::default().noise_px)]
     noise: f64,
     /// Add the training's detector failures (missed joints and people, swaps,
     /// false positives) to the noise.
     #[arg(long)]
     detector_failures: bool,
     /// Poses kept per second of motion.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = SceneOptions::default().pose_rate_hz)]
     pose_rate: f64,
     /// Use only these cameras of the rig (names, comma separated).
     #[arg(long, value_delimiter = ',')]
