@@ -1,8 +1,10 @@
 //! sweeppose-train: training the two depth networks on synthetic scenes.
 //!
-//! The networks as burn modules ([`nets`]), batches of score volumes with ground truth ([`data`]), one optimisation
-//! step with its checkpoints ([`step`]), and the loop that ties them together
-//! with validation and a log ([`run`]). The pose pools come from
+//! The networks as burn modules ([`nets`]); batches of score volumes with
+//! ground truth ([`data`], checked in [`batch`]); one optimisation step
+//! ([`step`]: the loss in [`loss`], Adam in [`adam`], exact-resume
+//! [`checkpoint`]s); the loop with validation and a log ([`run`]); and a
+//! whole run from plain options ([`session`]). The pose pools come from
 //! `sweeppose_io::mocap::pool`. The only crate of the workspace that
 //! depends on burn; what it makes is the core's model file
 //! (`sweeppose_core::nets::Model`).
