@@ -11,7 +11,7 @@ use sweeppose_core::config::SweepConfig;
 use sweeppose_core::estimate::{Estimator, LearningFree, Workspace};
 use sweeppose_core::nets::{Engine, Kernel, Model};
 use sweeppose_core::pose::{Frame, Frame3d, Keypoint2d, Pose2d};
-use sweeppose_core::rig::Rig;
+use sweeppose_core::rig::{Rig, RigWarning};
 use sweeppose_core::synth::figure::Figure;
 use sweeppose_core::synth::rigs::{RandomRigConfig, random_rig};
 use sweeppose_core::synth::{ObserveParams, observe};
@@ -203,7 +203,13 @@ fn two_cameras_at_one_spot_are_warned_about_and_give_no_garbage() {
     twin.name = "twin".into();
     let rig = Rig::new(vec![base.cameras[0].clone(), twin]);
     let warnings = rig.warnings();
-    assert!(warnings.iter().any(|w| w.contains("twin")), "{warnings:?}");
+    assert!(
+        warnings
+            .iter()
+            .any(|w| matches!(w, RigWarning::CamerasAtOneSpot { second, .. } if second == "twin")),
+        "{warnings:?}"
+    );
+    assert!(warnings.iter().any(|w| w.to_string().contains("twin")), "{warnings:?}");
     let f = frame(&rig, 2, 0, 1.0, 5);
     let config = SweepConfig { depth_range_mm: Some([500.0, 15000.0]), ..Default::default() };
     let est = Estimator::new(&rig, config, LearningFree).expect("a range is given");

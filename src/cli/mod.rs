@@ -396,7 +396,7 @@ pub fn method_name(method: &MethodArgs) -> String {
 
 /// Prints the rig's warnings and the person depth planes each target camera uses.
 pub fn note_planes(pipeline: &sweeppose_core::Pipeline, out: Output) {
-    for w in pipeline.rig().geometry_warnings() {
+    for w in pipeline.rig().warnings() {
         out.note(&format!("warning: {w}"));
     }
     let (Some(config), Some(planes)) = (pipeline.config(), pipeline.person_planes()) else {

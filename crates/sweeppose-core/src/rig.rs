@@ -9,11 +9,11 @@ use crate::camera::Camera;
 use nalgebra::Point3;
 use serde::Serialize;
 
-/// Camera centres closer than this are "at one spot" ([`Rig::geometry_warnings`]).
+/// Camera centres closer than this are "at one spot" ([`Rig::warnings`]).
 pub const MIN_BASELINE_MM: f64 = 10.0;
 
 /// A problem of a rig's geometry that does not stop the method
-/// ([`Rig::geometry_warnings`]).
+/// ([`Rig::warnings`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum RigWarning {
@@ -78,7 +78,7 @@ impl Rig {
     /// within [`MIN_BASELINE_MM`] of each other see the scene from one spot,
     /// so their views add no depth. Nothing is refused: the estimator still
     /// runs, and relies on the other cameras.
-    pub fn geometry_warnings(&self) -> Vec<RigWarning> {
+    pub fn warnings(&self) -> Vec<RigWarning> {
         let mut out = Vec::new();
         for (i, a) in self.cameras.iter().enumerate() {
             for b in &self.cameras[i + 1..] {
@@ -93,12 +93,6 @@ impl Rig {
             }
         }
         out
-    }
-
-    /// [`Rig::geometry_warnings`] in words (their `Display`), for callers
-    /// that only print them.
-    pub fn warnings(&self) -> Vec<String> {
-        self.geometry_warnings().iter().map(ToString::to_string).collect()
     }
 
     /// The summary that `sweeppose cameras` prints.
@@ -167,7 +161,7 @@ mod tests {
         let mut rig = rig_of(&["a", "b", "c"]);
         rig.cameras[1].center = rig.cameras[0].center + nalgebra::Vector3::new(3.0, 4.0, 0.0);
         rig.cameras[2].center = rig.cameras[0].center + nalgebra::Vector3::new(0.0, 0.0, 2000.0);
-        let warnings = rig.geometry_warnings();
+        let warnings = rig.warnings();
         assert_eq!(
             warnings,
             [RigWarning::CamerasAtOneSpot {
@@ -177,10 +171,10 @@ mod tests {
             }]
         );
         assert_eq!(
-            rig.warnings(),
-            ["cameras \"a\" and \"b\" are 5.0 mm apart: depth between them is ill-posed"]
+            warnings[0].to_string(),
+            "cameras \"a\" and \"b\" are 5.0 mm apart: depth between them is ill-posed"
         );
         rig.cameras[1].center.x += 20.0;
-        assert!(rig.geometry_warnings().is_empty());
+        assert!(rig.warnings().is_empty());
     }
 }

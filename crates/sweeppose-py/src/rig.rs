@@ -118,7 +118,7 @@ impl PyRig {
     /// that shares no view with another).
     #[getter]
     fn warnings(&self) -> Vec<String> {
-        self.rig.warnings()
+        self.rig.warnings().iter().map(ToString::to_string).collect()
     }
 
     /// Each camera's image size (width, height) in pixels, in rig order.
