@@ -472,6 +472,9 @@ mod tests {
 
     #[test]
     fn every_level_matches_the_plain_sweep() {
+        for simd in Simd::ALL.into_iter().filter(|s| !s.is_available()) {
+            eprintln!("skipped: {simd:?} (this CPU lacks its features)");
+        }
         let distortions = [
             Distortion::NONE,
             Distortion::BrownConrady { k1: -0.21, k2: 0.05, k3: -0.004, p1: 0.001, p2: -0.0007 },

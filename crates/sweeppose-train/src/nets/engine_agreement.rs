@@ -8,6 +8,15 @@ use sweeppose_core::estimate::DepthReader;
 use sweeppose_core::nets::engine::PASS;
 use sweeppose_core::nets::{Engine, Kernel};
 
+/// The kernels this CPU runs; the others are skipped, saying so (CI must
+/// pass on AVX2-only machines).
+fn kernels_here() -> Vec<Kernel> {
+    for k in Kernel::ALL.into_iter().filter(|k| !k.is_available()) {
+        eprintln!("skipped: the {} kernel (this CPU lacks its features)", k.name());
+    }
+    Kernel::available()
+}
+
 /// The largest difference, relative to the largest reference value.
 fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
     assert_eq!(a.len(), b.len());
@@ -21,7 +30,7 @@ fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
 #[test]
 fn every_kernel_matches_the_burn_networks() {
     let model = scrambled_model(42);
-    for kernel in Kernel::available() {
+    for kernel in kernels_here() {
         let engine =
             Engine::new(&model.to_model().expect("exports"), kernel).expect("available kernel");
         // Relative to the largest logit. fp32 kernels sum in another
@@ -52,7 +61,7 @@ fn a_batch_of_many_passes_gives_each_item_its_own_logits() {
     let model = scrambled_model(3);
     let batch = 2 * PASS + 5;
     let input = fixed_volumes(batch, 17, 64);
-    for kernel in Kernel::available() {
+    for kernel in kernels_here() {
         let engine =
             Engine::new(&model.to_model().expect("exports"), kernel).expect("available kernel");
         let mut all = Vec::new();
@@ -126,7 +135,7 @@ fn every_kernel_places_joints_where_the_training_graph_does() {
     let burn = Estimator::new(&rig, config.clone(), &model).expect("rig has overlap");
     let want = burn.view_poses(&frame, &mut Workspace::default());
     assert!(want.len() >= 10);
-    for kernel in Kernel::available() {
+    for kernel in kernels_here() {
         let engine = Engine::new(&plain, kernel).expect("available");
         let est = Estimator::new(&rig, config.clone(), engine).expect("rig has overlap");
         let got = est.view_poses(&frame, &mut Workspace::default());
