@@ -446,6 +446,161 @@ impl FromStr for Skeleton {
     }
 }
 
+/// Pose2Sim's name of a joint set (`pose_model` in its `Config.toml`, the
+/// skeletons of its `skeletons.py`), and the markers its triangulation writes
+/// to TRC: the joints of that skeleton's tree that have a keypoint id, in the
+/// tree's pre-order, as `(marker name, joint index in this set)`. OpenSim's
+/// marker files (`Markers_*.xml`) use the same names, which is why the
+/// Pose2Sim drop-in writes them and not ours.
+pub struct Pose2SimModel {
+    pub name: &'static str,
+    pub markers: &'static [(&'static str, usize)],
+}
+
+// Transcribed from Pose2Sim 0.10.49 `Pose2Sim/skeletons.py` (BSD-3-Clause):
+// names and ids only, in the order `RenderTree` visits them.
+const POSE2SIM_HALPE_26: [(&str, usize); 22] = [
+    ("Hip", 19),
+    ("RHip", 12),
+    ("RKnee", 14),
+    ("RAnkle", 16),
+    ("RBigToe", 21),
+    ("RSmallToe", 23),
+    ("RHeel", 25),
+    ("LHip", 11),
+    ("LKnee", 13),
+    ("LAnkle", 15),
+    ("LBigToe", 20),
+    ("LSmallToe", 22),
+    ("LHeel", 24),
+    ("Neck", 18),
+    ("Head", 17),
+    ("Nose", 0),
+    ("RShoulder", 6),
+    ("RElbow", 8),
+    ("RWrist", 10),
+    ("LShoulder", 5),
+    ("LElbow", 7),
+    ("LWrist", 9),
+];
+const POSE2SIM_BODY_25B: [(&str, usize); 21] = [
+    ("RHip", 12),
+    ("RKnee", 14),
+    ("RAnkle", 16),
+    ("RBigToe", 22),
+    ("RSmallToe", 23),
+    ("RHeel", 24),
+    ("LHip", 11),
+    ("LKnee", 13),
+    ("LAnkle", 15),
+    ("LBigToe", 19),
+    ("LSmallToe", 20),
+    ("LHeel", 21),
+    ("Neck", 17),
+    ("Head", 18),
+    ("Nose", 0),
+    ("RShoulder", 6),
+    ("RElbow", 8),
+    ("RWrist", 10),
+    ("LShoulder", 5),
+    ("LElbow", 7),
+    ("LWrist", 9),
+];
+const POSE2SIM_BODY_25: [(&str, usize); 21] = [
+    ("CHip", 8),
+    ("RHip", 9),
+    ("RKnee", 10),
+    ("RAnkle", 11),
+    ("RBigToe", 22),
+    ("RSmallToe", 23),
+    ("RHeel", 24),
+    ("LHip", 12),
+    ("LKnee", 13),
+    ("LAnkle", 14),
+    ("LBigToe", 19),
+    ("LSmallToe", 20),
+    ("LHeel", 21),
+    ("Neck", 1),
+    ("Nose", 0),
+    ("RShoulder", 2),
+    ("RElbow", 3),
+    ("RWrist", 4),
+    ("LShoulder", 5),
+    ("LElbow", 6),
+    ("LWrist", 7),
+];
+const POSE2SIM_COCO_17: [(&str, usize); 13] = [
+    ("RHip", 12),
+    ("RKnee", 14),
+    ("RAnkle", 16),
+    ("LHip", 11),
+    ("LKnee", 13),
+    ("LAnkle", 15),
+    ("Nose", 0),
+    ("RShoulder", 6),
+    ("RElbow", 8),
+    ("RWrist", 10),
+    ("LShoulder", 5),
+    ("LElbow", 7),
+    ("LWrist", 9),
+];
+const POSE2SIM_COCO: [(&str, usize); 14] = [
+    ("RHip", 8),
+    ("RKnee", 9),
+    ("RAnkle", 10),
+    ("LHip", 11),
+    ("LKnee", 12),
+    ("LAnkle", 13),
+    ("Neck", 1),
+    ("Nose", 0),
+    ("RShoulder", 2),
+    ("RElbow", 3),
+    ("RWrist", 4),
+    ("LShoulder", 5),
+    ("LElbow", 6),
+    ("LWrist", 7),
+];
+
+/// Pose2Sim's `pose_model` names that sweeppose reads, with their joint set
+/// (Pose2Sim's aliases `BODY_WITH_FEET` and `BODY` included).
+const POSE2SIM_MODEL_NAMES: [(&str, Skeleton); 7] = [
+    ("HALPE_26", Skeleton::Halpe26),
+    ("BODY_WITH_FEET", Skeleton::Halpe26),
+    ("BODY_25B", Skeleton::Body25B),
+    ("BODY_25", Skeleton::Body25),
+    ("COCO_17", Skeleton::Coco17),
+    ("BODY", Skeleton::Coco17),
+    ("COCO", Skeleton::OpenPoseCoco18),
+];
+
+impl Skeleton {
+    /// Pose2Sim's skeleton of this joint set, for the detector sets.
+    pub fn pose2sim(&self) -> Option<Pose2SimModel> {
+        let (name, markers): (&str, &'static [(&str, usize)]) = match self {
+            Skeleton::Halpe26 => ("HALPE_26", &POSE2SIM_HALPE_26),
+            Skeleton::Body25B => ("BODY_25B", &POSE2SIM_BODY_25B),
+            Skeleton::Body25 => ("BODY_25", &POSE2SIM_BODY_25),
+            Skeleton::Coco17 => ("COCO_17", &POSE2SIM_COCO_17),
+            Skeleton::OpenPoseCoco18 => ("COCO", &POSE2SIM_COCO),
+            Skeleton::Tum14 | Skeleton::Panoptic15 | Skeleton::Unified13 => return None,
+        };
+        Some(Pose2SimModel { name, markers })
+    }
+
+    /// The joint set of a Pose2Sim `pose_model` name (any case). Whole-body,
+    /// hand, face and custom models are refused, naming the ones read.
+    pub fn from_pose2sim_model(name: &str) -> Result<Skeleton, String> {
+        let key = name.trim().to_ascii_uppercase();
+        POSE2SIM_MODEL_NAMES.iter().find(|(n, _)| *n == key).map(|(_, s)| *s).ok_or_else(|| {
+            let known: Vec<&str> = POSE2SIM_MODEL_NAMES.iter().map(|(n, _)| *n).collect();
+            format!(
+                "Pose2Sim pose_model '{name}' is not one sweeppose reads ({})",
+                known.join(", ")
+            )
+        })
+    }
+}
+
 /// How the benchmark protocols make TUM-14's head joints from COCO-17.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum HeadRule {
@@ -531,6 +686,48 @@ mod tests {
                 assert_eq!(names[src_i], COCO17_NAMES[coco_i], "{sk}: joint {coco_i}");
             }
         }
+    }
+
+    #[test]
+    fn pose2sim_markers_name_the_joints_they_index() {
+        // Pose2Sim's spelling against ours: "LBigToe" is left_big_toe; its
+        // roots "Hip" (Halpe-26) and "CHip" (BODY_25) are our hip joints.
+        let ours = |marker: &str| -> String {
+            match marker {
+                "Hip" => "hip".into(),
+                "CHip" => "mid_hip".into(),
+                m => {
+                    let (side, rest) = match m.split_at(1) {
+                        ("L", r) if r.starts_with(char::is_uppercase) => ("left_", r),
+                        ("R", r) if r.starts_with(char::is_uppercase) => ("right_", r),
+                        _ => ("", m),
+                    };
+                    let mut s = side.to_string();
+                    for (i, c) in rest.chars().enumerate() {
+                        if c.is_uppercase() && i > 0 {
+                            s.push('_');
+                        }
+                        s.extend(c.to_lowercase());
+                    }
+                    s
+                }
+            }
+        };
+        for sk in ALL_SKELETONS.iter().filter(|s| s.is_detector_set()) {
+            let model = sk.pose2sim().unwrap();
+            assert_eq!(Skeleton::from_pose2sim_model(model.name), Ok(*sk));
+            for (marker, j) in model.markers {
+                assert_eq!(sk.joint_names()[*j], ours(marker), "{sk} {marker}");
+            }
+            let mut seen: Vec<usize> = model.markers.iter().map(|m| m.1).collect();
+            seen.sort_unstable();
+            seen.dedup();
+            assert_eq!(seen.len(), model.markers.len(), "{sk}: a joint twice");
+        }
+        assert_eq!(Skeleton::from_pose2sim_model("body_with_feet"), Ok(Skeleton::Halpe26));
+        let err = Skeleton::from_pose2sim_model("COCO_133").unwrap_err();
+        assert!(err.contains("COCO_133") && err.contains("BODY_25B"), "{err}");
+        assert!(Skeleton::Tum14.pose2sim().is_none());
     }
 
     #[test]
