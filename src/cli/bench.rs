@@ -4,8 +4,8 @@
 //! serialised `speed::SpeedReport`.
 
 use super::Output;
-use std::path::{Path, PathBuf};
-use sweeppose_core::nets::{Engine, Kernel, Model};
+use std::path::PathBuf;
+use sweeppose_core::nets::{Engine, Kernel};
 use sweeppose_eval::speed::{Scenes, SpeedReport, check_model, curves, frame_ms, measure};
 
 #[derive(clap::Args)]
@@ -74,8 +74,8 @@ fn kernels(args: &Args) -> anyhow::Result<Vec<Kernel>> {
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     anyhow::ensure!(args.seconds > 0.0 && args.seconds.is_finite(), "--seconds must be positive");
     let model = match &args.model {
-        Some(p) => Model::load(p)?,
-        None => Model::from_bytes(Path::new(super::demo::MODEL_NAME), super::demo::MODEL)?,
+        Some(p) => super::load_model(p)?,
+        None => super::shipped(super::demo::MODEL)?,
     };
     check_model(&model)?;
     let default = super::kernel_from_env()?;

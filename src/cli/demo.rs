@@ -8,7 +8,6 @@ use super::{Output, print_report};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 use sweeppose_core::Pipeline;
-use sweeppose_core::nets::Model;
 use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::track::{Tracker, TrackerConfig};
@@ -24,8 +23,8 @@ const CLIPS: [(&str, &str); 2] = [
     ("13_11.bvh", include_str!("../../assets/demo/13_11.bvh")),
     ("13_39.bvh", include_str!("../../assets/demo/13_39.bvh")),
 ];
-pub(super) const MODEL_NAME: &str = "models/shelf.safetensors";
-pub(super) const MODEL: &[u8] = include_bytes!("../../models/shelf.safetensors");
+/// The shipped model the demo and the bench run by default.
+pub(super) const MODEL: &str = "shelf";
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -72,10 +71,8 @@ fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let rig = voxelpose::parse(Path::new(RIG_NAME), RIG, &CalibrationOptions::default())?.rig;
     let (model, model_name) = match &args.model {
-        Some(p) => (Model::load(p)?, p.display().to_string()),
-        None => {
-            (Model::from_bytes(Path::new(MODEL_NAME), MODEL)?, format!("{MODEL_NAME} (built in)"))
-        }
+        Some(p) => (super::load_model(p)?, p.display().to_string()),
+        None => (super::shipped(MODEL)?, format!("models/{MODEL}.safetensors (built in)")),
     };
     let frames = args.frames as usize;
     let mut clips = Vec::with_capacity(CLIPS.len());

@@ -194,8 +194,9 @@ pub fn parse_region(s: &str) -> Result<sweeppose_core::synth::scene::GroundRegio
 /// and the configuration overrides.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MethodArgs {
-    /// The trained model (safetensors) whose networks read the depths (or a
-    /// training checkpoint, `.ckpt`).
+    /// The trained model whose networks read the depths: a safetensors file,
+    /// a shipped model's name (generic, shelf, campus) or a training
+    /// checkpoint (`.ckpt`).
     #[arg(long, conflicts_with = "no_model")]
     pub model: Option<std::path::PathBuf>,
     /// Run without networks: depths at the argmax of the score volumes.
@@ -276,9 +277,25 @@ pub fn kernel_from_env() -> anyhow::Result<sweeppose_core::nets::Kernel> {
     Ok(kernel)
 }
 
-/// A model file, or a training checkpoint (`.ckpt`): a run can be scored
-/// while it goes on.
+/// A shipped model by name (`generic`, `shelf`, `campus`).
+pub fn shipped(name: &str) -> anyhow::Result<sweeppose_core::nets::Model> {
+    match sweeppose_core::nets::shipped_model(name) {
+        Some(model) => Ok(model?),
+        None => anyhow::bail!(
+            "no shipped model '{name}' (shipped: {})",
+            sweeppose_core::nets::shipped::shipped_names().join(", ")
+        ),
+    }
+}
+
+/// A model file, a shipped model's name where no file has that name, or a
+/// training checkpoint (`.ckpt`): a run can be scored while it goes on.
 pub fn load_model(path: &std::path::Path) -> anyhow::Result<sweeppose_core::nets::Model> {
+    if !path.exists() {
+        if let Some(model) = path.to_str().and_then(sweeppose_core::nets::shipped_model) {
+            return Ok(model?);
+        }
+    }
     if path.extension().is_some_and(|e| e == "ckpt") {
         #[cfg(feature = "train")]
         return Ok(sweeppose_train::step::Trainer::load_checkpoint(path)?.model().to_model()?);

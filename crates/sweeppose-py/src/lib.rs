@@ -66,7 +66,7 @@ fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frames::write, m)?)?;
     m.add_function(wrap_pyfunction!(kernels, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
-    m.add("MODELS", pipeline::SHIPPED_MODELS.map(|(n, _)| n).to_vec())?;
+    m.add("MODELS", sweeppose_core::nets::shipped::shipped_names())?;
     m.add("SKELETONS", convert::detector_skeleton_names())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -17,21 +17,7 @@ use crate::errors::{guard, model_error, pipeline_error, value_error};
 use crate::frames::{PyDetections, PyFrame, PyFrame3d};
 use crate::rig::PyRig;
 
-/// The shipped models, built into the extension: (name, file bytes).
-pub const SHIPPED_MODELS: [(&str, &[u8]); 3] = [
-    (
-        "generic",
-        include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/generic.safetensors")),
-    ),
-    (
-        "shelf",
-        include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/shelf.safetensors")),
-    ),
-    (
-        "campus",
-        include_bytes!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/campus.safetensors")),
-    ),
-];
+use sweeppose_core::nets::SHIPPED_MODELS;
 
 /// The `model=` argument: left out (the generic model), None (learning-free),
 /// a shipped model's name, or a path to a model file.
@@ -68,13 +54,13 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ModelArg {
 
 /// A shipped model by name.
 pub fn shipped_model(name: &str) -> PyResult<Model> {
-    let Some((_, bytes)) = SHIPPED_MODELS.iter().find(|(n, _)| *n == name) else {
-        return Err(value_error(format!(
-            "no shipped model '{name}' (shipped: generic, shelf, campus)"
-        )));
-    };
-    let file = format!("models/{name}.safetensors");
-    Model::from_bytes(Path::new(&file), bytes).map_err(model_error)
+    match sweeppose_core::nets::shipped_model(name) {
+        Some(model) => model.map_err(model_error),
+        None => Err(value_error(format!(
+            "no shipped model '{name}' (shipped: {})",
+            sweeppose_core::nets::shipped::shipped_names().join(", ")
+        ))),
+    }
 }
 
 /// A model file (a training checkpoint needs the CLI's `train` feature).

@@ -1,5 +1,6 @@
 //! The two depth networks (PAPER-NOTES §4) as inference needs them: their
-//! model file ([`model`]) and the engine that runs them ([`engine`]).
+//! model file ([`model`]), the engine that runs them ([`engine`]) and the
+//! models that ship built in ([`shipped`]).
 //!
 //! - PoseNet: person-level score volume `[B, J, D]` → depth logits `[B, 1, D]`;
 //! - JointNet: joint-level score volume `[B, J, D_rel]` → logits `[B, J, D_rel]`;
@@ -15,6 +16,8 @@
 
 pub mod engine;
 pub mod model;
+pub mod shipped;
 
 pub use engine::{Engine, EngineError, Kernel};
 pub use model::{DEFAULT_HIDDEN, MODEL_JOINT_SETS, Model, ModelError, NamedTensors};
+pub use shipped::{SHIPPED_MODELS, shipped_model};

@@ -1,0 +1,42 @@
+//! The models that ship with sweeppose, built into the library so that a
+//! binary or a wheel finds them wherever it is installed: `generic` (any rig;
+//! the default), `shelf` and `campus` (trained for those rigs). docs/models.md
+//! says how each was trained.
+
+use super::model::{Model, ModelError};
+use std::path::Path;
+
+/// The shipped models: (name, safetensors bytes).
+pub const SHIPPED_MODELS: [(&str, &[u8]); 3] = [
+    ("generic", include_bytes!("../../../../models/generic.safetensors")),
+    ("shelf", include_bytes!("../../../../models/shelf.safetensors")),
+    ("campus", include_bytes!("../../../../models/campus.safetensors")),
+];
+
+/// The shipped model called `name`, read as the file
+/// `models/<name>.safetensors` of the repository would be; `None` for a name
+/// that is not shipped.
+pub fn shipped_model(name: &str) -> Option<Result<Model, ModelError>> {
+    let (name, bytes) = SHIPPED_MODELS.iter().find(|(n, _)| *n == name)?;
+    let file = format!("models/{name}.safetensors");
+    Some(Model::from_bytes(Path::new(&file), bytes))
+}
+
+/// The shipped models' names, for help texts and errors.
+pub fn shipped_names() -> Vec<&'static str> {
+    SHIPPED_MODELS.iter().map(|(n, _)| *n).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_shipped_model_reads_and_unknown_names_are_none() {
+        for name in shipped_names() {
+            let model = shipped_model(name).unwrap().unwrap_or_else(|e| panic!("{name}: {e}"));
+            assert_eq!(model.joint_set, crate::skeleton::Skeleton::Coco17, "{name}");
+        }
+        assert!(shipped_model("nope").is_none());
+    }
+}
