@@ -15,6 +15,9 @@ The work is done by the Rust library (``sweeppose-core``, ``sweeppose-io``)
 through the extension module ``sweeppose._sweeppose``. Errors:
 ``sweeppose.Error`` (a ``ValueError``) for bad values and file content,
 ``OSError`` for files that cannot be read or written. See docs/python.md.
+
+``sweeppose.batch`` runs many trials as Ray tasks (``pip install sweeppose[ray]``);
+it is imported on first use, and Ray only when ``batch.run`` is called.
 """
 
 import numpy as _numpy  # noqa: F401  (the extension needs numpy loaded; a clear ImportError first)
@@ -50,3 +53,12 @@ __all__ = [
     "read_poses",
     "write",
 ]
+
+
+def __getattr__(name: str):
+    """``sweeppose.batch`` on first use (PEP 562), so ``import sweeppose`` stays as light."""
+    if name == "batch":
+        import importlib
+
+        return importlib.import_module(".batch", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
