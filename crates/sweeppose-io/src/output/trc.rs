@@ -14,7 +14,10 @@
 //! ```
 //!
 //! * Markers: the joint names of the skeleton (COCO-17 names, from
-//!   `skeleton`), in its order.
+//!   `skeleton`), in its order ([`TrcColumns::joints`]); or, for Pose2Sim
+//!   and OpenSim, Pose2Sim's markers of its `pose_model` in its order
+//!   ([`TrcColumns::pose2sim`]: `RHip`, ..., `LWrist`, with `Frame#` the
+//!   frame number itself, as Pose2Sim 0.10 writes it).
 //! * One row per frame the writer was given, in that order: `Frame#` is the
 //!   frame number + 1 (TRC frames are 1-based; Pose2Sim's TRC frame k is
 //!   frame k − 1 of its input), `Time` is frame number / rate in seconds.
@@ -181,17 +184,62 @@ impl Default for TrcOptions {
     }
 }
 
+/// The marker columns of a TRC file and how its rows are numbered.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrcColumns {
+    /// (marker name, the pose's joint for it): `None` is a marker the poses
+    /// do not have, written as empty fields.
+    pub markers: Vec<(&'static str, Option<usize>)>,
+    /// `Frame#` is the frame number itself, as Pose2Sim 0.10 writes it,
+    /// instead of frame number + 1.
+    pub frame_number_is_index: bool,
+}
+
+impl TrcColumns {
+    /// Every joint of `skeleton`, under sweeppose's joint names.
+    pub fn joints(skeleton: Skeleton) -> Self {
+        TrcColumns {
+            markers: skeleton
+                .joint_names()
+                .iter()
+                .enumerate()
+                .map(|(j, n)| (*n, Some(j)))
+                .collect(),
+            frame_number_is_index: false,
+        }
+    }
+
+    /// The markers of Pose2Sim's skeleton for `model` (its names, its order,
+    /// its frame numbering), taken from poses of joint set `poses` by joint
+    /// name: COCO-17 poses fill the COCO joints of a BODY_25B marker set and
+    /// leave its neck, head, heels and toes empty.
+    pub fn pose2sim(model: Skeleton, poses: Skeleton) -> Option<Self> {
+        let markers = model.pose2sim()?.markers;
+        let names = model.joint_names();
+        let ours = poses.joint_names();
+        Some(TrcColumns {
+            markers: markers
+                .iter()
+                .map(|(marker, j)| (*marker, ours.iter().position(|n| *n == names[*j])))
+                .collect(),
+            frame_number_is_index: true,
+        })
+    }
+}
+
 /// Writes one TRC file: `rows` are (frame number, the person's pose in that
 /// frame if any); `file_name` goes into the first line.
 pub fn write_trc<W: Write>(
     out: &mut W,
     file_name: &str,
-    names: &[&str],
+    columns: &TrcColumns,
     rows: &[(u64, Option<&Pose3d>)],
     options: &TrcOptions,
 ) -> std::io::Result<()> {
     let rate = options.rate_hz;
-    let first = rows.first().map_or(1, |(n, _)| n + 1);
+    let row_number = |n: u64| if columns.frame_number_is_index { n } else { n + 1 };
+    let first = rows.first().map_or(row_number(0), |(n, _)| row_number(*n));
+    let names: Vec<&str> = columns.markers.iter().map(|(n, _)| *n).collect();
     writeln!(out, "PathFileType\t4\t(X/Y/Z)\t{file_name}")?;
     writeln!(
         out,
@@ -217,9 +265,9 @@ pub fn write_trc<W: Write>(
         use std::fmt::Write as _;
         line.clear();
         // Writing to a String cannot fail.
-        let _ = write!(line, "{}\t{:.6}", number + 1, *number as f64 / rate);
-        for j in 0..names.len() {
-            match pose.and_then(|p| p.keypoints.get(j)).filter(|k| {
+        let _ = write!(line, "{}\t{:.6}", row_number(*number), *number as f64 / rate);
+        for (_, joint) in &columns.markers {
+            match joint.and_then(|j| pose.and_then(|p| p.keypoints.get(j))).filter(|k| {
                 k.confidence > 0.0 && k.x.is_finite() && k.y.is_finite() && k.z.is_finite()
             }) {
                 Some(k) => {
@@ -284,7 +332,7 @@ impl TrcWriter {
         write_trc(
             &mut std::io::BufWriter::new(file),
             &name,
-            self.skeleton.joint_names(),
+            &TrcColumns::joints(self.skeleton),
             rows,
             &self.options,
         )?;
@@ -343,6 +391,31 @@ mod tests {
         Pose3d { keypoints, score, track_id }
     }
 
+    fn coco() -> TrcColumns {
+        TrcColumns::joints(Skeleton::Coco17)
+    }
+
+    #[test]
+    fn pose2sim_columns_take_joints_by_name_and_number_rows_by_frame() {
+        let a = pose(100.0, 0.5, None);
+        let columns = TrcColumns::pose2sim(Skeleton::Body25B, Skeleton::Coco17).unwrap();
+        let mut buf = Vec::new();
+        let options = TrcOptions { units: TrcUnits::M, y_up: true, ..Default::default() };
+        write_trc(&mut buf, "t_P0_4-4.trc", &columns, &[(4, Some(&a))], &options).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let l = lines(&text);
+        assert_eq!(l[2], ["30", "30", "1", "21", "m", "30", "4", "1"]);
+        assert_eq!(&l[3][..5], ["Frame#", "Time", "RHip", "", ""]);
+        assert_eq!(l[3][2 + 3 * 3], "RBigToe");
+        assert_eq!(l[3][2 + 3 * 20], "LWrist");
+        assert_eq!(l[5].len(), 2 + 3 * 21);
+        assert_eq!(&l[5][..2], ["4", "0.133333"], "Frame# is the frame number");
+        // RHip is COCO joint 12: world x = 112 mm, written as Z in metres.
+        assert_eq!(l[5][4], "0.112000");
+        assert_eq!(&l[5][2 + 9..2 + 12], ["", "", ""], "a COCO-17 pose has no big toe");
+        assert!(TrcColumns::pose2sim(Skeleton::Tum14, Skeleton::Coco17).is_none());
+    }
+
     fn lines(text: &str) -> Vec<Vec<&str>> {
         text.lines().map(|l| l.split('\t').collect()).collect()
     }
@@ -352,8 +425,7 @@ mod tests {
         let (a, b) = (pose(100.0, 0.5, None), pose(-50.0, 0.9, None));
         let rows = [(0, Some(&a)), (1, None), (2, Some(&b))];
         let mut buf = Vec::new();
-        write_trc(&mut buf, "p.trc", Skeleton::Coco17.joint_names(), &rows, &TrcOptions::default())
-            .unwrap();
+        write_trc(&mut buf, "p.trc", &coco(), &rows, &TrcOptions::default()).unwrap();
         let text = String::from_utf8(buf).unwrap();
         let l = lines(&text);
         assert_eq!(l[0], ["PathFileType", "4", "(X/Y/Z)", "p.trc"]);
@@ -380,7 +452,7 @@ mod tests {
         let path = dir.path().join("p.trc");
         let options = TrcOptions { units: TrcUnits::M, ..Default::default() };
         let mut f = std::fs::File::create(&path).unwrap();
-        write_trc(&mut f, "p.trc", Skeleton::Coco17.joint_names(), &rows, &options).unwrap();
+        write_trc(&mut f, "p.trc", &coco(), &rows, &options).unwrap();
         drop(f);
         let trc = read_trc(&path).unwrap();
         assert_eq!(trc.rate_hz, 30.0);
@@ -412,8 +484,7 @@ mod tests {
         let options =
             TrcOptions { units: TrcUnits::M, y_up: true, rate_hz: 60.0, ..Default::default() };
         let mut buf = Vec::new();
-        write_trc(&mut buf, "p.trc", Skeleton::Coco17.joint_names(), &[(9, Some(&a))], &options)
-            .unwrap();
+        write_trc(&mut buf, "p.trc", &coco(), &[(9, Some(&a))], &options).unwrap();
         let text = String::from_utf8(buf).unwrap();
         let l = lines(&text);
         assert_eq!(l[2], ["60", "60", "1", "17", "m", "60", "10", "1"]);
