@@ -76,9 +76,15 @@ impl Frame {
 /// what it decided on the way (for the CLI to print).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detections {
+    /// The poses in COCO-17 order (the networks' joint set).
     pub frames: Vec<Frame>,
-    /// The joint set found in the input (poses are converted to COCO-17).
+    /// The joint set found in the input (`frames` are converted to COCO-17).
     pub source_skeleton: Skeleton,
+    /// The same frames (numbers, cameras, poses in the same order per view)
+    /// with every pose in `source_skeleton` order, as read: the joints
+    /// COCO-17 lacks (neck, mid-hip, head, heels, toes) are kept here for
+    /// `full_skeleton`. Equal to `frames` for COCO-17 input.
+    pub source_frames: Vec<Frame>,
     /// Input names (folders, keys) -> rig camera names, as used.
     pub camera_map: Vec<(String, String)>,
 }

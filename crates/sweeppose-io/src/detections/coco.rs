@@ -21,8 +21,8 @@
 //!   unambiguous. `category_id` and `score` are not used.
 
 use super::{
-    DetectionOptions, bare_message, frames_from_map, map_camera, pose_from_triples,
-    resolve_skeleton, unknown_camera,
+    DetectionOptions, bare_message, frames_from_map, map_camera, resolve_skeleton,
+    source_pose_from_triples, unknown_camera, with_coco17_frames,
 };
 use crate::{ReadError, parse_json, read_text};
 use serde::Deserialize;
@@ -212,7 +212,7 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
             Some(_) => {}
             None => source = Some((sk, i)),
         }
-        let pose = pose_from_triples(sk, &entry.keypoints);
+        let pose = source_pose_from_triples(&entry.keypoints);
         let views = by_frame.entry(frame).or_default();
         match views.iter_mut().find(|(c, _)| *c == cam) {
             Some((_, poses)) => poses.push(pose),
@@ -220,11 +220,11 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
         }
     }
     camera_map.sort_by_key(|(_, to)| rig.camera_index(to));
-    Ok(Detections {
-        frames: frames_from_map(rig, by_frame),
-        source_skeleton: source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
+    Ok(with_coco17_frames(
+        frames_from_map(rig, by_frame),
+        source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
         camera_map,
-    })
+    ))
 }
 
 #[cfg(test)]

@@ -22,6 +22,7 @@
 
 use super::{
     DetectionOptions, bare_message, frames_from_map, map_camera, resolve_skeleton, unknown_camera,
+    with_coco17_frames,
 };
 use crate::{ReadError, read_text};
 use serde::{Deserialize, Serialize};
@@ -67,7 +68,7 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
     let mut parser = LineParser::new(rig, options);
     for (i, raw) in text.lines().enumerate() {
         let line_no = i + 1;
-        let Some(line) = parser.parse_line(path, line_no, raw)? else { continue };
+        let Some(line) = parser.parse_line_source(path, line_no, raw)? else { continue };
         if let Some(first) = frame_line.insert(line.frame, line_no) {
             return Err(ReadError::format(
                 path,
@@ -77,15 +78,16 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
         }
         by_frame.insert(line.frame, line.views);
     }
-    Ok(Detections {
-        frames: frames_from_map(rig, by_frame),
-        source_skeleton: parser.source_skeleton(),
-        camera_map: parser.camera_map().to_vec(),
-    })
+    Ok(with_coco17_frames(
+        frames_from_map(rig, by_frame),
+        parser.source_skeleton(),
+        parser.camera_map().to_vec(),
+    ))
 }
 
 /// One parsed line: its frame number and, per rig camera index given on the
-/// line, the COCO-17 poses.
+/// line, the poses (COCO-17 from [`LineParser::parse_line`], the input's
+/// joint set from [`LineParser::parse_line_source`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParsedLine {
     pub frame: u64,
@@ -130,8 +132,27 @@ impl<'a> LineParser<'a> {
     }
 
     /// Parses line `line_no` (1-based) of `path` (the name errors give, such
-    /// as `<stdin>`). `Ok(None)` for a blank line.
+    /// as `<stdin>`), its poses in COCO-17. `Ok(None)` for a blank line.
     pub fn parse_line(
+        &mut self,
+        path: &Path,
+        line_no: usize,
+        raw: &str,
+    ) -> Result<Option<ParsedLine>, ReadError> {
+        let Some(mut line) = self.parse_line_source(path, line_no, raw)? else { return Ok(None) };
+        // One joint set per input: every pose of the line is of this one.
+        let skeleton = self.source_skeleton();
+        for (_, poses) in &mut line.views {
+            for pose in poses.iter_mut() {
+                *pose = super::to_coco17(skeleton, pose);
+            }
+        }
+        Ok(Some(line))
+    }
+
+    /// [`LineParser::parse_line`] with the poses in the input's joint set
+    /// ([`LineParser::source_skeleton`]), as read.
+    pub fn parse_line_source(
         &mut self,
         path: &Path,
         line_no: usize,
@@ -195,7 +216,7 @@ impl<'a> LineParser<'a> {
                 pose.keypoints.len(),
             )?;
             pending.one_joint_set(path, place, sk, line_no)?;
-            out.push(super::pose_from_triples(sk, &flat));
+            out.push(super::source_pose_from_triples(&flat));
         }
         Ok((cam, out))
     }
@@ -381,6 +402,28 @@ mod tests {
         let p5 = &det.frames[1].views[1][0];
         assert_eq!(p5.keypoints.len(), 17);
         assert_eq!(p5.keypoints[16].x, 16.0);
+    }
+
+    #[test]
+    fn body25b_lines_keep_their_joints_in_source_frames_and_parse_line_converts() {
+        let body25b: Vec<[f64; 3]> = (0..25).map(|j| [j as f64, 10.0, 0.9]).collect();
+        let kp = serde_json::to_string(&body25b).unwrap();
+        let text = format!(
+            "{{\"frame\": 5, \"skeleton\": \"body25b\", \"views\": {{\"b\": [{{\"keypoints\": {kp}}}]}}}}"
+        );
+        let (_d, p) = write_tmp("d.jsonl", text.as_bytes());
+        let r = rig(&["a", "b"]);
+        let det = read(&p, &r, &opts()).unwrap();
+        let source = &det.source_frames[0].views[1][0];
+        assert_eq!(source.keypoints.len(), 25);
+        // BODY_25B's right heel (24) is kept, in place.
+        assert_eq!((source.keypoints[24].x, source.keypoints[24].y), (24.0, 10.0));
+        assert_eq!(det.frames[0].views[1][0].keypoints.len(), 17);
+        // A stream's parser gives COCO-17, as `read`'s `frames`.
+        let o = opts();
+        let mut parser = LineParser::new(&r, &o);
+        let line = parser.parse_line(&p, 1, &text).unwrap().unwrap();
+        assert_eq!(line.into_frame(&r), det.frames[0]);
     }
 
     #[test]

@@ -7,8 +7,10 @@
 //! | `coco` | COCO keypoint-results JSON, with a pattern mapping images to (camera, frame) | any detector set |
 //! | `jsonl` | sweeppose JSON Lines, one frame per line | any detector set |
 //!
-//! Every reader converts poses to COCO-17 (see `skeleton`) and applies the
-//! missing-keypoint rule of [`Keypoint2d::from_raw`]. A camera the rig lacks
+//! Every reader applies the missing-keypoint rule of [`Keypoint2d::from_raw`]
+//! and keeps its poses in the input's joint set (`Detections::source_frames`);
+//! one function, [`with_coco17_frames`], converts them to COCO-17 (see
+//! `skeleton`) for `Detections::frames`, what the method reads. A camera the rig lacks
 //! is an error naming it; a camera with no entry for a frame has no
 //! detections there. Frames come out sorted by frame number.
 
@@ -138,7 +140,10 @@ pub fn read_detections(
     };
     if let Some(range) = &options.frames {
         detections.frames.retain(|f| range.contains(&f.number));
+        detections.source_frames.retain(|f| range.contains(&f.number));
     }
+    // `frames` and `source_frames` hold the same poses per view, so checking
+    // one checks both.
     for frame in &detections.frames {
         for (c, view) in frame.views.iter().enumerate() {
             if view.len() > options.max_persons {
@@ -212,12 +217,49 @@ pub fn resolve_skeleton(
 /// Builds a COCO-17 pose from flat `(x, y, c)` triples of joint set `skeleton`.
 /// The caller has checked `values.len() == 3 * skeleton.joint_count()`.
 pub fn pose_from_triples(skeleton: Skeleton, values: &[f64]) -> Pose2d {
-    let raw: Vec<Keypoint2d> =
-        values.chunks_exact(3).map(|t| Keypoint2d::from_raw(t[0], t[1], t[2])).collect();
+    to_coco17(skeleton, &source_pose_from_triples(values))
+}
+
+/// A pose in the input's own joint order from flat `(x, y, c)` triples (the
+/// missing rule applied, nothing reordered).
+pub fn source_pose_from_triples(values: &[f64]) -> Pose2d {
+    Pose2d {
+        keypoints: values.chunks_exact(3).map(|t| Keypoint2d::from_raw(t[0], t[1], t[2])).collect(),
+    }
+}
+
+/// One pose of detector joint set `skeleton` in COCO-17 order.
+fn to_coco17(skeleton: Skeleton, pose: &Pose2d) -> Pose2d {
     let keypoints = skeleton
-        .to_coco17(&raw)
-        .expect("callers pass a detector joint set with the right joint count");
+        .to_coco17(&pose.keypoints)
+        .expect("readers check the joint set and every pose's joint count before converting");
     Pose2d { keypoints }
+}
+
+/// The one conversion to COCO-17 of every reader: `source_frames` (poses of
+/// detector joint set `source_skeleton`, as read) become
+/// `Detections::frames`, pose for pose, and are kept beside them.
+pub fn with_coco17_frames(
+    source_frames: Vec<Frame>,
+    source_skeleton: Skeleton,
+    camera_map: Vec<(String, String)>,
+) -> Detections {
+    let frames = if source_skeleton == Skeleton::Coco17 {
+        source_frames.clone()
+    } else {
+        source_frames
+            .iter()
+            .map(|f| Frame {
+                number: f.number,
+                views: f
+                    .views
+                    .iter()
+                    .map(|poses| poses.iter().map(|p| to_coco17(source_skeleton, p)).collect())
+                    .collect(),
+            })
+            .collect()
+    };
+    Detections { frames, source_skeleton, source_frames, camera_map }
 }
 
 /// The rig camera for an input camera name: through the user's map, then by
@@ -313,5 +355,73 @@ pub(crate) mod test_support {
         for p in parts {
             assert!(text.contains(p), "expected '{p}' in: {text}");
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_support::{fixture, rig};
+    use super::*;
+
+    fn body25b() -> DetectionOptions {
+        DetectionOptions { skeleton: Some(Skeleton::Body25B), ..Default::default() }
+    }
+
+    /// `source_frames` mirror `frames` pose for pose, and converting a
+    /// source pose gives the COCO-17 pose.
+    fn assert_mirrored(det: &Detections) {
+        assert_eq!(det.frames.len(), det.source_frames.len());
+        let n = det.source_skeleton.joint_count();
+        for (f, s) in det.frames.iter().zip(&det.source_frames) {
+            assert_eq!(f.number, s.number);
+            assert_eq!(f.views.len(), s.views.len());
+            for (fv, sv) in f.views.iter().zip(&s.views) {
+                assert_eq!(fv.len(), sv.len(), "frame {}", f.number);
+                for (fp, sp) in fv.iter().zip(sv) {
+                    assert_eq!(sp.keypoints.len(), n);
+                    assert_eq!(
+                        det.source_skeleton.to_coco17(&sp.keypoints).as_ref(),
+                        Some(&fp.keypoints)
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn body25b_source_frames_keep_every_joint_and_the_feet() {
+        let p = fixture("openpose_pose2sim");
+        let det = read_detections(&p, &rig(&["cam_01", "cam_02", "cam_03", "cam_04"]), &body25b())
+            .unwrap();
+        assert_eq!(det.source_skeleton, Skeleton::Body25B);
+        assert_mirrored(&det);
+        // BODY_25B's heels (21, 24) and neck (17) are in the source poses.
+        let feet = det.source_frames.iter().flat_map(|f| f.views.iter().flatten()).filter(|p| {
+            p.keypoints[21].is_present()
+                && p.keypoints[24].is_present()
+                && p.keypoints[17].is_present()
+        });
+        assert!(feet.count() > 0, "some pose sees the neck and both heels");
+    }
+
+    #[test]
+    fn frame_range_applies_to_both_and_coco17_input_is_its_own_source() {
+        let p = fixture("openpose_pose2sim");
+        let cams = rig(&["cam_01", "cam_02", "cam_03", "cam_04"]);
+        let det =
+            read_detections(&p, &cams, &DetectionOptions { frames: Some(1..=1), ..body25b() })
+                .unwrap();
+        assert_eq!(det.frames.iter().map(|f| f.number).collect::<Vec<_>>(), [1]);
+        assert_mirrored(&det);
+        // COCO-17 input: the two are equal.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("d.jsonl");
+        let mut file = std::fs::File::create(&path).unwrap();
+        jsonl::write(&mut file, &cams, &det.frames).unwrap();
+        drop(file);
+        let back = read_detections(&path, &cams, &DetectionOptions::default()).unwrap();
+        assert_eq!(back.source_skeleton, Skeleton::Coco17);
+        assert_eq!(back.source_frames, back.frames);
+        assert_eq!(back.frames, det.frames);
     }
 }

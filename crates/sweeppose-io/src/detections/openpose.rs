@@ -29,7 +29,8 @@
 //! Folders without `.json` files are not camera folders and are ignored.
 
 use super::{
-    DetectionOptions, frames_from_map, pose_from_triples, resolve_skeleton, unknown_camera,
+    DetectionOptions, frames_from_map, resolve_skeleton, source_pose_from_triples, unknown_camera,
+    with_coco17_frames,
 };
 use crate::{ReadError, parse_json, read_text};
 use serde::Deserialize;
@@ -232,8 +233,8 @@ fn map_folders(
     Ok(out)
 }
 
-/// The poses of one frame file, converted to COCO-17. `source` is the joint
-/// set seen so far (with the file that set it), kept consistent.
+/// The poses of one frame file, in the file's joint set. `source` is the
+/// joint set seen so far (with the file that set it), kept consistent.
 fn read_file(
     file: &Path,
     options: &DetectionOptions,
@@ -273,7 +274,7 @@ fn read_file(
             Some(_) => {}
             None => *source = Some((sk, file.to_path_buf())),
         }
-        poses.push(pose_from_triples(sk, values));
+        poses.push(source_pose_from_triples(values));
     }
     Ok(poses)
 }
@@ -294,15 +295,15 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
             by_frame.entry(frame).or_default().push((cam, poses));
         }
     }
-    Ok(Detections {
-        frames: frames_from_map(rig, by_frame),
-        source_skeleton: source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
-        camera_map: folders
+    Ok(with_coco17_frames(
+        frames_from_map(rig, by_frame),
+        source.map(|(s, _)| s).or(options.skeleton).unwrap_or(Skeleton::Coco17),
+        folders
             .iter()
             .zip(&cams)
             .map(|(f, &c)| (f.name.clone(), rig.cameras[c].name.clone()))
             .collect(),
-    })
+    ))
 }
 
 #[cfg(test)]

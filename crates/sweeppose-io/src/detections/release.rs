@@ -30,7 +30,8 @@
 //!   frame exist (with no poses).
 
 use super::{
-    DetectionOptions, bare_message, frames_from_map, map_camera, pose_from_triples, unknown_camera,
+    DetectionOptions, bare_message, frames_from_map, map_camera, source_pose_from_triples,
+    unknown_camera, with_coco17_frames,
 };
 use crate::numpy_pickle::{self, Arrays, kind};
 use crate::{ReadError, read_bytes};
@@ -409,12 +410,12 @@ pub fn read(path: &Path, rig: &Rig, options: &DetectionOptions) -> Result<Detect
                     ),
                 ));
             }
-            poses.push(pose_from_triples(skeleton, flat));
+            poses.push(source_pose_from_triples(flat));
         }
         by_frame.entry(frame).or_default().push((cam, poses));
     }
     camera_map.sort_by_key(|(_, to)| rig.camera_index(to));
-    Ok(Detections { frames: frames_from_map(rig, by_frame), source_skeleton: skeleton, camera_map })
+    Ok(with_coco17_frames(frames_from_map(rig, by_frame), skeleton, camera_map))
 }
 
 #[cfg(test)]

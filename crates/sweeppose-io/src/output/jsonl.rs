@@ -141,12 +141,35 @@ struct ReadPose {
 }
 
 /// Reads a poses file written by [`JsonlWriter`] (for evaluation and
-/// rendering). Blank lines are skipped; only COCO-17 files are accepted.
+/// rendering), in COCO-17: a file in another detector joint set (`sweeppose
+/// infer` writes the input's) is converted, its other joints (neck, feet,
+/// ...) dropped, so that every benchmark and picture keeps the networks'
+/// joint set. Blank lines are skipped.
 pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::ReadError> {
+    let (skeleton, mut frames) = read_poses_as_written(path)?;
+    if skeleton != Skeleton::Coco17 {
+        for pose in frames.iter_mut().flat_map(|f| &mut f.poses) {
+            pose.keypoints = skeleton
+                .to_coco17(&pose.keypoints)
+                .expect("read_poses_as_written checks the joint set and the joint count");
+        }
+    }
+    Ok(frames)
+}
+
+/// Reads a poses file written by [`JsonlWriter`] as it is: its joint set (a
+/// 2D detector's: coco17, coco18, body25, body25b, halpe26; coco17 where no
+/// line names one; one per file) and its frames, every pose with that set's
+/// joints in its order. Blank lines are skipped.
+pub fn read_poses_as_written(
+    path: &std::path::Path,
+) -> Result<(Skeleton, Vec<Frame3d>), crate::ReadError> {
     use crate::ReadError;
     use sweeppose_core::pose::{Keypoint3d, Pose3d};
     let text = crate::read_text(path)?;
     let mut frames = Vec::new();
+    // The file's joint set, with the line that set it.
+    let mut file_skeleton: Option<(Skeleton, usize)> = None;
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
@@ -154,20 +177,44 @@ pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::ReadErr
         let place = |col: usize| format!("line {}, column {col}", i + 1);
         let parsed: ReadLine = serde_json::from_str(line)
             .map_err(|e| ReadError::format(path, place(e.column()), e.to_string()))?;
-        if let Some(sk) = parsed.skeleton.as_deref().filter(|sk| *sk != Skeleton::Coco17.name()) {
-            return Err(ReadError::format(
-                path,
-                place(1),
-                format!("skeleton \"{sk}\"; expected coco17"),
-            ));
+        let skeleton = match parsed.skeleton.as_deref() {
+            None => Skeleton::Coco17,
+            Some(name) => {
+                name.parse::<Skeleton>().ok().filter(Skeleton::is_detector_set).ok_or_else(
+                    || {
+                        ReadError::format(
+                            path,
+                            place(1),
+                            format!(
+                                "skeleton \"{name}\"; expected a 2D detector joint set \
+                             (coco17, coco18, body25, body25b, halpe26)"
+                            ),
+                        )
+                    },
+                )?
+            }
+        };
+        match file_skeleton {
+            Some((first, at)) if first != skeleton => {
+                return Err(ReadError::format(
+                    path,
+                    place(1),
+                    format!(
+                        "skeleton {skeleton}, but line {at} is {first}; one file holds one joint set"
+                    ),
+                ));
+            }
+            Some(_) => {}
+            None => file_skeleton = Some((skeleton, i + 1)),
         }
+        let joints = skeleton.joint_count();
         let mut poses = Vec::with_capacity(parsed.poses.len());
         for (n, p) in parsed.poses.into_iter().enumerate() {
-            if p.keypoints.len() != 17 {
+            if p.keypoints.len() != joints {
                 return Err(ReadError::format(
                     path,
                     format!("line {}, pose {n}", i + 1),
-                    format!("{} keypoints; expected 17 (coco17)", p.keypoints.len()),
+                    format!("{} keypoints; expected {joints} ({skeleton})", p.keypoints.len()),
                 ));
             }
             let keypoints = p
@@ -190,7 +237,7 @@ pub fn read_poses(path: &std::path::Path) -> Result<Vec<Frame3d>, crate::ReadErr
         }
         frames.push(Frame3d { number: parsed.frame, poses });
     }
-    Ok(frames)
+    Ok((file_skeleton.map_or(Skeleton::Coco17, |(s, _)| s), frames))
 }
 
 #[cfg(test)]
@@ -213,6 +260,32 @@ mod read_tests {
         writeln!(f, "{}", frame_to_line(&frame, Skeleton::Coco17)).unwrap();
         writeln!(f).unwrap();
         assert_eq!(read_poses(f.path()).unwrap(), vec![frame]);
+    }
+
+    #[test]
+    fn other_joint_sets_read_as_written_or_in_coco17() {
+        // BODY_25B: joint j at x = j; its neck (17) and heels are not COCO's.
+        let keypoints: Vec<Keypoint3d> =
+            (0..25).map(|j| Keypoint3d { x: j as f64, y: 1.0, z: 2.0, confidence: 0.5 }).collect();
+        let frame =
+            Frame3d { number: 4, poses: vec![Pose3d { keypoints, score: 0.7, track_id: Some(2) }] };
+        let mut f = tempfile::NamedTempFile::new().unwrap();
+        writeln!(f, "{}", frame_to_line(&frame, Skeleton::Body25B)).unwrap();
+        let (skeleton, back) = read_poses_as_written(f.path()).unwrap();
+        assert_eq!((skeleton, &back), (Skeleton::Body25B, &vec![frame.clone()]));
+        let coco = read_poses(f.path()).unwrap();
+        let xs: Vec<f64> = coco[0].poses[0].keypoints.iter().map(|k| k.x).collect();
+        assert_eq!(xs, (0..17).map(f64::from).collect::<Vec<_>>());
+        assert_eq!((coco[0].poses[0].score, coco[0].poses[0].track_id), (0.7, Some(2)));
+        // One joint set per file; TUM-14 is no detector's.
+        writeln!(f, "{}", frame_to_line(&Frame3d { number: 5, poses: vec![] }, Skeleton::Coco17))
+            .unwrap();
+        let err = read_poses(f.path()).unwrap_err().to_string();
+        assert!(err.contains("line 2") && err.contains("one joint set"), "{err}");
+        let mut g = tempfile::NamedTempFile::new().unwrap();
+        writeln!(g, r#"{{"frame": 1, "skeleton": "tum14", "poses": []}}"#).unwrap();
+        let err = read_poses(g.path()).unwrap_err().to_string();
+        assert!(err.contains("\"tum14\"") && err.contains("detector"), "{err}");
     }
 
     #[test]
