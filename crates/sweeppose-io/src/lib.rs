@@ -11,6 +11,7 @@ pub mod mat;
 pub mod mocap;
 mod numpy_pickle;
 pub mod output;
+pub mod pose2sim;
 
 use std::fmt;
 use std::path::{Path, PathBuf};

@@ -24,14 +24,15 @@ use sweeppose_core::rig::Rig;
 use toml::{Table, Value};
 
 /// 1-based line and column of a byte offset.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     let before = &text[..offset.min(text.len())];
     let line = before.matches('\n').count() + 1;
     let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, column)
 }
 
-fn parse_error(path: &Path, text: &str, err: &toml::de::Error) -> ReadError {
+/// A TOML syntax error, placed by line and column.
+pub(crate) fn parse_error(path: &Path, text: &str, err: &toml::de::Error) -> ReadError {
     let place = match err.span() {
         Some(span) => {
             let (line, column) = line_column(text, span.start);
