@@ -144,7 +144,7 @@ class TrialResult:
 class Summary:
     """The trials of one ``run``, in the order given, with totals and the failures.
 
-    ``str(summary)`` is a table; ``summary.failures`` the failed trials;
+    ``str(summary)`` is a table (a trial's files, or its error); ``summary.failures`` the failed trials;
     ``summary.raise_for_failures()`` raises ``BatchError`` when there are any.
     """
 
@@ -199,7 +199,12 @@ class Summary:
     def __str__(self) -> str:
         rows = [("trial", "frames", "poses", "seconds", "result")]
         for r in self.results:
-            result = ", ".join(r.files) if r.ok else f"FAILED {r.message}"
+            if not r.ok:
+                result = f"FAILED {r.message}"
+            elif len(r.files) > 2:  # a TRC per track: the first, and how many more
+                result = f"{r.files[0]} (+{len(r.files) - 1} more)"
+            else:
+                result = ", ".join(r.files)
             rows.append((r.name, str(r.frames), str(r.persons), f"{r.seconds:.2f}", result))
         widths = [max(len(row[i]) for row in rows) for i in range(4)]
         lines = []
