@@ -50,6 +50,7 @@
 pub mod camera;
 pub mod config;
 pub mod estimate;
+pub mod full_skeleton;
 pub mod fuse;
 pub mod nets;
 pub mod pipeline;
@@ -67,6 +68,7 @@ mod union_find;
 
 pub use camera::{Camera, Distortion, Projection, Undistortion};
 pub use config::SweepConfig;
+pub use full_skeleton::{FullSkeletonConfig, FullSkeletonError, complete_frame};
 pub use nets::{Kernel, Model};
 pub use pipeline::{Pipeline, PipelineBuilder, PipelineError, Stream};
 pub use pose::{Detections, Frame, Frame3d, Keypoint2d, Keypoint3d, Pose2d, Pose3d};

@@ -12,8 +12,8 @@
 //! coordinate is ever NaN). No plane sweep, no networks: it is what the
 //! method is measured against.
 
-use crate::camera::Undistortion;
-use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
+use crate::camera::{Camera, Undistortion};
+use crate::pose::{Frame, Frame3d, Keypoint2d, Keypoint3d, Pose3d};
 use crate::rig::Rig;
 use crate::union_find::UnionFind;
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
@@ -35,10 +35,21 @@ impl Default for TriangulationConfig {
 
 /// A ray from a camera centre through a detected joint, world mm.
 #[derive(Debug, Clone, Copy)]
-struct Ray {
-    origin: Point3<f64>,
-    dir: Vector3<f64>,
-    weight: f64,
+pub(crate) struct Ray {
+    pub(crate) origin: Point3<f64>,
+    pub(crate) dir: Vector3<f64>,
+    pub(crate) weight: f64,
+}
+
+impl Ray {
+    /// The ray of keypoint `k` of camera `cam` (exact undistortion), weighted
+    /// by its confidence; `None` when `k` is missing.
+    pub(crate) fn through(cam: &Camera, k: &Keypoint2d) -> Option<Ray> {
+        k.is_present().then(|| {
+            let far = cam.back_project(&Point2::new(k.x, k.y), 1000.0, Undistortion::Exact);
+            Ray { origin: cam.center, dir: (far - cam.center).normalize(), weight: k.confidence }
+        })
+    }
 }
 
 /// The rays of every joint of every pose: `[view][pose][joint]`.
@@ -50,22 +61,7 @@ fn rays(rig: &Rig, frame: &Frame) -> Vec<Vec<Vec<Option<Ray>>>> {
         .map(|(poses, cam)| {
             poses
                 .iter()
-                .map(|p| {
-                    p.keypoints
-                        .iter()
-                        .map(|k| {
-                            k.is_present().then(|| {
-                                let px = Point2::new(k.x, k.y);
-                                let far = cam.back_project(&px, 1000.0, Undistortion::Exact);
-                                Ray {
-                                    origin: cam.center,
-                                    dir: (far - cam.center).normalize(),
-                                    weight: k.confidence,
-                                }
-                            })
-                        })
-                        .collect()
-                })
+                .map(|p| p.keypoints.iter().map(|k| Ray::through(cam, k)).collect())
                 .collect()
         })
         .collect()
@@ -73,7 +69,7 @@ fn rays(rig: &Rig, frame: &Frame) -> Vec<Vec<Vec<Option<Ray>>>> {
 
 /// The point nearest to `rays` in the weighted least-squares sense; `None`
 /// for fewer than two rays or (near-)parallel ones.
-fn nearest_point(rays: &[Ray]) -> Option<Point3<f64>> {
+pub(crate) fn nearest_point(rays: &[Ray]) -> Option<Point3<f64>> {
     if rays.len() < 2 {
         return None;
     }
@@ -228,14 +224,7 @@ pub fn refine(
         let rays: Vec<Ray> = chosen
             .iter()
             .filter_map(|&(v, i)| {
-                let d = frame.views[v][i].keypoints.get(j).filter(|d| d.is_present())?;
-                let cam = &rig.cameras[v];
-                let far = cam.back_project(&Point2::new(d.x, d.y), 1000.0, Undistortion::Exact);
-                Some(Ray {
-                    origin: cam.center,
-                    dir: (far - cam.center).normalize(),
-                    weight: d.confidence,
-                })
+                Ray::through(&rig.cameras[v], frame.views[v][i].keypoints.get(j)?)
             })
             .collect();
         if let Some(x) = nearest_point(&rays) {
