@@ -10,6 +10,7 @@ mod eval_depth;
 mod eval_panoptic;
 mod infer;
 mod plot;
+mod pose2sim;
 mod render;
 mod stream;
 #[cfg(feature = "train")]
@@ -48,6 +49,8 @@ enum Command {
     Train(train::Args),
     /// Estimate 3D poses frame by frame from detection JSON Lines on stdin.
     Stream(stream::Args),
+    /// Pose2Sim's triangulation step on a Pose2Sim trial folder: pose/ in, pose-3d/*.trc out.
+    Pose2sim(pose2sim::Args),
     /// Draw one frame of a poses file as a PNG: 3D view and reprojections per camera.
     Render(render::Args),
     /// Draw a training log as curves (PNG).
@@ -100,6 +103,7 @@ pub fn main() -> ExitCode {
         #[cfg(feature = "train")]
         Command::Train(args) => train::run_train(args, out),
         Command::Stream(args) => stream::run(args, out),
+        Command::Pose2sim(args) => pose2sim::run(args, out),
         Command::Render(args) => render::run(args, out),
         Command::Plot(args) => plot::run(args, out),
         Command::Bench(args) => bench::run(args, out),
@@ -481,7 +485,7 @@ impl TrackArgs {
     }
 }
 
-fn parse_positive(s: &str) -> Result<f64, String> {
+pub fn parse_positive(s: &str) -> Result<f64, String> {
     match s.trim().parse::<f64>() {
         Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
         _ => Err(format!("'{s}' is not a positive number")),

@@ -322,7 +322,8 @@ pub struct Written {
 
 /// Writes the tracked `frames` (poses of joint set `poses`) as the trial's
 /// Pose2Sim TRC files in `out_dir`: with `multi_person`, each track with at
-/// least `min_frames` poses as `P0`, `P1`, ... in the order they first appear;
+/// least `min_frames` poses as `P0`, `P1`, ... in the order they first appear
+/// (then of track id);
 /// else the track with the most poses. Each file has a row for every frame
 /// from the first to the last of `frames`, empty where the person is absent.
 pub fn write_trcs(
@@ -339,13 +340,17 @@ pub fn write_trcs(
     let (Some(first), Some(last)) = (frames.first(), frames.last()) else {
         return Err(std::io::Error::other("no frames to write"));
     };
-    // Tracks in the order of their first pose, with their pose counts.
+    // Tracks in the order of their first frame (then of id), with their
+    // pose counts.
     let mut tracks: Vec<(u64, usize)> = Vec::new();
-    for pose in frames.iter().flat_map(|f| &f.poses) {
-        let Some(id) = pose.track_id else { continue };
-        match tracks.iter_mut().find(|(t, _)| *t == id) {
-            Some((_, n)) => *n += 1,
-            None => tracks.push((id, 1)),
+    for frame in frames {
+        let mut ids: Vec<u64> = frame.poses.iter().filter_map(|p| p.track_id).collect();
+        ids.sort_unstable();
+        for id in ids {
+            match tracks.iter_mut().find(|(t, _)| *t == id) {
+                Some((_, n)) => *n += 1,
+                None => tracks.push((id, 1)),
+            }
         }
     }
     let keep: Vec<u64> = if trial.multi_person {

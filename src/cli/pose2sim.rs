@@ -1,0 +1,113 @@
+//! `sweeppose pose2sim TRIAL_DIR`: Pose2Sim's triangulation step, done by the
+//! plane sweep. Reads the trial as Pose2Sim lays it out (settings, calibration
+//! folder, `pose/`) and writes `pose-3d/*.trc` as Pose2Sim names them, so that
+//! Pose2Sim's filtering, marker augmentation and kinematics run on them.
+
+use super::{MethodArgs, Output};
+use anyhow::Context;
+use std::path::PathBuf;
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_core::track::TrackerConfig;
+use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose_io::detections::{DetectionOptions, read_detections};
+use sweeppose_io::pose2sim::{Trial, write_trcs};
+
+/// Pose2Sim's rate when `frame_rate = 'auto'` and it cannot read the videos.
+const AUTO_RATE_HZ: f64 = 30.0;
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// The trial folder (with `pose/`; its settings and the session's
+    /// calibration folder are found around it as Pose2Sim finds them).
+    trial: PathBuf,
+    #[command(flatten)]
+    method: MethodArgs,
+    /// Frame rate, Hz, instead of the settings' `frame_rate` (needed where
+    /// that is 'auto': sweeppose does not read the videos).
+    #[arg(long, value_parser = super::parse_positive)]
+    fps: Option<f64>,
+    /// Poses a track needs to be written as a person (default: half the
+    /// trial's frames); shorter tracks are listed, not written.
+    #[arg(long)]
+    min_track_frames: Option<usize>,
+    /// Folder for the TRC files (default: the trial's `pose-3d/`).
+    #[arg(long)]
+    out_dir: Option<PathBuf>,
+}
+
+pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
+    let trial = Trial::open(&args.trial)?;
+    for n in &trial.notes {
+        out.note(&format!("note: {n}"));
+    }
+    out.note(&format!(
+        "trial {}: pose_model {}, multi_person {}, calibration {}",
+        trial.name,
+        trial.pose_model_name,
+        trial.multi_person,
+        trial.calibration.display()
+    ));
+    let rate_hz = match (args.fps, trial.frame_rate) {
+        (Some(r), _) | (None, Some(r)) => r,
+        (None, None) => {
+            out.note(&format!(
+                "note: frame_rate is 'auto' (read from the videos by Pose2Sim); {AUTO_RATE_HZ} fps \
+                 assumed, as Pose2Sim does without videos; give --fps"
+            ));
+            AUTO_RATE_HZ
+        }
+    };
+    // The generic model unless the user chose a method: a Pose2Sim rig is
+    // nobody's training rig.
+    if args.method.model.is_none() && !args.method.no_model && !args.method.triangulate {
+        args.method.model = Some(PathBuf::from("generic"));
+    }
+    let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
+    let options = DetectionOptions {
+        skeleton: Some(trial.pose_model),
+        frames: trial.frame_range.map(|(s, e)| s..=e - 1),
+        ..DetectionOptions::default()
+    };
+    let det = read_detections(&trial.pose_dir, &cal.rig, &options)?;
+    anyhow::ensure!(
+        !det.frames.is_empty(),
+        "{}: no frames to triangulate",
+        trial.pose_dir.display()
+    );
+    let tracking = TrackerConfig::default();
+    let pipeline = args.method.pipeline(&cal.rig, Some(tracking))?;
+    let (frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
+    let min_frames = args.min_track_frames.unwrap_or(frames.len().div_ceil(2));
+    let out_dir = args.out_dir.clone().unwrap_or_else(|| trial.output_dir());
+    let written = write_trcs(&trial, &frames, Skeleton::Coco17, rate_hz, min_frames, &out_dir)
+        .with_context(|| format!("writing the TRC files of {}", trial.dir.display()))?;
+    for p in &written.persons {
+        if let Some(file) = &p.file {
+            out.note(&format!("track {} ({} frames): {}", p.track_id, p.frames, file.display()));
+        }
+    }
+    if !written.left_out.is_empty() {
+        let list: Vec<String> = written
+            .left_out
+            .iter()
+            .map(|p| format!("{} ({} frames)", p.track_id, p.frames))
+            .collect();
+        out.note(&format!(
+            "left out {} track(s) {}: {}",
+            list.len(),
+            if trial.multi_person {
+                format!("under {min_frames} frames (--min-track-frames)")
+            } else {
+                "besides the main person (multi_person = false)".to_string()
+            },
+            list.join(", ")
+        ));
+    }
+    out.note(&format!(
+        "{} frames in {:.1} s ({:.1} frames/s)",
+        frames.len(),
+        elapsed,
+        frames.len() as f64 / elapsed.max(1e-9)
+    ));
+    Ok(())
+}
