@@ -158,3 +158,24 @@ def test_raise_on_failure_raises_after_every_trial_with_the_summary(local_ray, t
     assert (tmp_path / "c.jsonl").is_file(), "a failed trial does not stop the others"
     assert summary[1].error_type == "FileNotFoundError" and "no_such_detections.pkl" in summary[1].error
     assert "broken_calib.toml" in str(caught.value) and "no_such_detections.pkl" in str(caught.value)
+
+
+def test_a_task_whose_worker_dies_is_reported_and_the_others_go_on(local_ray, tmp_path, monkeypatch):
+    real = batch._run_trial
+
+    def dies_on_crash(calibration, *args):  # local: Ray ships it by value to the worker
+        import os
+
+        if calibration.endswith("crash.json"):
+            os._exit(3)  # the worker process dies, as a segfault or an OOM kill would make it
+        return real(calibration, *args)
+
+    monkeypatch.setattr(batch, "_run_trial", dies_on_crash)
+    summary = batch.run(
+        [(tmp_path / "crash.json", SHELF_PRED, tmp_path / "a.jsonl"), (SHELF_CALIB, SHELF_PRED, tmp_path / "b.jsonl")],
+        model="shelf", progress=False,
+    )
+    died, fine = summary
+    assert not died.ok and died.error_type == "WorkerCrashedError" and died.error, died
+    assert fine.ok and (tmp_path / "b.jsonl").is_file()
+    assert "FAILED" in str(summary)
