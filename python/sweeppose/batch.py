@@ -46,7 +46,6 @@ from typing import (
     Mapping,
     Optional,
     Sequence,
-    Tuple,
     Union,
 )
 
@@ -370,8 +369,9 @@ def run(
     Ray: when it is already initialised (``ray.init(address=...)`` before, to use a
     cluster) the tasks go there and Ray is left running; otherwise ``run`` calls
     ``ray.init(num_cpus=num_cpus, **ray_init)`` (which joins the cluster of
-    ``RAY_ADDRESS`` when set, else starts Ray on this machine) and shuts it down at the
-    end. cpus_per_trial: the CPUs each task reserves, and the threads its sweep uses
+    ``RAY_ADDRESS`` when set, else one ``ray start`` made on this machine, else starts
+    Ray here; ``num_cpus`` only for the last) and ``ray.shutdown()`` at the end (which
+    stops a Ray it started and only disconnects from a cluster it joined). cpus_per_trial: the CPUs each task reserves, and the threads its sweep uses
     (``RAYON_NUM_THREADS``). ray_options: more of ``ray.remote``'s options for the
     tasks (``memory``, ``resources``, ``runtime_env``, ``max_retries``, ...).
 
