@@ -10,6 +10,7 @@ Calibrated 2D detections in (numpy arrays, or any detections format the
     out.poses        # (P, 17, 4): x, y, z (mm), confidence
     frames = sp.read_detections("pose/", rig, skeleton="body25")
     sp.write("poses.jsonl", pipe.run(frames))
+    sp.pose2sim.triangulate("Session/Participant/Trial")  # pose-3d/*.trc for Pose2Sim
 
 The work is done by the Rust library (``sweeppose-core``, ``sweeppose-io``)
 through the extension module ``sweeppose._sweeppose``. Errors:
@@ -30,6 +31,7 @@ from ._sweeppose import (
     Frame,
     Frame3d,
     Pipeline,
+    Pose2SimTrial,
     Rig,
     __version__,
     kernels,
@@ -37,6 +39,7 @@ from ._sweeppose import (
     read_poses,
     write,
 )
+from . import pose2sim
 
 __all__ = [
     "MODELS",
@@ -46,11 +49,13 @@ __all__ = [
     "Frame",
     "Frame3d",
     "Pipeline",
+    "Pose2SimTrial",
     "Rig",
     "__version__",
     "kernels",
     "read_detections",
     "read_poses",
+    "pose2sim",
     "write",
 ]
 

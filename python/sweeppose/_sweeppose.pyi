@@ -177,6 +177,44 @@ class Pipeline:
     def config(self) -> Optional[Dict[str, object]]:
         """The sweep's settings (None for the triangulation baseline)."""
 
+class Pose2SimTrial:
+    """A Pose2Sim trial folder: its merged Config.toml settings, calibration and pose/ folder."""
+
+    def __init__(self, path: _Path) -> None: ...
+    @property
+    def dir(self) -> str: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def configs(self) -> List[str]: ...
+    @property
+    def calibration(self) -> str: ...
+    @property
+    def pose_dir(self) -> str: ...
+    @property
+    def pose_model(self) -> str:
+        """`pose.pose_model` as the settings spell it ("BODY_25B")."""
+    @property
+    def skeleton(self) -> str:
+        """The joint set of `pose_model`, as `read_detections` takes it ("body25b")."""
+    @property
+    def frame_rate(self) -> Optional[float]: ...
+    @property
+    def frame_range(self) -> Optional[Tuple[int, int]]: ...
+    @property
+    def multi_person(self) -> bool: ...
+    @property
+    def notes(self) -> List[str]: ...
+    def write_trcs(
+        self,
+        results: Sequence[Frame3d],
+        *,
+        fps: Optional[float] = None,
+        min_track_frames: Optional[int] = None,
+        out_dir: Optional[_Path] = None,
+    ) -> Dict[str, object]:
+        """Writes tracked results as the trial's Pose2Sim TRC files (pose-3d/<trial>_P<n>_<first>-<last>.trc)."""
+
 def read_detections(
     path: _Path,
     rig: Rig,

@@ -296,6 +296,32 @@ fn write_frames(
     Ok(vec![path.to_path_buf()])
 }
 
+/// The frames of a `Frame3d` or a sequence of them, and whether any was
+/// tracked.
+pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>, bool)> {
+    let mut frames = Vec::new();
+    let mut tracked = false;
+    if let Ok(one) = results.cast::<PyFrame3d>() {
+        let one = one.get();
+        tracked = one.tracked;
+        frames.push(one.frame.clone());
+    } else {
+        for item in results.try_iter()? {
+            let item = item?;
+            let Ok(f) = item.cast::<PyFrame3d>() else {
+                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                    "results must be Frame3d objects (as Pipeline.run returns), not {}",
+                    item.get_type().name()?
+                )));
+            };
+            let f = f.get();
+            tracked |= f.tracked;
+            frames.push(f.frame.clone());
+        }
+    }
+    Ok((frames, tracked))
+}
+
 /// Writes 3D poses to a file whose extension picks the format, as
 /// `sweeppose infer --out` writes them: `.jsonl` (sweeppose JSON Lines),
 /// `.csv` (one row per joint) or `.trc` (OpenSim markers).
@@ -331,26 +357,7 @@ pub fn write(
         return Err(value_error(format!("fps {fps}: must be a positive number")));
     }
     let units = trc_units.parse().map_err(value_error)?;
-    let mut frames = Vec::new();
-    let mut tracked = false;
-    if let Ok(one) = results.cast::<PyFrame3d>() {
-        let one = one.get();
-        tracked = one.tracked;
-        frames.push(one.frame.clone());
-    } else {
-        for item in results.try_iter()? {
-            let item = item?;
-            let Ok(f) = item.cast::<PyFrame3d>() else {
-                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                    "results must be Frame3d objects (as Pipeline.run returns), not {}",
-                    item.get_type().name()?
-                )));
-            };
-            let f = f.get();
-            tracked |= f.tracked;
-            frames.push(f.frame.clone());
-        }
-    }
+    let (frames, tracked) = frames_from_results(results)?;
     let trc =
         TrcOptions { rate_hz: fps, units, y_up: trc_y_up, per_track: per_track.unwrap_or(tracked) };
     let written = py

@@ -10,6 +10,8 @@
 //!   `sweeppose infer` builds it from flags; the shipped models built in);
 //! - [`frames`]: `Frame`, `Detections`, `Frame3d`, `read_detections`,
 //!   `read_poses`, `write`;
+//! - [`pose2sim`]: `Pose2SimTrial` (a Pose2Sim trial folder and its TRC
+//!   files);
 //! - [`convert`]: numpy arrays to and from the core's poses;
 //! - [`errors`]: exceptions, and the guard that turns a panic into one.
 
@@ -17,6 +19,7 @@ mod convert;
 mod errors;
 mod frames;
 mod pipeline;
+mod pose2sim;
 mod rig;
 
 use pyo3::prelude::*;
@@ -61,6 +64,7 @@ fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<frames::PyFrame>()?;
     m.add_class::<frames::PyDetections>()?;
     m.add_class::<frames::PyFrame3d>()?;
+    m.add_class::<pose2sim::PyPose2SimTrial>()?;
     m.add_function(wrap_pyfunction!(frames::read_detections, m)?)?;
     m.add_function(wrap_pyfunction!(frames::read_poses, m)?)?;
     m.add_function(wrap_pyfunction!(frames::write, m)?)?;

@@ -1,0 +1,198 @@
+//! `sweeppose.Pose2SimTrial`: a Pose2Sim trial folder, its settings resolved
+//! by `sweeppose_io::pose2sim`, and its TRC files written as Pose2Sim's
+//! triangulation writes them. `sweeppose.pose2sim.triangulate` (Python)
+//! joins it to `Rig`, `read_detections` and `Pipeline`.
+
+use std::path::PathBuf;
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_io::pose2sim::{Trial, write_trcs};
+
+use crate::errors::{guard, io_error, read_error, value_error};
+use crate::frames::frames_from_results;
+
+/// Pose2Sim's rate when `frame_rate = 'auto'` and it cannot read the videos.
+const AUTO_RATE_HZ: f64 = 30.0;
+
+/// A Pose2Sim trial folder as Pose2Sim lays it out: the `Config.toml` files
+/// of session, participant and trial (inner ones overriding), the session's
+/// calibration folder (name containing "calib") and the trial's `pose/`
+/// folder of OpenPose JSON.
+///
+/// Args:
+///     path: the trial folder.
+///
+/// Raises:
+///     OSError: the folder cannot be read.
+///     sweeppose.Error: a setting is wrong or a folder is missing (the
+///         message names the file and the key).
+#[pyclass(name = "Pose2SimTrial", module = "sweeppose", frozen)]
+pub struct PyPose2SimTrial {
+    trial: Trial,
+}
+
+#[pymethods]
+impl PyPose2SimTrial {
+    #[new]
+    fn new(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let trial =
+            py.detach(|| guard(|| Trial::open(&path))).map_err(|f| f.into_py(read_error))?;
+        Ok(PyPose2SimTrial { trial })
+    }
+
+    /// The trial folder (absolute).
+    #[getter]
+    fn dir(&self) -> String {
+        self.trial.dir.display().to_string()
+    }
+
+    /// The trial folder's name, which starts the TRC file names.
+    #[getter]
+    fn name(&self) -> &str {
+        &self.trial.name
+    }
+
+    /// The `Config.toml` files read, outermost first.
+    #[getter]
+    fn configs(&self) -> Vec<String> {
+        self.trial.configs.iter().map(|p| p.display().to_string()).collect()
+    }
+
+    /// The calibration file found.
+    #[getter]
+    fn calibration(&self) -> String {
+        self.trial.calibration.display().to_string()
+    }
+
+    /// The `pose/` folder of 2D detections.
+    #[getter]
+    fn pose_dir(&self) -> String {
+        self.trial.pose_dir.display().to_string()
+    }
+
+    /// `pose.pose_model` as the settings spell it ("BODY_25B").
+    #[getter]
+    fn pose_model(&self) -> &str {
+        &self.trial.pose_model_name
+    }
+
+    /// The joint set of `pose_model`, as `read_detections(skeleton=...)`
+    /// takes it ("body25b").
+    #[getter]
+    fn skeleton(&self) -> &'static str {
+        self.trial.pose_model.name()
+    }
+
+    /// `project.frame_rate` in Hz, or None for 'auto'.
+    #[getter]
+    fn frame_rate(&self) -> Option<f64> {
+        self.trial.frame_rate
+    }
+
+    /// `project.frame_range` as (start, end), end excluded; None for all.
+    #[getter]
+    fn frame_range(&self) -> Option<(u64, u64)> {
+        self.trial.frame_range
+    }
+
+    /// `project.multi_person`.
+    #[getter]
+    fn multi_person(&self) -> bool {
+        self.trial.multi_person
+    }
+
+    /// What was chosen where there was a choice (several calibration files).
+    #[getter]
+    fn notes(&self) -> Vec<String> {
+        self.trial.notes.clone()
+    }
+
+    /// Writes tracked results as the trial's Pose2Sim TRC files: with
+    /// `multi_person`, each track with at least `min_track_frames` poses as
+    /// `<trial>_P0_<first>-<last>.trc`, `_P1_`, ... in the order they first
+    /// appear; else the longest track as `<trial>_<first>-<last>.trc`. Y-up
+    /// metres, Pose2Sim's markers of `pose_model` (joints the results lack
+    /// are empty cells).
+    ///
+    /// Args:
+    ///     results: the `Frame3d`s of `Pipeline(..., track=True).run`.
+    ///     fps: the frame rate, Hz (default: the settings' `frame_rate`; 30
+    ///         where that is 'auto').
+    ///     min_track_frames: poses a track needs (default: half the frames).
+    ///     out_dir: the folder (default: the trial's `pose-3d/`).
+    ///
+    /// Returns:
+    ///     dict: "persons": [(track_id, frames, file)], "left_out":
+    ///     [(track_id, frames)], "fps".
+    ///
+    /// Raises:
+    ///     sweeppose.Error: untracked results, or no track long enough.
+    ///     OSError: a file cannot be written.
+    #[pyo3(signature = (results, *, fps = None, min_track_frames = None, out_dir = None))]
+    fn write_trcs<'py>(
+        &self,
+        py: Python<'py>,
+        results: &Bound<'py, PyAny>,
+        fps: Option<f64>,
+        min_track_frames: Option<usize>,
+        out_dir: Option<PathBuf>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let (frames, tracked) = frames_from_results(results)?;
+        if !tracked {
+            return Err(value_error(
+                "the results are not tracked: Pose2Sim's files hold one person each; run \
+                 Pipeline(..., track=True)",
+            ));
+        }
+        if frames.is_empty() {
+            return Err(value_error("no frames to write"));
+        }
+        let rate_hz = match fps.or(self.trial.frame_rate) {
+            Some(r) if r > 0.0 && r.is_finite() => r,
+            Some(r) => return Err(value_error(format!("fps {r}: must be a positive number"))),
+            None => AUTO_RATE_HZ,
+        };
+        let min_frames = min_track_frames.unwrap_or(frames.len().div_ceil(2));
+        let out_dir = out_dir.unwrap_or_else(|| self.trial.output_dir());
+        let written = py
+            .detach(|| {
+                guard(|| {
+                    write_trcs(
+                        &self.trial,
+                        &frames,
+                        Skeleton::Coco17,
+                        rate_hz,
+                        min_frames,
+                        &out_dir,
+                    )
+                })
+            })
+            .map_err(|f| f.into_py(io_error))?;
+        let out = PyDict::new(py);
+        let persons: Vec<(u64, usize, String)> = written
+            .persons
+            .iter()
+            .map(|p| {
+                let file = p.file.as_ref().map(|f| f.display().to_string()).unwrap_or_default();
+                (p.track_id, p.frames, file)
+            })
+            .collect();
+        let left_out: Vec<(u64, usize)> =
+            written.left_out.iter().map(|p| (p.track_id, p.frames)).collect();
+        out.set_item("persons", persons)?;
+        out.set_item("left_out", left_out)?;
+        out.set_item("fps", rate_hz)?;
+        Ok(out)
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Pose2SimTrial('{}', pose_model='{}', multi_person={})",
+            self.trial.dir.display(),
+            self.trial.pose_model_name,
+            if self.trial.multi_person { "True" } else { "False" }
+        )
+    }
+}
