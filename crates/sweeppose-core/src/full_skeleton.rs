@@ -21,10 +21,14 @@
 //! - **Triangulation** of each other joint from the supporting views where
 //!   its confidence exceeds [`FullSkeletonConfig::min_confidence`]: the
 //!   baseline's confidence-weighted least-squares point of the rays
-//!   (`triangulate`; one copy of that math). While the worst view's
-//!   reprojection residual is an outlier and more than two views remain,
-//!   that view is dropped; a joint whose last views still disagree, or that
-//!   fewer than two views saw, is absent.
+//!   (`triangulate`; one copy of that math). Residuals are reprojection
+//!   errors over the person's size in each view. While the views disagree
+//!   (mean residual above [`FullSkeletonConfig::outlier_residual`]), more
+//!   than two remain, and leaving one out makes the others agree
+//!   [`FullSkeletonConfig::outlier_ratio`] times better, that view is wrong
+//!   and is dropped. A joint whose views still disagree (mean residual above
+//!   [`FullSkeletonConfig::max_residual`]), or that fewer than two views saw,
+//!   is absent.
 //! - **The bound** ([`ANCHORS`]): a joint farther from its anchor on the fused
 //!   pose (heel and toes: the ankle; neck: the shoulders' midpoint; head: the
 //!   nose; mid-hip: the hips' midpoint) than the table allows is a wrong
@@ -54,9 +58,17 @@ pub struct FullSkeletonConfig {
     pub min_support_joints: usize,
     /// A view's joint takes part in triangulation above this confidence.
     pub min_confidence: f64,
-    /// A view's reprojection residual above this fraction of the person's
-    /// size (bounding-box diagonal in that view) is an outlier.
+    /// Reprojection residuals are in units of the person's size in each view
+    /// (bounding-box diagonal) and averaged over a joint's views. Views whose
+    /// mean residual is above this are checked for a wrong one.
     pub outlier_residual: f64,
+    /// A view is wrong, and dropped, when the mean residual of all the views
+    /// is more than this many times that of the others without it (the
+    /// others agreeing best).
+    pub outlier_ratio: f64,
+    /// A joint whose views (the wrong ones dropped) have a larger mean
+    /// residual is absent: they disagree and none of them is to blame.
+    pub max_residual: f64,
 }
 
 impl Default for FullSkeletonConfig {
@@ -72,10 +84,19 @@ impl Default for FullSkeletonConfig {
             // Pose2Sim's default likelihood threshold for triangulation:
             // OpenPose's feet below it are mostly guesses.
             min_confidence: 0.3,
-            // 3 % of the person's size is about 15 px for a person 500 px
-            // tall, Pose2Sim's default reprojection threshold; a detector's
-            // own scatter on feet and neck is a few pixels at that size.
-            outlier_residual: 0.03,
+            // 2 % of the person's size (8 px for a person of 400 px) is
+            // about a detector's own scatter on feet and neck: views that
+            // agree this well have no wrong one worth looking for.
+            outlier_residual: 0.02,
+            // One wrong view among correct ones: without it the others agree
+            // to their own scatter, many times better. On Pose2Sim's demo a
+            // camera off by 20 px for every joint at the image's edge leaves
+            // the others agreeing only 2x better (keep it: it is not wrong).
+            outlier_ratio: 3.0,
+            // 6 % (25 px for a person of 400 px; Pose2Sim's default is 15 px):
+            // beyond a detector's error, views this far apart see different
+            // things.
+            max_residual: 0.06,
         }
     }
 }
@@ -294,6 +315,28 @@ struct Seen {
     size: f64,
 }
 
+impl Seen {
+    /// The reprojection residual of `x` here, in units of the person's size;
+    /// infinite for a point behind the camera (it contradicts the sight).
+    fn residual(&self, rig: &Rig, x: &Point3<f64>) -> f64 {
+        let q = rig.cameras[self.view].project(x);
+        if q.in_front {
+            (q.pixel - Point2::new(self.pixel.x, self.pixel.y)).norm() / self.size
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+fn rays(seen: &[Seen]) -> Vec<Ray> {
+    seen.iter().map(|s| s.ray).collect()
+}
+
+/// The mean residual of `x` over `seen`.
+fn mean_residual(rig: &Rig, seen: &[Seen], x: &Point3<f64>) -> f64 {
+    seen.iter().map(|s| s.residual(rig, x)).sum::<f64>() / seen.len() as f64
+}
+
 /// A joint triangulated from `seen`, outlier views dropped, held to its
 /// anchor on `fused`; `None` when absent (see the module doc).
 fn triangulate_joint(
@@ -304,30 +347,32 @@ fn triangulate_joint(
     config: &FullSkeletonConfig,
 ) -> Option<Keypoint3d> {
     let point = loop {
-        let rays: Vec<Ray> = seen.iter().map(|s| s.ray).collect();
-        let x = nearest_point(&rays)?;
-        let (worst, residual) = seen
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let q = rig.cameras[s.view].project(&x);
-                // A point behind a camera that saw the joint contradicts it.
-                let r = if q.in_front {
-                    (q.pixel - Point2::new(s.pixel.x, s.pixel.y)).norm() / s.size
-                } else {
-                    f64::INFINITY
-                };
-                (i, r)
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1))?;
-        if residual <= config.outlier_residual {
-            break x;
+        let x = nearest_point(&rays(&seen))?;
+        let all = mean_residual(rig, &seen, &x);
+        if seen.len() > 2 && all > config.outlier_residual {
+            // The view whose leaving makes the others agree best.
+            let without = (0..seen.len())
+                .filter_map(|i| {
+                    let mut others: Vec<&Seen> = seen.iter().collect();
+                    others.swap_remove(i);
+                    let rest: Vec<Ray> = others.iter().map(|s| s.ray).collect();
+                    let y = nearest_point(&rest)?;
+                    let r = others.iter().map(|s| s.residual(rig, &y)).sum::<f64>();
+                    Some((i, r / others.len() as f64))
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((i, rest)) = without
+                && all > config.outlier_ratio * rest
+            {
+                seen.swap_remove(i);
+                continue;
+            }
         }
-        if seen.len() <= 2 {
-            // Two views that disagree: neither can be told wrong.
+        if all > config.max_residual {
+            // Views that disagree, and no one of them is to blame.
             return None;
         }
-        seen.swap_remove(worst);
+        break x;
     };
     if let Some((anchor, max_mm)) = bound {
         let at = |j: usize| {

@@ -24,6 +24,7 @@ use crate::config::SweepConfig;
 use crate::estimate::{
     DepthReader, DepthReading, EstimateError, Estimator, LearningFree, Workspace,
 };
+use crate::full_skeleton::{FullSkeletonConfig, FullSkeletonError, complete_frame};
 use crate::nets::{Engine, EngineError, Kernel, Model};
 use crate::pose::{Frame, Frame3d, Pose2d};
 use crate::rig::Rig;
@@ -53,6 +54,10 @@ pub enum PipelineError {
     PoseLength { frame: u64, camera: String, person: usize, joints: usize, hint: String },
     #[error("frame {frame}: camera \"{camera}\" is not in the rig (cameras: {known})")]
     UnknownCamera { frame: u64, camera: String, known: String },
+    #[error("frame {frame}: {source}")]
+    FullSkeleton { frame: u64, source: FullSkeletonError },
+    #[error("frame {frame} has 3D poses but no frame of source detections to complete them from")]
+    NoSourceFrame { frame: u64 },
 }
 
 /// The depth source of a sweep: the networks on the inference engine, or the
@@ -398,6 +403,40 @@ impl Pipeline {
         Ok(out)
     }
 
+    /// `results` (what [`Pipeline::run`] gave, COCO-17) in joint set
+    /// `skeleton`, the input's: each frame's poses completed by
+    /// [`complete_frame`] from the source frame of the same number in
+    /// `source` (`Detections::source_frames`, poses in `skeleton` order).
+    /// Frames in parallel over the rayon pool, in the order of `results`.
+    /// Joints beyond COCO-17 are triangulated per frame: tracking's
+    /// smoothing does not reach them.
+    ///
+    /// # Errors
+    /// A result frame with no source frame; what [`complete_frame`] refuses
+    /// (a joint set that is not a detector's, source poses of another length),
+    /// named by frame.
+    pub fn full_skeleton(
+        &self,
+        skeleton: Skeleton,
+        source: &[Frame],
+        results: Vec<Frame3d>,
+        config: &FullSkeletonConfig,
+    ) -> Result<Vec<Frame3d>, PipelineError> {
+        let by_number: std::collections::HashMap<u64, &Frame> =
+            source.iter().map(|f| (f.number, f)).collect();
+        results
+            .into_par_iter()
+            .map(|f| {
+                let frame = f.number;
+                let views =
+                    &by_number.get(&frame).ok_or(PipelineError::NoSourceFrame { frame })?.views;
+                let poses = complete_frame(&self.rig, skeleton, views, &f.poses, config)
+                    .map_err(|source| PipelineError::FullSkeleton { frame, source })?;
+                Ok(Frame3d { number: frame, poses })
+            })
+            .collect()
+    }
+
     /// A live stream through this pipeline: frames one at a time, in order,
     /// tracked if the pipeline tracks.
     pub fn stream(&self) -> Stream<'_> {
@@ -531,6 +570,64 @@ mod tests {
             assert_eq!(&stream.estimate(f).unwrap(), want);
         }
         assert!(all[3].poses.iter().all(|p| p.track_id.is_some()));
+    }
+
+    #[test]
+    fn full_skeleton_completes_every_frame_by_number_and_needs_its_source() {
+        use crate::full_skeleton::tests::{people, source_frame};
+        let rig = shelf_rig();
+        let pipe = Pipeline::builder(rig.clone())
+            .triangulation(TriangulationConfig::default())
+            .tracking(TrackerConfig { birth_frames: 1, ..TrackerConfig::default() })
+            .build()
+            .unwrap();
+        let people = people();
+        let source: Vec<Frame> = (10..13).map(|n| source_frame(&rig, &people, n)).collect();
+        let coco: Vec<Frame> = source
+            .iter()
+            .map(|f| Frame {
+                number: f.number,
+                views: f
+                    .views
+                    .iter()
+                    .map(|poses| {
+                        poses
+                            .iter()
+                            .map(|p| Pose2d {
+                                keypoints: Skeleton::Body25B.to_coco17(&p.keypoints).unwrap(),
+                            })
+                            .collect()
+                    })
+                    .collect(),
+            })
+            .collect();
+        let results = pipe.run(&coco).unwrap();
+        // The source in another order: frames match by number.
+        let reversed: Vec<Frame> = source.iter().rev().cloned().collect();
+        let config = FullSkeletonConfig::default();
+        let full =
+            pipe.full_skeleton(Skeleton::Body25B, &reversed, results.clone(), &config).unwrap();
+        assert_eq!(full.iter().map(|f| f.number).collect::<Vec<_>>(), [10, 11, 12]);
+        for (f, r) in full.iter().zip(&results) {
+            assert_eq!(f.poses.len(), 3);
+            for (pose, fused) in f.poses.iter().zip(&r.poses) {
+                assert_eq!(pose.keypoints.len(), 25);
+                assert_eq!(pose.keypoints[..17], fused.keypoints[..]);
+                assert_eq!(pose.track_id, fused.track_id);
+                // The baseline's poses of exact detections are exact, so
+                // each extra joint is some person's, to well under 1 mm.
+                for j in 17..25 {
+                    let k = &pose.keypoints[j];
+                    let x = nalgebra::Point3::new(k.x, k.y, k.z);
+                    let nearest =
+                        people.iter().map(|p| (p[j] - x).norm()).fold(f64::INFINITY, f64::min);
+                    assert!(k.confidence > 0.0 && nearest < 1.0, "joint {j}: {nearest} mm");
+                }
+            }
+        }
+        assert!(full[2].poses.iter().all(|p| p.track_id.is_some()));
+        let err = pipe.full_skeleton(Skeleton::Body25B, &source[..2], results, &config);
+        assert!(matches!(err, Err(PipelineError::NoSourceFrame { frame: 12 })), "{err:?}");
     }
 
     #[test]
