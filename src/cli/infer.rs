@@ -1,10 +1,14 @@
 //! `sweeppose infer`: detections + calibration -> 3D poses per frame, written
 //! as JSON Lines, CSV or TRC by the extension of `--out`, optionally tracked.
+//! The poses are in the input's joint set by default (`--output-skeleton
+//! input`: the method's COCO-17 poses completed by the core's
+//! `full_skeleton` stage), or in COCO-17 as the method makes them.
 
 use super::detections::DetectionArgs;
 use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
+use sweeppose_core::FullSkeletonConfig;
 use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::calibration::read_calibration;
@@ -39,6 +43,20 @@ pub struct Args {
     /// Output file: .jsonl, .csv or .trc (with --track, one .trc per track).
     #[arg(long)]
     out: PathBuf,
+    /// Joint set of the output: `input`, the detections' own (BODY_25B's feet,
+    /// neck and head triangulated beside the method's 17 joints), or
+    /// `coco17`, the method's joints alone.
+    #[arg(long, value_enum, default_value = "input")]
+    output_skeleton: OutputSkeleton,
+}
+
+/// The joint set `infer` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutputSkeleton {
+    /// The detections' joint set.
+    Input,
+    /// COCO-17, the joint set the method works in.
+    Coco17,
 }
 
 /// Writes the frames in the format of `path`; returns the files written.
@@ -47,6 +65,7 @@ fn write_all(
     format: OutputFormat,
     trc: TrcOptions,
     frames: &[Frame3d],
+    skeleton: Skeleton,
 ) -> std::io::Result<Vec<PathBuf>> {
     let create = || {
         std::fs::File::create(path)
@@ -54,21 +73,25 @@ fn write_all(
             .map_err(|e| std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display())))
     };
     match format {
-        OutputFormat::Jsonl => write_frames(&mut JsonlWriter::new(create()?), frames)?,
-        OutputFormat::Csv => write_frames(&mut CsvWriter::new(create()?), frames)?,
+        OutputFormat::Jsonl => write_frames(&mut JsonlWriter::new(create()?), frames, skeleton)?,
+        OutputFormat::Csv => write_frames(&mut CsvWriter::new(create()?), frames, skeleton)?,
         OutputFormat::Trc => {
             // TRC may write one file per track: it names them.
             let mut w = TrcWriter::new(path, trc);
-            write_frames(&mut w, frames)?;
+            write_frames(&mut w, frames, skeleton)?;
             return Ok(w.written().to_vec());
         }
     }
     Ok(vec![path.to_path_buf()])
 }
 
-fn write_frames(writer: &mut dyn PoseWriter, frames: &[Frame3d]) -> std::io::Result<()> {
+fn write_frames(
+    writer: &mut dyn PoseWriter,
+    frames: &[Frame3d],
+    skeleton: Skeleton,
+) -> std::io::Result<()> {
     for f in frames {
-        writer.write_frame(f, Skeleton::Coco17)?;
+        writer.write_frame(f, skeleton)?;
     }
     writer.finish()
 }
@@ -91,14 +114,23 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     }
     let tracking = args.tracking.config();
     let pipeline = args.method.pipeline(&cal.rig, tracking)?;
-    let (frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
+    let (mut frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
+    let skeleton = match args.output_skeleton {
+        OutputSkeleton::Input if det.source_skeleton != Skeleton::Coco17 => {
+            let config = FullSkeletonConfig::default();
+            frames =
+                pipeline.full_skeleton(det.source_skeleton, &det.source_frames, frames, &config)?;
+            det.source_skeleton
+        }
+        OutputSkeleton::Input | OutputSkeleton::Coco17 => Skeleton::Coco17,
+    };
     let trc = TrcOptions {
         rate_hz: args.tracking.fps,
         units: args.trc_units,
         y_up: args.trc_y_up,
         per_track: tracking.is_some(),
     };
-    let written = write_all(&args.out, format, trc, &frames)
+    let written = write_all(&args.out, format, trc, &frames, skeleton)
         .with_context(|| format!("writing {}", args.out.display()))?;
     let people: usize = frames.iter().map(|f| f.poses.len()).sum();
     let tracks = frames
@@ -108,7 +140,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         .len();
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
     out.note(&format!(
-        "wrote {} frames, {} poses{} to {} ({:.1} frames/s)",
+        "wrote {} frames, {} poses ({skeleton}){} to {} ({:.1} frames/s)",
         frames.len(),
         people,
         if tracking.is_some() { format!(", {tracks} tracks") } else { String::new() },
