@@ -139,8 +139,11 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         .collect::<std::collections::BTreeSet<_>>()
         .len();
     let names: Vec<String> = written.iter().map(|p| p.display().to_string()).collect();
+    // COCO-17 output is named as it always was: only another set is said.
+    let joint_set =
+        if skeleton == Skeleton::Coco17 { String::new() } else { format!(" ({skeleton})") };
     out.note(&format!(
-        "wrote {} frames, {} poses ({skeleton}){} to {} ({:.1} frames/s)",
+        "wrote {} frames, {} poses{joint_set}{} to {} ({:.1} frames/s)",
         frames.len(),
         people,
         if tracking.is_some() { format!(", {tracks} tracks") } else { String::new() },
