@@ -38,14 +38,16 @@ def triangulate(
             (default: half the trial's frames); shorter ones are listed in
             the result's "left_out".
         out_dir: where to write (default: the trial's ``pose-3d/``).
-        **options: further ``Pipeline`` keyword options (``refine``,
-            ``fusion_threshold``, ``kernel``, tracking settings, ...);
-            tracking is always on.
+        **options: further ``Pipeline`` keyword options (``fusion_threshold``,
+            ``kernel``, tracking settings, ...); tracking is always on, and
+            ``refine`` is on unless given (as ``sweeppose pose2sim``, whose
+            ``--no-refine`` is ``refine=False``).
 
     Returns:
-        dict: "trial" (the ``Pose2SimTrial``), "frames", "persons"
-        ([(track_id, frames, file)]), "left_out" ([(track_id, frames)]),
-        "fps".
+        dict: "trial" (the ``Pose2SimTrial``), "frames", "persons" (a dict
+        per file: "track_id", "frames", "file", "missing_markers",
+        "interpolated", "filled", "empty"; see ``Pose2SimTrial.write_trcs``),
+        "left_out" ([(track_id, frames, duplicate_of)]), "fps".
 
     Raises:
         sweeppose.Error: a setting, the calibration or the detections are
@@ -60,6 +62,7 @@ def triangulate(
         frames_range = (start, end - 1)
     frames = read_detections(trial.pose_dir, rig, skeleton=trial.skeleton, frames=frames_range)
     options["track"] = True
+    options.setdefault("refine", True)
     results = Pipeline(rig, model=model, **options).run(frames)
     written = trial.write_trcs(results, fps=fps, min_track_frames=min_track_frames, out_dir=out_dir)
     written["trial"] = trial

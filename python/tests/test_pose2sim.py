@@ -55,7 +55,7 @@ def test_python_writes_what_the_command_writes(tmp_path, run_cli):
     for a, b in zip(py_files, cli_files):
         assert a.read_bytes() == b.read_bytes(), a.name
     assert out["frames"] == 3 and out["fps"] == 60.0
-    assert [Path(p[2]).name for p in out["persons"]] == [f.name for f in py_files]
+    assert [Path(p["file"]).name for p in out["persons"]] == [f.name for f in py_files]
     header = py_files[0].read_text().splitlines()
     assert header[2].split("\t") == ["60", "60", "3", "21", "m", "60", "0", "3"]
     assert header[3].split("\t")[2] == "RHip"
@@ -84,9 +84,12 @@ def test_the_demo_trial_gives_one_file_per_lasting_person(tmp_path):
     trial = session / "S00_P01_MultiParticipants" / "S00_P01_T02_Participants1-2"
     out = sp.pose2sim.triangulate(trial)
     assert out["frames"] == 100
-    names = [Path(p[2]).name for p in out["persons"]]
+    names = [Path(p["file"]).name for p in out["persons"]]
     # Both participants last the whole trial; shorter tracks are listed, not written.
     assert len(names) >= 2, out
-    assert all(n.startswith("S00_P01_T02_Participants1-2_P") and n.endswith("_0-99.trc") for n in names)
-    assert all(frames >= 50 for _, frames, _ in out["persons"])
+    assert all(n.startswith("S00_P01_T02_Participants1-2_P") and n.endswith(".trc") for n in names)
+    assert all(p["frames"] >= 50 for p in out["persons"])
+    # BODY_25B: 21 Pose2Sim markers, feet included (the input's own joints).
+    header = Path(out["persons"][0]["file"]).read_text().splitlines()[3].split("\t")
+    assert {"RHeel", "LBigToe", "RShoulder"} <= set(header), header
     assert all(frames < 50 for _, frames in out["left_out"])

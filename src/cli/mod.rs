@@ -295,10 +295,10 @@ pub fn shipped(name: &str) -> anyhow::Result<sweeppose_core::nets::Model> {
 /// A model file, a shipped model's name where no file has that name, or a
 /// training checkpoint (`.ckpt`): a run can be scored while it goes on.
 pub fn load_model(path: &std::path::Path) -> anyhow::Result<sweeppose_core::nets::Model> {
-    if !path.exists() {
-        if let Some(model) = path.to_str().and_then(sweeppose_core::nets::shipped_model) {
-            return Ok(model?);
-        }
+    if !path.exists()
+        && let Some(model) = path.to_str().and_then(sweeppose_core::nets::shipped_model)
+    {
+        return Ok(model?);
     }
     if path.extension().is_some_and(|e| e == "ckpt") {
         #[cfg(feature = "train")]

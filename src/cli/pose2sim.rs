@@ -6,6 +6,7 @@
 use super::{MethodArgs, Output};
 use anyhow::Context;
 use std::path::PathBuf;
+use sweeppose_core::FullSkeletonConfig;
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::track::TrackerConfig;
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
@@ -22,6 +23,11 @@ pub struct Args {
     trial: PathBuf,
     #[command(flatten)]
     method: MethodArgs,
+    /// Keep the method's joints as they are: no re-triangulation from the
+    /// supporting detections (which `pose2sim` does by default: Pose2Sim's
+    /// kinematics fit it far better, see docs/python.md).
+    #[arg(long, conflicts_with = "refine")]
+    no_refine: bool,
     /// Frame rate, Hz, instead of the settings' `frame_rate` (needed where
     /// that is 'auto': sweeppose does not read the videos).
     #[arg(long, value_parser = super::parse_positive)]
@@ -62,6 +68,7 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
     if args.method.model.is_none() && !args.method.no_model && !args.method.triangulate {
         args.method.model = Some(PathBuf::from("generic"));
     }
+    args.method.refine = !args.no_refine;
     let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
     let options = DetectionOptions {
         skeleton: Some(trial.pose_model),
@@ -77,26 +84,58 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
     let tracking = TrackerConfig::default();
     let pipeline = args.method.pipeline(&cal.rig, Some(tracking))?;
     let (frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
+    // Pose2Sim's markers need the input's own joints (heels, toes, neck,
+    // head), which the network's COCO-17 poses lack.
+    let skeleton = det.source_skeleton;
+    let frames = if skeleton == Skeleton::Coco17 {
+        frames
+    } else {
+        pipeline.full_skeleton(
+            skeleton,
+            &det.source_frames,
+            frames,
+            &FullSkeletonConfig::default(),
+        )?
+    };
     let min_frames = args.min_track_frames.unwrap_or(frames.len().div_ceil(2));
     let out_dir = args.out_dir.clone().unwrap_or_else(|| trial.output_dir());
-    let written = write_trcs(&trial, &frames, Skeleton::Coco17, rate_hz, min_frames, &out_dir)
+    let written = write_trcs(&trial, &frames, skeleton, rate_hz, min_frames, &out_dir)
         .with_context(|| format!("writing the TRC files of {}", trial.dir.display()))?;
     for p in &written.persons {
         if let Some(file) = &p.file {
-            out.note(&format!("track {} ({} frames): {}", p.track_id, p.frames, file.display()));
+            let missing = if p.missing_markers.is_empty() {
+                String::new()
+            } else {
+                format!("; never seen, left out: {}", p.missing_markers.join(", "))
+            };
+            let g = &p.gaps;
+            out.note(&format!(
+                "track {} ({} frames): {} (marker values interpolated {}, filled {}, empty {}{missing})",
+                p.track_id,
+                p.frames,
+                file.display(),
+                g.interpolated,
+                g.filled,
+                g.empty
+            ));
         }
     }
     if !written.left_out.is_empty() {
         let list: Vec<String> = written
             .left_out
             .iter()
-            .map(|p| format!("{} ({} frames)", p.track_id, p.frames))
+            .map(|p| match p.duplicate_of {
+                Some(of) => {
+                    format!("{} ({} frames, the same person as track {of})", p.track_id, p.frames)
+                }
+                None => format!("{} ({} frames)", p.track_id, p.frames),
+            })
             .collect();
         out.note(&format!(
             "left out {} track(s) {}: {}",
             list.len(),
             if trial.multi_person {
-                format!("under {min_frames} frames (--min-track-frames)")
+                format!("under {min_frames} frames (--min-track-frames) or duplicates")
             } else {
                 "besides the main person (multi_person = false)".to_string()
             },

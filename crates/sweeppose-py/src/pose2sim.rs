@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::pose2sim::{Trial, write_trcs};
 
@@ -110,11 +110,14 @@ impl PyPose2SimTrial {
     }
 
     /// Writes tracked results as the trial's Pose2Sim TRC files: with
-    /// `multi_person`, each track with at least `min_track_frames` poses as
+    /// `multi_person`, each track with at least `min_track_frames` poses
+    /// (that does not follow a longer track's person within 150 mm) as
     /// `<trial>_P0_<first>-<last>.trc`, `_P1_`, ... in the order they first
-    /// appear; else the longest track as `<trial>_<first>-<last>.trc`. Y-up
-    /// metres, Pose2Sim's markers of `pose_model` (joints the results lack
-    /// are empty cells).
+    /// appear; else the longest track as `<trial>_<first>-<last>.trc` (first
+    /// and last: the person's frames). Y-up metres, Pose2Sim's markers of
+    /// `pose_model` less those the person never has; gaps filled as the
+    /// trial's `[triangulation]` settings say (Pose2Sim's defaults: linear
+    /// up to 20 frames, then the last value).
     ///
     /// Args:
     ///     results: the `Frame3d`s of `Pipeline(..., track=True).run`.
@@ -124,8 +127,12 @@ impl PyPose2SimTrial {
     ///     out_dir: the folder (default: the trial's `pose-3d/`).
     ///
     /// Returns:
-    ///     dict: "persons": [(track_id, frames, file)], "left_out":
-    ///     [(track_id, frames)], "fps".
+    ///     dict: "persons": a dict per file written ("track_id", "frames",
+    ///     "file", "missing_markers": markers the person never has, left out
+    ///     of the file; "interpolated", "filled", "empty": marker values by
+    ///     how the gaps were filled), "left_out": [(track_id, frames,
+    ///     duplicate_of)] (tracks too short, or the same person as track
+    ///     `duplicate_of`), "fps".
     ///
     /// Raises:
     ///     sweeppose.Error: untracked results, or no track long enough.
@@ -171,16 +178,20 @@ impl PyPose2SimTrial {
             })
             .map_err(|f| f.into_py(io_error))?;
         let out = PyDict::new(py);
-        let persons: Vec<(u64, usize, String)> = written
-            .persons
-            .iter()
-            .map(|p| {
-                let file = p.file.as_ref().map(|f| f.display().to_string()).unwrap_or_default();
-                (p.track_id, p.frames, file)
-            })
-            .collect();
-        let left_out: Vec<(u64, usize)> =
-            written.left_out.iter().map(|p| (p.track_id, p.frames)).collect();
+        let persons = PyList::empty(py);
+        for p in &written.persons {
+            let person = PyDict::new(py);
+            person.set_item("track_id", p.track_id)?;
+            person.set_item("frames", p.frames)?;
+            person.set_item("file", p.file.as_ref().map(|f| f.display().to_string()))?;
+            person.set_item("missing_markers", p.missing_markers.clone())?;
+            person.set_item("interpolated", p.gaps.interpolated)?;
+            person.set_item("filled", p.gaps.filled)?;
+            person.set_item("empty", p.gaps.empty)?;
+            persons.append(person)?;
+        }
+        let left_out: Vec<(u64, usize, Option<u64>)> =
+            written.left_out.iter().map(|p| (p.track_id, p.frames, p.duplicate_of)).collect();
         out.set_item("persons", persons)?;
         out.set_item("left_out", left_out)?;
         out.set_item("fps", rate_hz)?;

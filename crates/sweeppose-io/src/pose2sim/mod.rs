@@ -22,15 +22,23 @@
 //! * Calibration: the nearest of those three folders that holds a folder
 //!   with "calib" in its name;
 //!   in it the `.toml` file (the newest if several, as Pose2Sim takes).
-//! * Output: `pose-3d/<trial>_P<n>_<first>-<last>.trc` per person with
-//!   `multi_person`, else `pose-3d/<trial>_<first>-<last>.trc` (first and
-//!   last frame numbers, inclusive, as Pose2Sim 0.10 names them), Y-up
-//!   metres, Pose2Sim's markers of the trial's `pose_model`.
+//! * Gaps: as Pose2Sim's triangulation fills them, by the trial's
+//!   `[triangulation]` settings: `interpolation` ('linear' by default;
+//!   'none'), gaps of up to `interp_if_gap_smaller_than` frames (20), and
+//!   longer ones by `fill_large_gaps_with` ('last_value', 'zeros' or 'nan').
+//! * Output ([`output`]): `pose-3d/<trial>_P<n>_<first>-<last>.trc` per
+//!   person with `multi_person`, else `pose-3d/<trial>_<first>-<last>.trc`
+//!   (the person's first and last frame numbers, inclusive, as Pose2Sim 0.10
+//!   names them), Y-up
+//!   metres, Pose2Sim's markers of the trial's `pose_model` (less those a
+//!   person never has: an all-empty column breaks Pose2Sim's scaling).
 
-use crate::output::trc::{TrcColumns, TrcOptions, TrcUnits, write_trc};
+mod output;
+
+pub use output::{GapReport, PersonTrack, Written, write_trcs};
+
 use crate::{ReadError, read_text};
 use std::path::{Path, PathBuf};
-use sweeppose_core::pose::{Frame3d, Pose3d};
 use sweeppose_core::skeleton::Skeleton;
 use toml::{Table, Value};
 
@@ -41,6 +49,41 @@ const LEVELS_ABOVE: usize = 2;
 /// Pose2Sim's `pose_model` when no `Config.toml` says (its default,
 /// `Body_with_feet`).
 const DEFAULT_POSE_MODEL: &str = "HALPE_26";
+
+/// How gaps in a person's markers are filled, as Pose2Sim's triangulation
+/// fills them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GapFilling {
+    /// Gaps of at most this many frames are interpolated; `None` for
+    /// `interpolation = 'none'`.
+    pub interpolate_up_to: Option<usize>,
+    /// `interpolation` as the settings name it: sweeppose interpolates
+    /// linearly whatever it says (a note says so when it is not 'linear').
+    pub interpolation: String,
+    /// What the gaps left are filled with.
+    pub large_gaps: LargeGaps,
+}
+
+/// `fill_large_gaps_with`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LargeGaps {
+    /// The last value before the gap (the first after it at the start).
+    LastValue,
+    Zeros,
+    /// Left empty.
+    Nan,
+}
+
+impl Default for GapFilling {
+    /// Pose2Sim 0.10's defaults.
+    fn default() -> Self {
+        GapFilling {
+            interpolate_up_to: Some(20),
+            interpolation: "linear".into(),
+            large_gaps: LargeGaps::LastValue,
+        }
+    }
+}
 
 /// A trial folder of a Pose2Sim project, its settings resolved.
 #[derive(Debug, Clone, PartialEq)]
@@ -66,6 +109,8 @@ pub struct Trial {
     pub frame_range: Option<(u64, u64)>,
     /// `project.multi_person`: one file per person instead of the main one.
     pub multi_person: bool,
+    /// `[triangulation]`'s gap filling.
+    pub gaps: GapFilling,
     /// What a user should know about the choices made (several calibration
     /// files, say).
     pub notes: Vec<String>,
@@ -182,6 +227,65 @@ impl Trial {
             }
         };
 
+        let mut gaps = GapFilling::default();
+        match get("triangulation", "interpolation") {
+            None => {}
+            Some(Value::String(s)) if s.eq_ignore_ascii_case("none") => {
+                gaps.interpolate_up_to = None;
+                gaps.interpolation = s.clone();
+            }
+            Some(Value::String(s)) => {
+                if !s.eq_ignore_ascii_case("linear") {
+                    notes.push(format!(
+                        "[triangulation] interpolation = '{s}': gaps are interpolated linearly"
+                    ));
+                }
+                gaps.interpolation = s.clone();
+            }
+            Some(v) => {
+                return Err(ReadError::format(
+                    &origin("triangulation.interpolation"),
+                    "[triangulation] interpolation",
+                    format!("expected a name ('linear', 'none', ...), found {v}"),
+                ));
+            }
+        }
+        match get("triangulation", "interp_if_gap_smaller_than") {
+            None => {}
+            // 'none' interpolates nothing, whatever the gap length says.
+            Some(Value::Integer(_)) if gaps.interpolate_up_to.is_none() => {}
+            Some(Value::Integer(n)) if *n >= 0 => gaps.interpolate_up_to = Some(*n as usize),
+            Some(v) => {
+                return Err(ReadError::format(
+                    &origin("triangulation.interp_if_gap_smaller_than"),
+                    "[triangulation] interp_if_gap_smaller_than",
+                    format!("expected a number of frames, found {v}"),
+                ));
+            }
+        }
+        gaps.large_gaps = match get("triangulation", "fill_large_gaps_with") {
+            None => LargeGaps::LastValue,
+            Some(Value::String(s)) => match s.to_ascii_lowercase().as_str() {
+                "last_value" => LargeGaps::LastValue,
+                "zeros" => LargeGaps::Zeros,
+                "nan" | "nans" => LargeGaps::Nan,
+                _ => {
+                    return Err(ReadError::format(
+                        &origin("triangulation.fill_large_gaps_with"),
+                        "[triangulation] fill_large_gaps_with",
+                        format!("'{s}' is not 'last_value', 'zeros' or 'nan'"),
+                    ));
+                }
+            },
+            Some(v) => {
+                return Err(ReadError::format(
+                    &origin("triangulation.fill_large_gaps_with"),
+                    "[triangulation] fill_large_gaps_with",
+                    format!("expected 'last_value', 'zeros' or 'nan', found {v}"),
+                ));
+            }
+        };
+
         let calibration = find_calibration(&levels, &mut notes)?;
         let pose_dir = dir.join("pose");
         if !pose_dir.is_dir() {
@@ -203,6 +307,7 @@ impl Trial {
             frame_rate,
             frame_range,
             multi_person,
+            gaps,
             notes,
         })
     }
@@ -301,111 +406,13 @@ fn find_calibration(levels: &[PathBuf], notes: &mut Vec<String>) -> Result<PathB
     ))
 }
 
-/// A person written, or a track left out, by [`write_trcs`].
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PersonTrack {
-    pub track_id: u64,
-    /// Frames in which the track has a pose.
-    pub frames: usize,
-    /// The file written; `None` for a track left out.
-    pub file: Option<PathBuf>,
-}
-
-/// What [`write_trcs`] did.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct Written {
-    pub persons: Vec<PersonTrack>,
-    /// Tracks shorter than the minimum (or, without `multi_person`, every
-    /// track but the main one), so that the caller can say so.
-    pub left_out: Vec<PersonTrack>,
-}
-
-/// Writes the tracked `frames` (poses of joint set `poses`) as the trial's
-/// Pose2Sim TRC files in `out_dir`: with `multi_person`, each track with at
-/// least `min_frames` poses as `P0`, `P1`, ... in the order they first appear
-/// (then of track id);
-/// else the track with the most poses. Each file has a row for every frame
-/// from the first to the last of `frames`, empty where the person is absent.
-pub fn write_trcs(
-    trial: &Trial,
-    frames: &[Frame3d],
-    poses: Skeleton,
-    rate_hz: f64,
-    min_frames: usize,
-    out_dir: &Path,
-) -> std::io::Result<Written> {
-    let columns = TrcColumns::pose2sim(trial.pose_model, poses).ok_or_else(|| {
-        std::io::Error::other(format!("{} has no Pose2Sim marker set", trial.pose_model))
-    })?;
-    let (Some(first), Some(last)) = (frames.first(), frames.last()) else {
-        return Err(std::io::Error::other("no frames to write"));
-    };
-    // Tracks in the order of their first frame (then of id), with their
-    // pose counts.
-    let mut tracks: Vec<(u64, usize)> = Vec::new();
-    for frame in frames {
-        let mut ids: Vec<u64> = frame.poses.iter().filter_map(|p| p.track_id).collect();
-        ids.sort_unstable();
-        for id in ids {
-            match tracks.iter_mut().find(|(t, _)| *t == id) {
-                Some((_, n)) => *n += 1,
-                None => tracks.push((id, 1)),
-            }
-        }
-    }
-    let keep: Vec<u64> = if trial.multi_person {
-        tracks.iter().filter(|(_, n)| *n >= min_frames).map(|(t, _)| *t).collect()
-    } else {
-        // The main person: the longest track, the first of equals.
-        tracks
-            .iter()
-            .enumerate()
-            .max_by(|(i, a), (j, b)| a.1.cmp(&b.1).then(j.cmp(i)))
-            .map(|(_, (t, _))| vec![*t])
-            .unwrap_or_default()
-    };
-    if keep.is_empty() {
-        return Err(std::io::Error::other(format!(
-            "no person was tracked over {min_frames} frames or more, so there is nothing to \
-             write to {}",
-            out_dir.display()
-        )));
-    }
-    std::fs::create_dir_all(out_dir).map_err(|e| {
-        std::io::Error::new(e.kind(), format!("creating {}: {e}", out_dir.display()))
-    })?;
-    let options = TrcOptions { rate_hz, units: TrcUnits::M, y_up: true, per_track: true };
-    let mut written = Written::default();
-    for (id, count) in &tracks {
-        let Some(n) = keep.iter().position(|k| k == id) else {
-            written.left_out.push(PersonTrack { track_id: *id, frames: *count, file: None });
-            continue;
-        };
-        let name = trial.trc_name(trial.multi_person.then_some(n), first.number, last.number);
-        let path = out_dir.join(&name);
-        let rows: Vec<(u64, Option<&Pose3d>)> = frames
-            .iter()
-            .map(|f| (f.number, f.poses.iter().find(|p| p.track_id == Some(*id))))
-            .collect();
-        let file = std::fs::File::create(&path).map_err(|e| {
-            std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display()))
-        })?;
-        write_trc(&mut std::io::BufWriter::new(file), &name, &columns, &rows, &options).map_err(
-            |e| std::io::Error::new(e.kind(), format!("writing {}: {e}", path.display())),
-        )?;
-        written.persons.push(PersonTrack { track_id: *id, frames: *count, file: Some(path) });
-    }
-    Ok(written)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use sweeppose_core::pose::Keypoint3d;
 
     /// A session / participant / trial tree with the given Config.toml texts
     /// (`None`: no file) and a calibration folder in the session.
-    fn project(
+    pub(super) fn project(
         session: Option<&str>,
         participant: Option<&str>,
         trial: Option<&str>,
@@ -441,6 +448,16 @@ mod tests {
         assert!(trial.calibration.ends_with("S00_Calibration/Calib_board.toml"));
         assert_eq!(trial.trc_name(Some(1), 10, 19), "T02_Walk_P1_10-19.trc");
         assert_eq!(trial.trc_name(None, 0, 99), "T02_Walk_0-99.trc");
+        assert_eq!(trial.gaps, GapFilling::default());
+        let (_root, t) = project(
+            Some("[triangulation]\ninterpolation = 'cubic'\nfill_large_gaps_with = 'nan'\n"),
+            None,
+            Some("[triangulation]\ninterp_if_gap_smaller_than = 5\n"),
+        );
+        let trial = Trial::open(&t).unwrap();
+        assert_eq!(trial.gaps.interpolate_up_to, Some(5));
+        assert_eq!(trial.gaps.large_gaps, LargeGaps::Nan);
+        assert!(trial.notes.iter().any(|n| n.contains("'cubic'")), "{:?}", trial.notes);
     }
 
     #[test]
@@ -480,56 +497,5 @@ mod tests {
         std::fs::remove_dir_all(t2.join("pose")).unwrap();
         let err = Trial::open(&t2).unwrap_err().to_string();
         assert!(err.contains("no pose/ folder"), "{err}");
-    }
-
-    fn pose(x: f64, track: Option<u64>) -> Pose3d {
-        let keypoints =
-            (0..17).map(|_| Keypoint3d { x, y: 0.0, z: 1000.0, confidence: 0.9 }).collect();
-        Pose3d { keypoints, score: 0.9, track_id: track }
-    }
-
-    #[test]
-    fn one_file_per_lasting_track_in_order_of_appearance() {
-        let (_root, t) = project(
-            Some("[pose]\npose_model = 'BODY_25B'\n[project]\nmulti_person = true\n"),
-            None,
-            None,
-        );
-        let trial = Trial::open(&t).unwrap();
-        let frames: Vec<Frame3d> = (5..10)
-            .map(|n| Frame3d {
-                number: n,
-                poses: match n {
-                    5 => vec![pose(1.0, Some(7)), pose(2.0, None)],
-                    6 => vec![pose(1.0, Some(7)), pose(2.0, Some(3)), pose(9.0, Some(9))],
-                    _ => vec![pose(2.0, Some(3)), pose(1.0, Some(7))],
-                },
-            })
-            .collect();
-        let out = trial.output_dir();
-        let written = write_trcs(&trial, &frames, Skeleton::Coco17, 60.0, 2, &out).unwrap();
-        let names: Vec<String> = written
-            .persons
-            .iter()
-            .map(|p| p.file.as_ref().unwrap().file_name().unwrap().to_string_lossy().into_owned())
-            .collect();
-        assert_eq!(names, ["T02_Walk_P0_5-9.trc", "T02_Walk_P1_5-9.trc"]);
-        assert_eq!((written.persons[0].track_id, written.persons[0].frames), (7, 5));
-        assert_eq!(written.left_out, [PersonTrack { track_id: 9, frames: 1, file: None }]);
-        let trc = crate::output::trc::read_trc(written.persons[1].file.as_ref().unwrap()).unwrap();
-        assert_eq!(trc.markers.len(), 21);
-        assert_eq!(trc.rows.len(), 5);
-        assert_eq!(trc.rows[0].0, 5);
-        assert!(trc.rows[0].1.iter().all(Option::is_none), "track 3 starts at frame 6");
-        // Y up, metres: the hip's world x of 2 mm is the file's Z.
-        assert_eq!(trc.rows[1].1[0].map(|p| p[2]), Some(2.0));
-
-        // Without multi_person: the main (longest) track only.
-        let single = Trial { multi_person: false, ..trial };
-        let written = write_trcs(&single, &frames, Skeleton::Coco17, 60.0, 2, &out).unwrap();
-        assert_eq!(written.persons.len(), 1);
-        assert_eq!(written.persons[0].track_id, 7);
-        assert!(written.persons[0].file.as_ref().unwrap().ends_with("T02_Walk_5-9.trc"));
-        assert_eq!(written.left_out.len(), 2);
     }
 }
