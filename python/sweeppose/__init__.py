@@ -55,7 +55,6 @@ __all__ = [
     "kernels",
     "read_detections",
     "read_poses",
-    "pose2sim",
     "write",
 ]
 

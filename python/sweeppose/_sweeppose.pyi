@@ -2,7 +2,8 @@
 
 Shapes: keypoints in are (N, K, 3) float32/float64 (x, y in pixels, confidence; K the
 joints of the skeleton); poses out are (P, 17, 4) float64 (x, y, z in world mm,
-confidence; COCO-17 order).
+confidence; COCO-17 order), or (P, K, 4) in the input's joint set with
+Pipeline.run(..., output_skeleton="input").
 """
 
 import os
@@ -102,7 +103,10 @@ class Frame3d:
         """The frame number."""
     @property
     def poses(self) -> npt.NDArray[np.float64]:
-        """(P, 17, 4) float64: x, y, z in world mm and confidence, COCO-17 (a new array each time)."""
+        """(P, J, 4) float64: x, y, z in world mm and confidence, in `skeleton`'s order (J = 17 for COCO-17; a new array each time)."""
+    @property
+    def skeleton(self) -> str:
+        """The poses' joint set: "coco17", or the input's with run(output_skeleton="input")."""
     @property
     def scores(self) -> npt.NDArray[np.float64]:
         """(P,) float64: each pose's score in [0, 1]."""
@@ -153,8 +157,9 @@ class Pipeline:
         frames: Union[Detections, Sequence[Union[Frame, _Views]]],
         *,
         skeleton: Optional[str] = None,
+        output_skeleton: str = "coco17",
     ) -> List[Frame3d]:
-        """Every frame, in parallel with the GIL released, then tracked in order."""
+        """Every frame, in parallel with the GIL released, then tracked in order; output_skeleton="input" keeps Detections' own joint set."""
     @property
     def rig(self) -> Rig:
         """The rig this pipeline runs on."""

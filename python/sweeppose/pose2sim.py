@@ -63,7 +63,8 @@ def triangulate(
     frames = read_detections(trial.pose_dir, rig, skeleton=trial.skeleton, frames=frames_range)
     options["track"] = True
     options.setdefault("refine", True)
-    results = Pipeline(rig, model=model, **options).run(frames)
+    # The detector's own joints (heels, toes, neck, head): Pose2Sim's markers.
+    results = Pipeline(rig, model=model, **options).run(frames, output_skeleton="input")
     written = trial.write_trcs(results, fps=fps, min_track_frames=min_track_frames, out_dir=out_dir)
     written["trial"] = trial
     written["frames"] = len(results)

@@ -30,8 +30,9 @@ def test_frames_estimated_from_numpy_equal_infer_byte_for_byte(tmp_path, run_cli
     cli_out = tmp_path / "cli.jsonl"
     run_cli(
         "infer", "--calibration", QUALISYS_CALIB, "--detections", OPENPOSE,
-        "--skeleton", "body25b", "--model", GENERIC, "--out", cli_out,
+        "--skeleton", "body25b", "--model", GENERIC, "--output-skeleton", "coco17", "--out", cli_out,
     )
+    # estimate gives COCO-17 (the contract); infer's default is the input's joint set.
     pipe = sp.Pipeline(sp.Rig.load(QUALISYS_CALIB), model="generic")
     results = [pipe.estimate(openpose_views(f), skeleton="body25b", frame=f) for f in range(3)]
     assert sum(len(r) for r in results) > 0

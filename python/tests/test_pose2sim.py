@@ -51,13 +51,16 @@ def test_python_writes_what_the_command_writes(tmp_path, run_cli):
     cli_files = sorted((theirs / "pose-3d").glob("*.trc"))
     assert [f.name for f in py_files] == [f.name for f in cli_files]
     assert py_files, "no person written"
-    assert py_files[0].name == "T02_Two_P0_0-2.trc"
+    # The first track is confirmed from frame 1 on: its file starts there.
+    assert py_files[0].name == "T02_Two_P0_1-2.trc"
     for a, b in zip(py_files, cli_files):
         assert a.read_bytes() == b.read_bytes(), a.name
     assert out["frames"] == 3 and out["fps"] == 60.0
     assert [Path(p["file"]).name for p in out["persons"]] == [f.name for f in py_files]
     header = py_files[0].read_text().splitlines()
-    assert header[2].split("\t") == ["60", "60", "3", "21", "m", "60", "0", "3"]
+    rate, _, rows, markers, units, _, first, _ = header[2].split("\t")
+    assert (rate, rows, units, first) == ("60", "2", "m", "1")
+    assert 13 <= int(markers) <= 21, markers  # BODY_25B's 21, less any never seen
     assert header[3].split("\t")[2] == "RHip"
 
 
@@ -92,4 +95,28 @@ def test_the_demo_trial_gives_one_file_per_lasting_person(tmp_path):
     # BODY_25B: 21 Pose2Sim markers, feet included (the input's own joints).
     header = Path(out["persons"][0]["file"]).read_text().splitlines()[3].split("\t")
     assert {"RHeel", "LBigToe", "RShoulder"} <= set(header), header
-    assert all(frames < 50 for _, frames in out["left_out"])
+    assert all(frames < 50 or dup is not None for _, frames, dup in out["left_out"])
+
+
+def test_the_input_joint_set_from_python_equals_infer(tmp_path, run_cli):
+    rig = sp.Rig.load(QUALISYS_CALIB)
+    det = sp.read_detections(OPENPOSE, rig, skeleton="body25b")
+    pipe = sp.Pipeline(rig, model="generic")
+    full = pipe.run(det, output_skeleton="input")
+    assert full[0].skeleton == "body25b" and full[0].poses.shape[1:] == (25, 4)
+    coco = pipe.run(det)
+    assert coco[0].skeleton == "coco17" and coco[0].poses.shape[1:] == (17, 4)
+    # The first 17 BODY_25B joints are COCO-17's, as the method made them.
+    assert (full[0].poses[:, :17] == coco[0].poses).all()
+    sp.write(tmp_path / "py.jsonl", full)
+    run_cli(
+        "infer", "--calibration", str(QUALISYS_CALIB), "--detections", str(OPENPOSE),
+        "--skeleton", "body25b", "--model", "generic", "--out", str(tmp_path / "cli.jsonl"),
+    )
+    assert (tmp_path / "py.jsonl").read_bytes() == (tmp_path / "cli.jsonl").read_bytes()
+    back = sp.read_poses(tmp_path / "py.jsonl")
+    assert back[0].skeleton == "body25b" and back[0].poses.shape[1:] == (25, 4)
+    with pytest.raises(sp.Error, match="needs the Detections"):
+        pipe.run(list(det), output_skeleton="input")
+    with pytest.raises(sp.Error, match="coco17"):
+        pipe.run(det, output_skeleton="all")

@@ -7,16 +7,13 @@
 use super::detections::DetectionArgs;
 use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
 use anyhow::Context;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use sweeppose_core::FullSkeletonConfig;
-use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::read_detections;
-use sweeppose_io::output::csv::CsvWriter;
-use sweeppose_io::output::jsonl::JsonlWriter;
-use sweeppose_io::output::trc::{TrcOptions, TrcUnits, TrcWriter};
-use sweeppose_io::output::{OutputFormat, PoseWriter};
+use sweeppose_io::output::trc::{TrcOptions, TrcUnits};
+use sweeppose_io::output::{OutputFormat, write_poses};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -59,43 +56,6 @@ pub enum OutputSkeleton {
     Coco17,
 }
 
-/// Writes the frames in the format of `path`; returns the files written.
-fn write_all(
-    path: &Path,
-    format: OutputFormat,
-    trc: TrcOptions,
-    frames: &[Frame3d],
-    skeleton: Skeleton,
-) -> std::io::Result<Vec<PathBuf>> {
-    let create = || {
-        std::fs::File::create(path)
-            .map(std::io::BufWriter::new)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display())))
-    };
-    match format {
-        OutputFormat::Jsonl => write_frames(&mut JsonlWriter::new(create()?), frames, skeleton)?,
-        OutputFormat::Csv => write_frames(&mut CsvWriter::new(create()?), frames, skeleton)?,
-        OutputFormat::Trc => {
-            // TRC may write one file per track: it names them.
-            let mut w = TrcWriter::new(path, trc);
-            write_frames(&mut w, frames, skeleton)?;
-            return Ok(w.written().to_vec());
-        }
-    }
-    Ok(vec![path.to_path_buf()])
-}
-
-fn write_frames(
-    writer: &mut dyn PoseWriter,
-    frames: &[Frame3d],
-    skeleton: Skeleton,
-) -> std::io::Result<()> {
-    for f in frames {
-        writer.write_frame(f, skeleton)?;
-    }
-    writer.finish()
-}
-
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // Before any work: an output nobody can write is known from its name.
     let format = OutputFormat::from_path(&args.out).map_err(anyhow::Error::msg)?;
@@ -130,7 +90,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         y_up: args.trc_y_up,
         per_track: tracking.is_some(),
     };
-    let written = write_all(&args.out, format, trc, &frames, skeleton)
+    let written = write_poses(&args.out, format, trc, &frames, skeleton)
         .with_context(|| format!("writing {}", args.out.display()))?;
     let people: usize = frames.iter().map(|f| f.poses.len()).sum();
     let tracks = frames

@@ -157,10 +157,13 @@ pub fn poses2d_to_array<'py>(py: Python<'py>, poses: &[Pose2d]) -> Bound<'py, Py
     data.into_pyarray(py)
 }
 
-/// A frame's 3D poses as a `(P, 17, 4)` float64 array: x, y, z (world mm),
-/// confidence.
-pub fn poses3d_to_array<'py>(py: Python<'py>, frame: &Frame3d) -> Bound<'py, PyArray3<f64>> {
-    let joints = JOINT_SET.joint_count();
+/// A frame's 3D poses of `joints` joints as a `(P, joints, 4)` float64
+/// array: x, y, z (world mm), confidence.
+pub fn poses3d_to_array<'py>(
+    py: Python<'py>,
+    frame: &Frame3d,
+    joints: usize,
+) -> Bound<'py, PyArray3<f64>> {
     let mut data = Array3::<f64>::zeros((frame.poses.len(), joints, 4));
     for (p, pose) in frame.poses.iter().enumerate() {
         for (j, k) in pose.keypoints.iter().take(joints).enumerate() {

@@ -1,7 +1,7 @@
 //! Frames in and out: 2D detections as read (`Frame`, `Detections`), 3D poses
 //! as estimated (`Frame3d`), and the functions that read and write them.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use numpy::{PyArray1, PyArray3};
@@ -10,10 +10,9 @@ use pyo3::types::{PyDict, PyList};
 use sweeppose_core::pose::{Frame, Frame3d};
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::detections::{DetectionOptions, read_detections as io_read_detections};
-use sweeppose_io::output::csv::CsvWriter;
-use sweeppose_io::output::jsonl::{JsonlWriter, read_poses as io_read_poses};
-use sweeppose_io::output::trc::{TrcOptions, TrcWriter};
-use sweeppose_io::output::{OutputFormat, PoseWriter};
+use sweeppose_io::output::jsonl::read_poses_as_written;
+use sweeppose_io::output::trc::TrcOptions;
+use sweeppose_io::output::{OutputFormat, write_poses};
 
 use crate::convert::{parse_skeleton, poses2d_to_array, poses3d_to_array, scores_to_array};
 use crate::errors::{guard, io_error, read_error, value_error};
@@ -68,6 +67,9 @@ impl PyFrame {
 #[pyclass(name = "Detections", module = "sweeppose", frozen)]
 pub struct PyDetections {
     pub frames: Arc<Vec<Frame>>,
+    /// The same frames with the poses in `source_skeleton`, as read (for
+    /// `Pipeline.run(output_skeleton="input")`).
+    pub source_frames: Arc<Vec<Frame>>,
     pub cameras: Arc<Vec<String>>,
     pub source_skeleton: Skeleton,
     pub camera_map: Vec<(String, String)>,
@@ -142,6 +144,9 @@ impl PyDetections {
 #[pyclass(name = "Frame3d", module = "sweeppose", frozen)]
 pub struct PyFrame3d {
     pub frame: Frame3d,
+    /// The poses' joint set: COCO-17, or the input's
+    /// (`Pipeline.run(output_skeleton="input")`).
+    pub skeleton: Skeleton,
     /// Whether the pipeline tracked (`write` then makes one TRC per track).
     pub tracked: bool,
 }
@@ -154,11 +159,18 @@ impl PyFrame3d {
         self.frame.number
     }
 
-    /// The poses: a new float64 array (P, 17, 4) on each access; x, y, z in
-    /// world millimetres and the joint's confidence, COCO-17 order.
+    /// The poses: a new float64 array (P, J, 4) on each access; x, y, z in
+    /// world millimetres and the joint's confidence (0: not placed), in the
+    /// order of `skeleton` (J = 17 for COCO-17).
     #[getter]
     fn poses<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
-        poses3d_to_array(py, &self.frame)
+        poses3d_to_array(py, &self.frame, self.skeleton.joint_count())
+    }
+
+    /// The poses' joint set: "coco17", or the input's ("body25b", ...).
+    #[getter]
+    fn skeleton(&self) -> &'static str {
+        self.skeleton.name()
     }
 
     /// Each pose's score in [0, 1], float64 (P,).
@@ -246,6 +258,7 @@ pub fn read_detections(
         .map_err(|f| f.into_py(read_error))?;
     Ok(PyDetections {
         frames: Arc::new(det.frames),
+        source_frames: Arc::new(det.source_frames),
         cameras: Arc::new(rig.names()),
         source_skeleton: det.source_skeleton,
         camera_map: det.camera_map,
@@ -260,51 +273,33 @@ pub fn read_detections(
 ///     sweeppose.Error: bad content (file, line and column).
 #[pyfunction]
 pub fn read_poses(py: Python<'_>, path: PathBuf) -> PyResult<Vec<PyFrame3d>> {
-    let frames = py.detach(|| io_read_poses(&path)).map_err(read_error)?;
+    let (skeleton, frames) = py.detach(|| read_poses_as_written(&path)).map_err(read_error)?;
     let tracked = frames.iter().any(|f| f.poses.iter().any(|p| p.track_id.is_some()));
-    Ok(frames.into_iter().map(|frame| PyFrame3d { frame, tracked }).collect())
-}
-
-/// Writes `frames` in `format` to `path`, as `sweeppose infer --out` does;
-/// returns the files written (TRC per track: one per track).
-fn write_frames(
-    path: &Path,
-    format: OutputFormat,
-    trc: TrcOptions,
-    frames: &[Frame3d],
-) -> std::io::Result<Vec<PathBuf>> {
-    fn all(writer: &mut dyn PoseWriter, frames: &[Frame3d]) -> std::io::Result<()> {
-        for f in frames {
-            writer.write_frame(f, Skeleton::Coco17)?;
-        }
-        writer.finish()
-    }
-    let create = || {
-        std::fs::File::create(path)
-            .map(std::io::BufWriter::new)
-            .map_err(|e| std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display())))
-    };
-    match format {
-        OutputFormat::Jsonl => all(&mut JsonlWriter::new(create()?), frames)?,
-        OutputFormat::Csv => all(&mut CsvWriter::new(create()?), frames)?,
-        OutputFormat::Trc => {
-            let mut w = TrcWriter::new(path, trc);
-            all(&mut w, frames)?;
-            return Ok(w.written().to_vec());
-        }
-    }
-    Ok(vec![path.to_path_buf()])
+    Ok(frames.into_iter().map(|frame| PyFrame3d { frame, skeleton, tracked }).collect())
 }
 
 /// The frames of a `Frame3d` or a sequence of them, and whether any was
 /// tracked.
-pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>, bool)> {
+pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>, Skeleton, bool)> {
     let mut frames = Vec::new();
     let mut tracked = false;
+    let mut skeleton: Option<Skeleton> = None;
+    let mut take = |f: &PyFrame3d| -> PyResult<()> {
+        match skeleton {
+            Some(s) if s != f.skeleton => {
+                return Err(value_error(format!(
+                    "results in two joint sets ({s} and {}): write them apart",
+                    f.skeleton
+                )));
+            }
+            _ => skeleton = Some(f.skeleton),
+        }
+        tracked |= f.tracked;
+        frames.push(f.frame.clone());
+        Ok(())
+    };
     if let Ok(one) = results.cast::<PyFrame3d>() {
-        let one = one.get();
-        tracked = one.tracked;
-        frames.push(one.frame.clone());
+        take(one.get())?;
     } else {
         for item in results.try_iter()? {
             let item = item?;
@@ -314,12 +309,10 @@ pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>
                     item.get_type().name()?
                 )));
             };
-            let f = f.get();
-            tracked |= f.tracked;
-            frames.push(f.frame.clone());
+            take(f.get())?;
         }
     }
-    Ok((frames, tracked))
+    Ok((frames, skeleton.unwrap_or(Skeleton::Coco17), tracked))
 }
 
 /// Writes 3D poses to a file whose extension picks the format, as
@@ -357,11 +350,11 @@ pub fn write(
         return Err(value_error(format!("fps {fps}: must be a positive number")));
     }
     let units = trc_units.parse().map_err(value_error)?;
-    let (frames, tracked) = frames_from_results(results)?;
+    let (frames, skeleton, tracked) = frames_from_results(results)?;
     let trc =
         TrcOptions { rate_hz: fps, units, y_up: trc_y_up, per_track: per_track.unwrap_or(tracked) };
     let written = py
-        .detach(|| guard(|| write_frames(&path, format, trc, &frames)))
+        .detach(|| guard(|| write_poses(&path, format, trc, &frames, skeleton)))
         .map_err(|f| f.into_py(io_error))?;
     Ok(written.iter().map(|p| p.display().to_string()).collect())
 }

@@ -6,10 +6,12 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
+use sweeppose_core::FullSkeletonConfig;
 use sweeppose_core::config::{ScoreFunction, SweepConfig};
 use sweeppose_core::nets::{Kernel, Model};
 use sweeppose_core::pipeline::Pipeline;
 use sweeppose_core::pose::{Frame, Pose2d};
+use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
 
 use crate::convert::{parse_skeleton, views_from_dict};
@@ -248,7 +250,7 @@ impl PyPipeline {
     }
 
     fn result(&self, frame: sweeppose_core::pose::Frame3d) -> PyFrame3d {
-        PyFrame3d { frame, tracked: self.tracked }
+        PyFrame3d { frame, skeleton: Skeleton::Coco17, tracked: self.tracked }
     }
 }
 
@@ -460,24 +462,63 @@ impl PyPipeline {
     ///         `Frame`s or of dicts as `estimate` takes them (numbered by
     ///         position).
     ///     skeleton: the joint set of the dicts' keypoints (as `estimate`).
+    ///     output_skeleton: "coco17" (default: the method's 17 joints) or
+    ///         "input": `Detections` in their own joint set (BODY_25B's neck,
+    ///         head, heels and toes triangulated from the views that support
+    ///         each person, as `sweeppose infer` does by default).
     ///
     /// Returns:
     ///     list[Frame3d]: one per frame, in order.
     ///
     /// Raises:
-    ///     sweeppose.Error: as `estimate`, or frames read for another rig.
-    #[pyo3(signature = (frames, *, skeleton = None))]
+    ///     sweeppose.Error: as `estimate`, frames read for another rig, or
+    ///         `output_skeleton="input"` for frames that are not `Detections`.
+    #[pyo3(signature = (frames, *, skeleton = None, output_skeleton = "coco17"))]
     fn run(
         &self,
         py: Python<'_>,
         frames: &Bound<'_, PyAny>,
         skeleton: Option<&str>,
+        output_skeleton: &str,
     ) -> PyResult<Vec<PyFrame3d>> {
+        let source = match output_skeleton {
+            "coco17" => None,
+            "input" => {
+                let Ok(det) = frames.cast::<PyDetections>() else {
+                    return Err(value_error(
+                        "output_skeleton=\"input\" needs the Detections of read_detections \
+                         (they keep the detector's own joints)",
+                    ));
+                };
+                let det = det.get();
+                (det.source_skeleton != Skeleton::Coco17)
+                    .then(|| (det.source_skeleton, det.source_frames.clone()))
+            }
+            other => {
+                return Err(value_error(format!(
+                    "output_skeleton \"{other}\": \"coco17\" or \"input\""
+                )));
+            }
+        };
         let frames = self.frames(frames, skeleton)?;
-        let out = py
-            .detach(|| guard(|| self.inner.run(frames.as_slice())))
+        let inner = &self.inner;
+        let (out, joint_set) = py
+            .detach(|| {
+                guard(|| {
+                    let out = inner.run(frames.as_slice())?;
+                    match &source {
+                        None => Ok((out, Skeleton::Coco17)),
+                        Some((sk, src)) => inner
+                            .full_skeleton(*sk, src, out, &FullSkeletonConfig::default())
+                            .map(|o| (o, *sk)),
+                    }
+                })
+            })
             .map_err(|f| f.into_py(pipeline_error))?;
-        Ok(out.into_iter().map(|f| self.result(f)).collect())
+        Ok(out
+            .into_iter()
+            .map(|frame| PyFrame3d { frame, skeleton: joint_set, tracked: self.tracked })
+            .collect())
     }
 
     /// The rig this pipeline runs on.

@@ -7,7 +7,6 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::pose2sim::{Trial, write_trcs};
 
 use crate::errors::{guard, io_error, read_error, value_error};
@@ -146,7 +145,7 @@ impl PyPose2SimTrial {
         min_track_frames: Option<usize>,
         out_dir: Option<PathBuf>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let (frames, tracked) = frames_from_results(results)?;
+        let (frames, skeleton, tracked) = frames_from_results(results)?;
         if !tracked {
             return Err(value_error(
                 "the results are not tracked: Pose2Sim's files hold one person each; run \
@@ -165,16 +164,7 @@ impl PyPose2SimTrial {
         let out_dir = out_dir.unwrap_or_else(|| self.trial.output_dir());
         let written = py
             .detach(|| {
-                guard(|| {
-                    write_trcs(
-                        &self.trial,
-                        &frames,
-                        Skeleton::Coco17,
-                        rate_hz,
-                        min_frames,
-                        &out_dir,
-                    )
-                })
+                guard(|| write_trcs(&self.trial, &frames, skeleton, rate_hz, min_frames, &out_dir))
             })
             .map_err(|f| f.into_py(io_error))?;
         let out = PyDict::new(py);

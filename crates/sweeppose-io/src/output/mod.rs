@@ -48,6 +48,44 @@ impl OutputFormat {
     }
 }
 
+/// Writes `frames` (poses of joint set `skeleton`) to `path` in `format`,
+/// as `sweeppose infer --out` and the Python `write` do; returns the files
+/// written (TRC of tracked poses: one per track, named after `path`).
+pub fn write_poses(
+    path: &Path,
+    format: OutputFormat,
+    trc: trc::TrcOptions,
+    frames: &[Frame3d],
+    skeleton: Skeleton,
+) -> std::io::Result<Vec<std::path::PathBuf>> {
+    fn all(
+        writer: &mut dyn PoseWriter,
+        frames: &[Frame3d],
+        skeleton: Skeleton,
+    ) -> std::io::Result<()> {
+        for f in frames {
+            writer.write_frame(f, skeleton)?;
+        }
+        writer.finish()
+    }
+    let create = || {
+        std::fs::File::create(path)
+            .map(std::io::BufWriter::new)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display())))
+    };
+    match format {
+        OutputFormat::Jsonl => all(&mut jsonl::JsonlWriter::new(create()?), frames, skeleton)?,
+        OutputFormat::Csv => all(&mut csv::CsvWriter::new(create()?), frames, skeleton)?,
+        OutputFormat::Trc => {
+            // TRC may write one file per track: it names them.
+            let mut w = trc::TrcWriter::new(path, trc);
+            all(&mut w, frames, skeleton)?;
+            return Ok(w.written().to_vec());
+        }
+    }
+    Ok(vec![path.to_path_buf()])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
