@@ -160,6 +160,8 @@ class Pipeline:
         output_skeleton: str = "coco17",
     ) -> List[Frame3d]:
         """Every frame, in parallel with the GIL released, then tracked in order; output_skeleton="input" keeps Detections' own joint set."""
+    def stream(self) -> "Stream":
+        """A live stream: push frames one at a time, tracked over the pushes when the pipeline tracks."""
     @property
     def rig(self) -> Rig:
         """The rig this pipeline runs on."""
@@ -181,6 +183,28 @@ class Pipeline:
     @property
     def config(self) -> Optional[Dict[str, object]]:
         """The sweep's settings (None for the triangulation baseline)."""
+
+class Stream:
+    """A live stream through a Pipeline (Pipeline.stream()): frames pushed one at a time.
+
+    Tracked over the pushes when the pipeline tracks: pushing a sequence frame by frame
+    gives what Pipeline.run gives for it. Frame numbers: frame= if given, else a Frame's
+    own, else one more than the frame before (0 first).
+    """
+
+    def push(
+        self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None
+    ) -> Frame3d:
+        """The next frame (as Pipeline.estimate takes it), estimated with the GIL released and tracked."""
+    @property
+    def frames_pushed(self) -> int:
+        """The number of frames pushed so far (refused frames not counted)."""
+    @property
+    def next_frame(self) -> int:
+        """The number the next push of a dict without frame= gets."""
+    @property
+    def pipeline(self) -> Pipeline:
+        """The Pipeline the frames go through."""
 
 class Pose2SimTrial:
     """A Pose2Sim trial folder: its merged Config.toml settings, calibration and pose/ folder."""

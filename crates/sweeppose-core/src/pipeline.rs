@@ -16,6 +16,7 @@
 //! parallel, in order, then the tracking stage; [`Pipeline::stream`] keeps
 //! the state of a live stream (work buffers, tracks).
 
+use std::borrow::Borrow;
 use std::sync::Arc;
 
 use rayon::prelude::*;
@@ -438,32 +439,46 @@ impl Pipeline {
     }
 
     /// A live stream through this pipeline: frames one at a time, in order,
-    /// tracked if the pipeline tracks.
-    pub fn stream(&self) -> Stream<'_> {
-        Stream {
-            pipeline: self,
-            workspace: Workspace::default(),
-            tracker: self.tracking.map(Tracker::new),
-        }
+    /// tracked if the pipeline tracks. The stream borrows the pipeline; for
+    /// one that owns it (or shares it through an `Arc`), see [`Stream::new`].
+    pub fn stream(&self) -> Stream<&Pipeline> {
+        Stream::new(self)
     }
 }
 
 /// The state of a live stream ([`Pipeline::stream`]): work buffers reused
 /// from frame to frame, and the tracks.
-pub struct Stream<'p> {
-    pipeline: &'p Pipeline,
+///
+/// `P` is how the stream holds its pipeline: `&Pipeline` (what
+/// [`Pipeline::stream`] gives), or an owning form (`Pipeline`,
+/// `Arc<Pipeline>`, any [`Borrow<Pipeline>`]) for a stream that must outlive
+/// the scope the pipeline was made in, as a Python object or a thread does.
+pub struct Stream<P> {
+    pipeline: P,
     workspace: Workspace,
     tracker: Option<Tracker>,
 }
 
-impl Stream<'_> {
+impl<P: Borrow<Pipeline>> Stream<P> {
+    /// A stream through `pipeline`, with no frames seen yet.
+    pub fn new(pipeline: P) -> Self {
+        let tracker = pipeline.borrow().tracking.map(Tracker::new);
+        Stream { pipeline, workspace: Workspace::default(), tracker }
+    }
+
+    /// The pipeline the frames go through.
+    pub fn pipeline(&self) -> &Pipeline {
+        self.pipeline.borrow()
+    }
+
     /// The next frame's 3D poses (frames in increasing frame number).
     ///
     /// # Errors
     /// As [`Pipeline::estimate`]; the stream goes on after an error.
     pub fn estimate(&mut self, frame: &Frame) -> Result<Frame3d, PipelineError> {
-        self.pipeline.check(frame)?;
-        let mut out = self.pipeline.estimate_checked(frame, &mut self.workspace);
+        let pipeline = self.pipeline.borrow();
+        pipeline.check(frame)?;
+        let mut out = pipeline.estimate_checked(frame, &mut self.workspace);
         if let Some(t) = self.tracker.as_mut() {
             t.update(&mut out);
         }
@@ -570,6 +585,44 @@ mod tests {
             assert_eq!(&stream.estimate(f).unwrap(), want);
         }
         assert!(all[3].poses.iter().all(|p| p.track_id.is_some()));
+    }
+
+    #[test]
+    fn an_owning_stream_is_the_borrowing_one_and_can_leave_for_another_thread() {
+        let pipe = Arc::new(
+            Pipeline::builder(shelf_rig())
+                .model(shipped("shelf.safetensors"))
+                .tracking(TrackerConfig { birth_frames: 1, ..TrackerConfig::default() })
+                .build()
+                .unwrap(),
+        );
+        let seq = frames(4);
+        let mut borrowed = pipe.stream();
+        let want: Vec<Frame3d> = seq.iter().map(|f| borrowed.estimate(f).unwrap()).collect();
+        assert!(want[3].poses.iter().all(|p| p.track_id.is_some()));
+        // Moved to a thread (so `'static` and `Send`), as a Python object's state is.
+        let mut owned = Stream::new(Arc::clone(&pipe));
+        let got = std::thread::spawn(move || {
+            let mut bad = seq[0].clone();
+            bad.views[1][0].keypoints.truncate(3);
+            let mut got = vec![owned.estimate(&seq[0]).unwrap()];
+            // A refused frame leaves the tracks as they were.
+            assert!(matches!(owned.estimate(&bad), Err(PipelineError::PoseLength { .. })));
+            got.extend(seq[1..].iter().map(|f| owned.estimate(f).unwrap()));
+            got
+        })
+        .join()
+        .unwrap();
+        assert_eq!(got, want);
+        // A stream that owns its pipeline outright.
+        let mut alone = Stream::new(
+            Pipeline::builder(shelf_rig())
+                .triangulation(TriangulationConfig::default())
+                .build()
+                .unwrap(),
+        );
+        assert!(alone.pipeline().config().is_none());
+        assert_eq!(alone.estimate(&frames(1)[0]).unwrap().poses.len(), 3);
     }
 
     #[test]

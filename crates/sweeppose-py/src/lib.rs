@@ -10,6 +10,8 @@
 //!   `sweeppose infer` builds it from flags; the shipped models built in);
 //! - [`frames`]: `Frame`, `Detections`, `Frame3d`, `read_detections`,
 //!   `read_poses`, `write`;
+//! - [`stream`]: `Stream` (`Pipeline.stream()`: frames pushed one at a
+//!   time, tracked over the pushes);
 //! - [`pose2sim`]: `Pose2SimTrial` (a Pose2Sim trial folder and its TRC
 //!   files);
 //! - [`convert`]: numpy arrays to and from the core's poses;
@@ -21,6 +23,7 @@ mod frames;
 mod pipeline;
 mod pose2sim;
 mod rig;
+mod stream;
 
 use pyo3::prelude::*;
 use sweeppose_core::nets::Kernel;
@@ -61,6 +64,7 @@ fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("Error", py.get_type::<errors::Error>())?;
     m.add_class::<rig::PyRig>()?;
     m.add_class::<pipeline::PyPipeline>()?;
+    m.add_class::<stream::PyStream>()?;
     m.add_class::<frames::PyFrame>()?;
     m.add_class::<frames::PyDetections>()?;
     m.add_class::<frames::PyFrame3d>()?;

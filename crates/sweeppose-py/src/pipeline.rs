@@ -18,6 +18,7 @@ use crate::convert::{parse_skeleton, views_from_dict};
 use crate::errors::{guard, model_error, pipeline_error, value_error};
 use crate::frames::{PyDetections, PyFrame, PyFrame3d};
 use crate::rig::PyRig;
+use crate::stream::PyStream;
 
 use sweeppose_core::nets::SHIPPED_MODELS;
 
@@ -249,8 +250,38 @@ impl PyPipeline {
         )))
     }
 
-    fn result(&self, frame: sweeppose_core::pose::Frame3d) -> PyFrame3d {
+    /// One frame's 3D poses as the binding returns them (COCO-17).
+    pub(crate) fn result(&self, frame: sweeppose_core::pose::Frame3d) -> PyFrame3d {
         PyFrame3d { frame, skeleton: Skeleton::Coco17, tracked: self.tracked }
+    }
+
+    /// The core's pipeline.
+    pub(crate) fn core(&self) -> &Pipeline {
+        &self.inner
+    }
+
+    /// The `views` argument of `estimate` and `Stream.push` as a core frame,
+    /// and whether it carries its own number (a `Frame`); a dict's frame is
+    /// numbered `number` (which its errors name).
+    pub(crate) fn one_frame(
+        &self,
+        views: &Bound<'_, PyAny>,
+        skeleton: Option<&str>,
+        number: u64,
+    ) -> PyResult<(Frame, bool)> {
+        if let Ok(f) = views.cast::<PyFrame>() {
+            let f = f.get();
+            self.check_cameras(&f.cameras)?;
+            return Ok((f.frame.clone(), true));
+        }
+        let Ok(views) = views.cast::<PyDict>() else {
+            return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+                "views: a dict of camera name -> keypoints (N, K, 3), or a Frame; not {}",
+                views.get_type().name()?
+            )));
+        };
+        let skeleton = skeleton.map(parse_skeleton).transpose()?;
+        Ok((self.frame_of(number, views_from_dict(views, skeleton)?)?, false))
     }
 }
 
@@ -431,20 +462,7 @@ impl PyPipeline {
         skeleton: Option<&str>,
         frame: Option<u64>,
     ) -> PyResult<PyFrame3d> {
-        let mut input = if let Ok(f) = views.cast::<PyFrame>() {
-            let f = f.get();
-            self.check_cameras(&f.cameras)?;
-            f.frame.clone()
-        } else {
-            let Ok(views) = views.cast::<PyDict>() else {
-                return Err(pyo3::exceptions::PyTypeError::new_err(format!(
-                    "views: a dict of camera name -> keypoints (N, K, 3), or a Frame; not {}",
-                    views.get_type().name()?
-                )));
-            };
-            let skeleton = skeleton.map(parse_skeleton).transpose()?;
-            self.frame_of(0, views_from_dict(views, skeleton)?)?
-        };
+        let (mut input, _) = self.one_frame(views, skeleton, frame.unwrap_or(0))?;
         if let Some(n) = frame {
             input.number = n;
         }
@@ -519,6 +537,21 @@ impl PyPipeline {
             .into_iter()
             .map(|frame| PyFrame3d { frame, skeleton: joint_set, tracked: self.tracked })
             .collect())
+    }
+
+    /// A live stream through this pipeline: push frames one at a time, as a
+    /// camera delivers them, and get each frame's poses at once, tracked
+    /// over the pushes when the pipeline tracks (`track=True`; smoothed
+    /// with `smooth=True`).
+    ///
+    /// Pushing the frames of a sequence one by one gives what `run` gives
+    /// for the whole sequence. Each call makes a new stream with no tracks;
+    /// the pipeline can serve many streams at once.
+    ///
+    /// Returns:
+    ///     Stream: `push(views, *, skeleton, frame)` per frame.
+    fn stream(slf: &Bound<'_, Self>) -> PyStream {
+        PyStream::new(slf)
     }
 
     /// The rig this pipeline runs on.
