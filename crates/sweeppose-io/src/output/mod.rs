@@ -1,8 +1,10 @@
 //! Writers of 3D poses. One file per format, all behind [`PoseWriter`]:
 //! `jsonl` (the crate's own format, streamable), `csv` (one row per joint,
-//! streamable) and `trc` (OpenSim markers, one person per file, written on
+//! streamable), `trc` (OpenSim markers, one person per file, written on
+//! `finish`) and `c3d` (C3D points, one person per file, written on
 //! `finish`). [`OutputFormat::from_path`] picks one by file extension.
 
+pub mod c3d;
 pub mod csv;
 pub mod jsonl;
 pub mod trc;
@@ -25,10 +27,11 @@ pub enum OutputFormat {
     Jsonl,
     Csv,
     Trc,
+    C3d,
 }
 
 impl OutputFormat {
-    /// The format of a file name: `.jsonl`, `.csv` or `.trc` (any case).
+    /// The format of a file name: `.jsonl`, `.csv`, `.trc` or `.c3d` (any case).
     /// Anything else is an error that names the extension.
     pub fn from_path(path: &Path) -> Result<OutputFormat, String> {
         let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
@@ -36,12 +39,13 @@ impl OutputFormat {
             "jsonl" => Ok(OutputFormat::Jsonl),
             "csv" => Ok(OutputFormat::Csv),
             "trc" => Ok(OutputFormat::Trc),
+            "c3d" => Ok(OutputFormat::C3d),
             "" => Err(format!(
-                "{}: no file extension; the output format is chosen by it (.jsonl, .csv or .trc)",
+                "{}: no file extension; the output format is chosen by it (.jsonl, .csv, .trc or .c3d)",
                 path.display()
             )),
             other => Err(format!(
-                "{}: unknown output extension \".{other}\" (expected .jsonl, .csv or .trc)",
+                "{}: unknown output extension \".{other}\" (expected .jsonl, .csv, .trc or .c3d)",
                 path.display()
             )),
         }
@@ -50,7 +54,8 @@ impl OutputFormat {
 
 /// Writes `frames` (poses of joint set `skeleton`) to `path` in `format`,
 /// as `sweeppose infer --out` and the Python `write` do; returns the files
-/// written (TRC of tracked poses: one per track, named after `path`).
+/// written (TRC and C3D of tracked poses: one per track, named after `path`).
+/// C3D takes the rate and `per_track` of `trc` (its units and axes are TRC's).
 pub fn write_poses(
     path: &Path,
     format: OutputFormat,
@@ -82,6 +87,11 @@ pub fn write_poses(
             all(&mut w, frames, skeleton)?;
             return Ok(w.written().to_vec());
         }
+        OutputFormat::C3d => {
+            let mut w = c3d::C3dWriter::new(path, c3d::C3dOptions::from(&trc));
+            all(&mut w, frames, skeleton)?;
+            return Ok(w.written().to_vec());
+        }
     }
     Ok(vec![path.to_path_buf()])
 }
@@ -95,8 +105,9 @@ mod tests {
         assert_eq!(OutputFormat::from_path(Path::new("a/p.jsonl")), Ok(OutputFormat::Jsonl));
         assert_eq!(OutputFormat::from_path(Path::new("p.CSV")), Ok(OutputFormat::Csv));
         assert_eq!(OutputFormat::from_path(Path::new("p.trc")), Ok(OutputFormat::Trc));
+        assert_eq!(OutputFormat::from_path(Path::new("p.C3D")), Ok(OutputFormat::C3d));
         let err = OutputFormat::from_path(Path::new("p.xlsx")).unwrap_err();
-        assert!(err.contains("\".xlsx\"") && err.contains(".trc"), "{err}");
+        assert!(err.contains("\".xlsx\"") && err.contains(".trc or .c3d"), "{err}");
         let err = OutputFormat::from_path(Path::new("poses")).unwrap_err();
         assert!(err.contains("no file extension"), "{err}");
     }
