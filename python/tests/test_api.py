@@ -233,7 +233,7 @@ def test_module_constants():
 
 # -- documentation and stubs --------------------------------------------------
 
-PUBLIC_CLASSES = [sp.Rig, sp.Pipeline, sp.Frame, sp.Detections, sp.Frame3d]
+PUBLIC_CLASSES = [sp.Rig, sp.Pipeline, sp.Frame, sp.Detections, sp.Frame3d, sp.Stream, sp.Pose2SimTrial]
 
 
 def public_members(cls):
