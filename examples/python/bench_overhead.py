@@ -7,7 +7,8 @@ view) repeated REPEATS times (default 100) with increasing frame numbers, the sh
 Shelf model. `sweeppose stream` reads them as detection JSON Lines on stdin and reports
 its latency per frame (line read -> parsed -> estimated -> JSON line written and
 flushed; p50). The Python side times, per frame, `pipe.estimate(views)` on numpy arrays
-plus reading `.poses` back as an array (numpy in, numpy out). Rounds alternate between
+plus reading `.poses` back as an array (numpy in, numpy out), and the same through a
+live `pipe.stream()` (`push`, the stream's own work buffers, as `sweeppose stream` keeps). Rounds alternate between
 the two so that a loaded machine slows both alike; the best round of each is reported.
 """
 
@@ -65,14 +66,25 @@ with tempfile.TemporaryDirectory() as tmp:
             ms.append((time.perf_counter() - started) * 1e3)
         return statistics.median(ms)
 
+    def push_p50():
+        live = pipe.stream()
+        ms = []
+        for number, views in frames:
+            started = time.perf_counter()
+            out = live.push(views, frame=number)
+            out.poses
+            ms.append((time.perf_counter() - started) * 1e3)
+        return statistics.median(ms)
+
     python_p50()  # warm up (first-touch allocations)
-    cli_best, py_best = float("inf"), float("inf")
+    cli_best, py_best, push_best = float("inf"), float("inf"), float("inf")
     for r in range(rounds):
-        c, p = stream_p50(), python_p50()
-        cli_best, py_best = min(cli_best, c), min(py_best, p)
-        print(f"round {r + 1}: stream p50 {c:.2f} ms, Python p50 {p:.2f} ms")
+        c, p, q = stream_p50(), python_p50(), push_p50()
+        cli_best, py_best, push_best = min(cli_best, c), min(py_best, p), min(push_best, q)
+        print(f"round {r + 1}: stream p50 {c:.2f} ms, Python estimate p50 {p:.2f} ms, Stream.push p50 {q:.2f} ms")
 
 print(
-    f"{len(frames)} frames, best of {rounds}: stream {cli_best:.2f} ms/frame, Python {py_best:.2f} ms/frame, "
-    f"overhead {100 * (py_best / cli_best - 1):+.1f} %"
+    f"{len(frames)} frames, best of {rounds}: stream {cli_best:.2f} ms/frame, "
+    f"Python estimate {py_best:.2f} ms/frame ({100 * (py_best / cli_best - 1):+.1f} %), "
+    f"Stream.push {push_best:.2f} ms/frame ({100 * (push_best / cli_best - 1):+.1f} %)"
 )
