@@ -267,9 +267,10 @@ def write(
     fps: float = 30.0,
     trc_units: str = "mm",
     trc_y_up: bool = False,
+    trc_pose2sim_markers: bool = False,
     per_track: Optional[bool] = None,
 ) -> List[str]:
-    """Writes 3D poses by the extension of `path` (.jsonl, .csv, .trc); returns the files written."""
+    """Writes 3D poses by the extension of `path` (.jsonl, .csv, .trc, .c3d); returns the files written."""
 
 def kernels() -> List[str]:
     """The inference engine's kernels this CPU can run."""

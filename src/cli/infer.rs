@@ -37,7 +37,12 @@ pub struct Args {
     /// TRC axes as Pose2Sim writes them, Y up: (X, Y, Z) = world (y, z, x).
     #[arg(long)]
     trc_y_up: bool,
-    /// Output file: .jsonl, .csv or .trc (with --track, one .trc per track).
+    /// TRC marker names and order as Pose2Sim's skeleton of the output's
+    /// joint set has them (`RHip`, ..., `LWrist`; BODY_25B: 21 markers, no
+    /// eyes or ears) instead of sweeppose's joint names.
+    #[arg(long)]
+    trc_pose2sim_markers: bool,
+    /// Output file: .jsonl, .csv, .trc or .c3d (with --track, one .trc or .c3d per track).
     #[arg(long)]
     out: PathBuf,
     /// Joint set of the output: `input`, the detections' own (BODY_25B's feet,
@@ -89,6 +94,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         units: args.trc_units,
         y_up: args.trc_y_up,
         per_track: tracking.is_some(),
+        pose2sim_markers: args.trc_pose2sim_markers,
     };
     let written = write_poses(&args.out, format, trc, &frames, skeleton)
         .with_context(|| format!("writing {}", args.out.display()))?;

@@ -147,7 +147,7 @@ pub struct PyFrame3d {
     /// The poses' joint set: COCO-17, or the input's
     /// (`Pipeline.run(output_skeleton="input")`).
     pub skeleton: Skeleton,
-    /// Whether the pipeline tracked (`write` then makes one TRC per track).
+    /// Whether the pipeline tracked (`write` then makes one TRC or C3D per track).
     pub tracked: bool,
 }
 
@@ -317,15 +317,18 @@ pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>
 
 /// Writes 3D poses to a file whose extension picks the format, as
 /// `sweeppose infer --out` writes them: `.jsonl` (sweeppose JSON Lines),
-/// `.csv` (one row per joint) or `.trc` (OpenSim markers).
+/// `.csv` (one row per joint), `.trc` (OpenSim markers) or `.c3d` (C3D points,
+/// mm, world axes).
 ///
 /// Args:
 ///     path: the output file.
 ///     results: a `Frame3d` or a sequence of them (as `Pipeline.run` returns).
-///     fps: TRC: the frame rate (DataRate), Hz (default 30).
+///     fps: TRC and C3D: the frame rate, Hz (default 30).
 ///     trc_units: TRC: "mm" (default) or "m".
 ///     trc_y_up: TRC: Pose2Sim's axes, Y up: (X, Y, Z) = world (y, z, x).
-///     per_track: TRC: one file per track id (named after `path`); default:
+///     trc_pose2sim_markers: TRC: Pose2Sim's marker names and order for the
+///         poses' joint set (`RHip`, ..., `LWrist`) instead of sweeppose's.
+///     per_track: TRC and C3D: one file per track id (named after `path`); default:
 ///         when the results were tracked.
 ///
 /// Returns:
@@ -335,7 +338,8 @@ pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>
 ///     sweeppose.Error: an unknown extension.
 ///     OSError: the file cannot be written.
 #[pyfunction]
-#[pyo3(signature = (path, results, *, fps = 30.0, trc_units = "mm", trc_y_up = false, per_track = None))]
+#[pyo3(signature = (path, results, *, fps = 30.0, trc_units = "mm", trc_y_up = false, trc_pose2sim_markers = false, per_track = None))]
+#[allow(clippy::too_many_arguments)]
 pub fn write(
     py: Python<'_>,
     path: PathBuf,
@@ -343,6 +347,7 @@ pub fn write(
     fps: f64,
     trc_units: &str,
     trc_y_up: bool,
+    trc_pose2sim_markers: bool,
     per_track: Option<bool>,
 ) -> PyResult<Vec<String>> {
     let format = OutputFormat::from_path(&path).map_err(value_error)?;
@@ -351,8 +356,13 @@ pub fn write(
     }
     let units = trc_units.parse().map_err(value_error)?;
     let (frames, skeleton, tracked) = frames_from_results(results)?;
-    let trc =
-        TrcOptions { rate_hz: fps, units, y_up: trc_y_up, per_track: per_track.unwrap_or(tracked) };
+    let trc = TrcOptions {
+        rate_hz: fps,
+        units,
+        y_up: trc_y_up,
+        per_track: per_track.unwrap_or(tracked),
+        pose2sim_markers: trc_pose2sim_markers,
+    };
     let written = py
         .detach(|| guard(|| write_poses(&path, format, trc, &frames, skeleton)))
         .map_err(|f| f.into_py(io_error))?;

@@ -176,11 +176,21 @@ pub struct TrcOptions {
     pub y_up: bool,
     /// One file per track id instead of the best pose per frame.
     pub per_track: bool,
+    /// Pose2Sim's marker names and order for the poses' joint set
+    /// ([`TrcColumns::pose2sim`]) instead of sweeppose's joint names, so that
+    /// Pose2Sim's filtering and OpenSim's marker sets find them.
+    pub pose2sim_markers: bool,
 }
 
 impl Default for TrcOptions {
     fn default() -> Self {
-        TrcOptions { rate_hz: 30.0, units: TrcUnits::Mm, y_up: false, per_track: false }
+        TrcOptions {
+            rate_hz: 30.0,
+            units: TrcUnits::Mm,
+            y_up: false,
+            per_track: false,
+            pose2sim_markers: false,
+        }
     }
 }
 
@@ -325,17 +335,17 @@ impl TrcWriter {
         path: PathBuf,
         rows: &[(u64, Option<&Pose3d>)],
     ) -> std::io::Result<()> {
+        // Pose2Sim knows the detector sets only; other joint sets keep ours.
+        let pose2sim = match self.options.pose2sim_markers {
+            true => TrcColumns::pose2sim(self.skeleton, self.skeleton),
+            false => None,
+        };
+        let columns = pose2sim.unwrap_or_else(|| TrcColumns::joints(self.skeleton));
         let file = std::fs::File::create(&path).map_err(|e| {
             std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display()))
         })?;
         let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        write_trc(
-            &mut std::io::BufWriter::new(file),
-            &name,
-            &TrcColumns::joints(self.skeleton),
-            rows,
-            &self.options,
-        )?;
+        write_trc(&mut std::io::BufWriter::new(file), &name, &columns, rows, &self.options)?;
         self.written.push(path);
         Ok(())
     }
@@ -490,6 +500,33 @@ mod tests {
         assert_eq!(l[2], ["60", "60", "1", "17", "m", "60", "10", "1"]);
         // (X, Y, Z)_trc = (y, z, x)_world.
         assert_eq!(&l[5][..5], ["10", "0.150000", "2.000000", "1.500500", "0.100000"]);
+    }
+
+    #[test]
+    fn the_writer_names_markers_as_pose2sim_when_asked() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("p.trc");
+        let options = TrcOptions { pose2sim_markers: true, ..Default::default() };
+        let mut w = TrcWriter::new(&path, options);
+        w.write_frame(&Frame3d { number: 0, poses: vec![pose(0.0, 0.5, None)] }, Skeleton::Coco17)
+            .unwrap();
+        w.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let l = lines(&text);
+        // COCO_17 in Pose2Sim: 13 markers, hips first, no eyes or ears.
+        assert_eq!(l[2][3], "13");
+        assert_eq!(&l[3][2..6], ["RHip", "", "", "RKnee"]);
+        assert_eq!(l[5][0], "0", "Pose2Sim's frame numbering");
+        // Pose2Sim has no skeleton for TUM-14: sweeppose's names stay.
+        let mut w = TrcWriter::new(&path, options);
+        let tum = Pose3d {
+            keypoints: pose(0.0, 0.5, None).keypoints[..14].to_vec(),
+            ..pose(0.0, 0.5, None)
+        };
+        w.write_frame(&Frame3d { number: 0, poses: vec![tum] }, Skeleton::Tum14).unwrap();
+        w.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(lines(&text)[3][2], Skeleton::Tum14.joint_names()[0]);
     }
 
     #[test]

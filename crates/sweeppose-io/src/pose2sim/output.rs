@@ -107,7 +107,13 @@ pub fn write_trcs(
     std::fs::create_dir_all(out_dir).map_err(|e| {
         std::io::Error::new(e.kind(), format!("creating {}: {e}", out_dir.display()))
     })?;
-    let options = TrcOptions { rate_hz, units: TrcUnits::M, y_up: true, per_track: true };
+    let options = TrcOptions {
+        rate_hz,
+        units: TrcUnits::M,
+        y_up: true,
+        per_track: true,
+        pose2sim_markers: true,
+    };
     let mut written = Written::default();
     for (id, count) in &tracks {
         let Some(n) = keep.iter().position(|k| k == id) else {
