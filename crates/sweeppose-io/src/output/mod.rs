@@ -10,7 +10,7 @@ pub mod jsonl;
 pub mod trc;
 
 use std::path::Path;
-use sweeppose_core::pose::Frame3d;
+use sweeppose_core::pose::{Frame3d, Pose3d};
 use sweeppose_core::skeleton::Skeleton;
 
 /// A sink for 3D pose frames, written in frame order.
@@ -50,6 +50,50 @@ impl OutputFormat {
             )),
         }
     }
+}
+
+/// One person's file: (its path, what to call the person in messages, rows
+/// of (frame number, the person's pose in that frame if any)).
+pub(crate) type PersonFile<'f> = (std::path::PathBuf, String, Vec<(u64, Option<&'f Pose3d>)>);
+
+/// Who is written to a one-person-per-file format (TRC, C3D) and in which
+/// file: without `per_track`, the highest-score pose of each frame in one
+/// person at `path`; with it, one person per confirmed track id, at
+/// `track_path(id)`, with a row for every frame. Tracking on but no track
+/// confirmed is an error, not a silent empty run.
+pub(crate) fn persons_per_file<'f>(
+    frames: &'f [Frame3d],
+    per_track: bool,
+    path: &Path,
+    track_path: impl Fn(u64) -> std::path::PathBuf,
+) -> std::io::Result<Vec<PersonFile<'f>>> {
+    if !per_track {
+        let rows = frames
+            .iter()
+            .map(|f| (f.number, f.poses.iter().max_by(|a, b| a.score.total_cmp(&b.score))))
+            .collect();
+        return Ok(vec![(path.to_path_buf(), "highest-score pose of each frame".into(), rows)]);
+    }
+    let mut ids: Vec<u64> =
+        frames.iter().flat_map(|f| f.poses.iter().filter_map(|p| p.track_id)).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    if ids.is_empty() {
+        return Err(std::io::Error::other(format!(
+            "no track was confirmed, so there is no person to write to {}",
+            path.display()
+        )));
+    }
+    Ok(ids
+        .into_iter()
+        .map(|id| {
+            let rows = frames
+                .iter()
+                .map(|f| (f.number, f.poses.iter().find(|p| p.track_id == Some(id))))
+                .collect();
+            (track_path(id), format!("track {id}"), rows)
+        })
+        .collect())
 }
 
 /// Writes `frames` (poses of joint set `skeleton`) to `path` in `format`,

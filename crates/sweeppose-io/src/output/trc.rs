@@ -360,29 +360,12 @@ impl PoseWriter for TrcWriter {
 
     fn finish(&mut self) -> std::io::Result<()> {
         let frames = std::mem::take(&mut self.frames);
-        if !self.options.per_track {
-            let rows: Vec<(u64, Option<&Pose3d>)> = frames
-                .iter()
-                .map(|f| (f.number, f.poses.iter().max_by(|a, b| a.score.total_cmp(&b.score))))
-                .collect();
-            return self.write_file(self.path.clone(), &rows);
-        }
-        let mut ids: Vec<u64> =
-            frames.iter().flat_map(|f| f.poses.iter().filter_map(|p| p.track_id)).collect();
-        ids.sort_unstable();
-        ids.dedup();
-        if ids.is_empty() {
-            return Err(std::io::Error::other(format!(
-                "no track was confirmed, so there is no person to write to {}",
-                self.path.display()
-            )));
-        }
-        for id in ids {
-            let rows: Vec<(u64, Option<&Pose3d>)> = frames
-                .iter()
-                .map(|f| (f.number, f.poses.iter().find(|p| p.track_id == Some(id))))
-                .collect();
-            self.write_file(track_path(&self.path, id), &rows)?;
+        let path = self.path.clone();
+        let persons = super::persons_per_file(&frames, self.options.per_track, &path, |id| {
+            track_path(&path, id)
+        })?;
+        for (file, _, rows) in persons {
+            self.write_file(file, &rows)?;
         }
         Ok(())
     }
