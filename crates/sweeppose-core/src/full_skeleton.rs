@@ -579,18 +579,7 @@ pub(crate) mod tests {
         let rig = shelf_rig();
         let people = people();
         let frame = source_frame(&rig, &people, 0);
-        let coco_views: Vec<Vec<Pose2d>> = frame
-            .views
-            .iter()
-            .map(|poses| {
-                poses
-                    .iter()
-                    .map(|p| Pose2d {
-                        keypoints: Skeleton::Body25B.to_coco17(&p.keypoints).unwrap(),
-                    })
-                    .collect()
-            })
-            .collect();
+        let coco_views = frame.to_coco17(Skeleton::Body25B).unwrap().views;
         let fused = all_fused(&people);
         let config = FullSkeletonConfig::default();
         let out = complete_frame(&rig, Skeleton::Coco17, &coco_views, &fused, &config).unwrap();

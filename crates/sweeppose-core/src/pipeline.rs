@@ -636,24 +636,8 @@ mod tests {
             .unwrap();
         let people = people();
         let source: Vec<Frame> = (10..13).map(|n| source_frame(&rig, &people, n)).collect();
-        let coco: Vec<Frame> = source
-            .iter()
-            .map(|f| Frame {
-                number: f.number,
-                views: f
-                    .views
-                    .iter()
-                    .map(|poses| {
-                        poses
-                            .iter()
-                            .map(|p| Pose2d {
-                                keypoints: Skeleton::Body25B.to_coco17(&p.keypoints).unwrap(),
-                            })
-                            .collect()
-                    })
-                    .collect(),
-            })
-            .collect();
+        let coco: Vec<Frame> =
+            source.iter().map(|f| f.to_coco17(Skeleton::Body25B).unwrap()).collect();
         let results = pipe.run(&coco).unwrap();
         // The source in another order: frames match by number.
         let reversed: Vec<Frame> = source.iter().rev().cloned().collect();

@@ -70,6 +70,23 @@ impl Frame {
     pub fn pose_count(&self) -> usize {
         self.views.iter().map(Vec::len).sum()
     }
+
+    /// This frame with each pose, of detector joint set `skeleton`, in
+    /// COCO-17 order; `None` for a set without the COCO joints or a pose of
+    /// another joint count.
+    pub fn to_coco17(&self, skeleton: crate::skeleton::Skeleton) -> Option<Frame> {
+        let views = self
+            .views
+            .iter()
+            .map(|poses| {
+                poses
+                    .iter()
+                    .map(|p| Some(Pose2d { keypoints: skeleton.to_coco17(&p.keypoints)? }))
+                    .collect::<Option<Vec<_>>>()
+            })
+            .collect::<Option<Vec<_>>>()?;
+        Some(Frame { number: self.number, views })
+    }
 }
 
 /// What a detection reader returns: frames in increasing frame order plus
@@ -158,6 +175,25 @@ pub struct Frame3d {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_frame_converts_to_coco17_pose_by_pose_or_not_at_all() {
+        use crate::skeleton::Skeleton;
+        // BODY_25: joint j at x = j, so each COCO joint shows where it came from.
+        let pose = |n: usize| Pose2d {
+            keypoints: (0..n).map(|j| Keypoint2d::from_raw(j as f64, 0.0, 1.0)).collect(),
+        };
+        let frame = Frame { number: 7, views: vec![vec![pose(25)], vec![]] };
+        let coco = frame.to_coco17(Skeleton::Body25).unwrap();
+        assert_eq!(coco.number, 7);
+        assert_eq!(coco.views[1].len(), 0);
+        let xs: Vec<f64> = coco.views[0][0].keypoints.iter().map(|k| k.x).collect();
+        let want = Skeleton::Body25.coco17_source_indices().unwrap().map(|i| i as f64);
+        assert_eq!(xs, want);
+        let short = Frame { number: 7, views: vec![vec![pose(25), pose(24)]] };
+        assert!(short.to_coco17(Skeleton::Body25).is_none());
+        assert!(frame.to_coco17(Skeleton::Tum14).is_none());
+    }
 
     #[test]
     fn missing_rule_never_keeps_nan_or_nonpositive() {

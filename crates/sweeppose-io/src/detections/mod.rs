@@ -249,13 +249,10 @@ pub fn with_coco17_frames(
     } else {
         source_frames
             .iter()
-            .map(|f| Frame {
-                number: f.number,
-                views: f
-                    .views
-                    .iter()
-                    .map(|poses| poses.iter().map(|p| to_coco17(source_skeleton, p)).collect())
-                    .collect(),
+            .map(|f| {
+                f.to_coco17(source_skeleton).expect(
+                    "readers check the joint set and every pose's joint count before converting",
+                )
             })
             .collect()
     };
