@@ -57,24 +57,20 @@ with tempfile.TemporaryDirectory() as tmp:
 
     pipe = sp.Pipeline(rig, model="shelf")
 
-    def python_p50():
+    def p50(call):
+        """Median ms of `call(views, frame=number)` plus reading `.poses`, per frame."""
         ms = []
         for number, views in frames:
             started = time.perf_counter()
-            out = pipe.estimate(views, frame=number)
-            out.poses
+            call(views, frame=number).poses
             ms.append((time.perf_counter() - started) * 1e3)
         return statistics.median(ms)
 
+    def python_p50():
+        return p50(pipe.estimate)
+
     def push_p50():
-        live = pipe.stream()
-        ms = []
-        for number, views in frames:
-            started = time.perf_counter()
-            out = live.push(views, frame=number)
-            out.poses
-            ms.append((time.perf_counter() - started) * 1e3)
-        return statistics.median(ms)
+        return p50(pipe.stream().push)
 
     python_p50()  # warm up (first-touch allocations)
     cli_best, py_best, push_best = float("inf"), float("inf"), float("inf")

@@ -40,7 +40,7 @@ from ._sweeppose import (
     read_poses,
     write,
 )
-from . import pose2sim
+from . import pose2sim  # noqa: F401  (sp.pose2sim without a separate import)
 
 __all__ = [
     "MODELS",

@@ -65,3 +65,34 @@ def run_cli(cli):
         return proc
 
     return run
+
+
+def ticks_during(work):
+    """Runs `work()` while another thread counts about once per millisecond; returns
+    (ticks counted during the work, its seconds). A call that holds the GIL lets the
+    counter tick only between the calls inside it; one that releases it, all along."""
+    import threading
+    import time
+
+    ticks = 0
+    stop = threading.Event()
+
+    def count():
+        nonlocal ticks
+        while not stop.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    t = threading.Thread(target=count)
+    t.start()
+    try:
+        time.sleep(0.02)
+        before = ticks
+        started = time.perf_counter()
+        work()
+        seconds = time.perf_counter() - started
+        during = ticks - before
+    finally:
+        stop.set()
+        t.join()
+    return during, seconds

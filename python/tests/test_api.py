@@ -2,15 +2,13 @@
 
 import ast
 import inspect
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import sweeppose as sp
-from conftest import OPENPOSE, QUALISYS_CALIB, ROOT, SHELF_CALIB, SHELF_PRED
+from conftest import QUALISYS_CALIB, ROOT, ticks_during
 
 # BODY_25's index of each COCO-17 joint (sweeppose_core::skeleton::COCO17_FROM_BODY25).
 BODY25_OF_COCO17 = [0, 16, 15, 18, 17, 5, 2, 6, 3, 7, 4, 12, 9, 13, 10, 14, 11]
@@ -143,27 +141,7 @@ def test_tracking_gives_ids_after_birth(shelf_rig, shelf_detections):
 
 def test_run_releases_the_gil(shelf_pipeline, shelf_detections):
     frames = list(shelf_detections) * 8
-    ticks = 0
-    stop = threading.Event()
-
-    def count():
-        nonlocal ticks
-        while not stop.is_set():
-            ticks += 1
-            time.sleep(0.001)
-
-    t = threading.Thread(target=count)
-    t.start()
-    try:
-        time.sleep(0.02)
-        before = ticks
-        started = time.perf_counter()
-        shelf_pipeline.run(frames)
-        seconds = time.perf_counter() - started
-        during = ticks - before
-    finally:
-        stop.set()
-        t.join()
+    during, seconds = ticks_during(lambda: shelf_pipeline.run(frames))
     # Holding the GIL, run would let the counter thread tick at most once or twice; with
     # it released, the thread ticks about once per ms (less on a loaded machine).
     assert during >= max(5, 0.02 * seconds * 1000), (during, seconds)

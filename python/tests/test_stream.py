@@ -6,14 +6,13 @@ import json
 import re
 import subprocess
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import sweeppose as sp
-from conftest import QUALISYS_CALIB, ROOT, SHELF_CALIB
+from conftest import QUALISYS_CALIB, ROOT, SHELF_CALIB, ticks_during
 
 SHELF = "models/shelf.safetensors"
 
@@ -143,29 +142,13 @@ def test_a_stream_can_be_pushed_from_another_thread(shelf_rig, views):
 
 def test_push_releases_the_gil(shelf_pipeline, views):
     stream = shelf_pipeline.stream()
-    ticks = 0
-    stop = threading.Event()
+    pushes = views * 2
 
-    def count():
-        nonlocal ticks
-        while not stop.is_set():
-            ticks += 1
-            time.sleep(0.001)
-
-    t = threading.Thread(target=count)
-    t.start()
-    try:
-        time.sleep(0.02)
-        before = ticks
-        started = time.perf_counter()
-        pushes = views * 2
+    def push_all():
         for v in pushes:
             stream.push(v)
-        seconds = time.perf_counter() - started
-        during = ticks - before
-    finally:
-        stop.set()
-        t.join()
+
+    during, seconds = ticks_during(push_all)
     # As for run (test_api): holding the GIL through each push, the counter could tick
     # only between pushes, about once per push; released, about once per ms.
     assert during >= max(2 * len(pushes) + 5, 0.02 * seconds * 1000), (during, seconds)
