@@ -11,10 +11,7 @@ use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::track::TrackerConfig;
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 use sweeppose_io::detections::{DetectionOptions, read_detections};
-use sweeppose_io::pose2sim::{Trial, write_trcs};
-
-/// Pose2Sim's rate when `frame_rate = 'auto'` and it cannot read the videos.
-const AUTO_RATE_HZ: f64 = 30.0;
+use sweeppose_io::pose2sim::{Trial, default_min_track_frames, write_trcs};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -53,16 +50,13 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
         trial.multi_person,
         trial.calibration.display()
     ));
-    let rate_hz = match (args.fps, trial.frame_rate) {
-        (Some(r), _) | (None, Some(r)) => r,
-        (None, None) => {
-            out.note(&format!(
-                "note: frame_rate is 'auto' (read from the videos by Pose2Sim); {AUTO_RATE_HZ} fps \
-                 assumed, as Pose2Sim does without videos; give --fps"
-            ));
-            AUTO_RATE_HZ
-        }
-    };
+    let (rate_hz, assumed) = trial.rate_hz(args.fps);
+    if assumed {
+        out.note(&format!(
+            "note: frame_rate is 'auto' (read from the videos by Pose2Sim); {rate_hz} fps \
+             assumed, as Pose2Sim does without videos; give --fps"
+        ));
+    }
     // The generic model unless the user chose a method: a Pose2Sim rig is
     // nobody's training rig.
     if args.method.model.is_none() && !args.method.no_model && !args.method.triangulate {
@@ -97,7 +91,7 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
             &FullSkeletonConfig::default(),
         )?
     };
-    let min_frames = args.min_track_frames.unwrap_or(frames.len().div_ceil(2));
+    let min_frames = args.min_track_frames.unwrap_or(default_min_track_frames(frames.len()));
     let out_dir = args.out_dir.clone().unwrap_or_else(|| trial.output_dir());
     let written = write_trcs(&trial, &frames, skeleton, rate_hz, min_frames, &out_dir)
         .with_context(|| format!("writing the TRC files of {}", trial.dir.display()))?;

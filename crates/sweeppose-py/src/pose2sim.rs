@@ -7,13 +7,10 @@ use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use sweeppose_io::pose2sim::{Trial, write_trcs};
+use sweeppose_io::pose2sim::{Trial, default_min_track_frames, write_trcs};
 
 use crate::errors::{guard, io_error, read_error, value_error};
 use crate::frames::frames_from_results;
-
-/// Pose2Sim's rate when `frame_rate = 'auto'` and it cannot read the videos.
-const AUTO_RATE_HZ: f64 = 30.0;
 
 /// A Pose2Sim trial folder as Pose2Sim lays it out: the `Config.toml` files
 /// of session, participant and trial (inner ones overriding), the session's
@@ -155,12 +152,11 @@ impl PyPose2SimTrial {
         if frames.is_empty() {
             return Err(value_error("no frames to write"));
         }
-        let rate_hz = match fps.or(self.trial.frame_rate) {
-            Some(r) if r > 0.0 && r.is_finite() => r,
-            Some(r) => return Err(value_error(format!("fps {r}: must be a positive number"))),
-            None => AUTO_RATE_HZ,
-        };
-        let min_frames = min_track_frames.unwrap_or(frames.len().div_ceil(2));
+        let (rate_hz, _) = self.trial.rate_hz(fps);
+        if !(rate_hz > 0.0 && rate_hz.is_finite()) {
+            return Err(value_error(format!("fps {rate_hz}: must be a positive number")));
+        }
+        let min_frames = min_track_frames.unwrap_or(default_min_track_frames(frames.len()));
         let out_dir = out_dir.unwrap_or_else(|| self.trial.output_dir());
         let written = py
             .detach(|| {

@@ -46,6 +46,17 @@ use toml::{Table, Value};
 /// session.
 const LEVELS_ABOVE: usize = 2;
 
+/// The frame rate Pose2Sim assumes when `frame_rate = 'auto'` and it cannot
+/// read the videos (sweeppose reads none).
+pub const AUTO_FRAME_RATE_HZ: f64 = 30.0;
+
+/// Poses a track needs, by default, to be written as a person: half the
+/// trial's frames (a participant is there for most of a trial; fragments and
+/// passers-by are not).
+pub fn default_min_track_frames(frames: usize) -> usize {
+    frames.div_ceil(2)
+}
+
 /// Pose2Sim's `pose_model` when no `Config.toml` says (its default,
 /// `Body_with_feet`).
 const DEFAULT_POSE_MODEL: &str = "HALPE_26";
@@ -310,6 +321,15 @@ impl Trial {
             gaps,
             notes,
         })
+    }
+
+    /// The frame rate: `fps` if given, else the settings' `frame_rate`, else
+    /// (for 'auto') [`AUTO_FRAME_RATE_HZ`]; and whether that last was assumed.
+    pub fn rate_hz(&self, fps: Option<f64>) -> (f64, bool) {
+        match fps.or(self.frame_rate) {
+            Some(r) => (r, false),
+            None => (AUTO_FRAME_RATE_HZ, true),
+        }
     }
 
     /// `pose-3d/`, where Pose2Sim's triangulation writes.
