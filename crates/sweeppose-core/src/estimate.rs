@@ -11,6 +11,7 @@ use crate::camera::Undistortion;
 use crate::config::SweepConfig;
 use crate::fuse::{ViewPose, fuse};
 use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
+use crate::retriangulate::ViewAgreement;
 use crate::rig::Rig;
 use crate::softargmax::argmax_refined;
 use crate::sweep::planes::person_planes;
@@ -399,12 +400,13 @@ impl<R: DepthReader> Estimator<R> {
         let mut poses = fuse(&self.rig, &views, &self.config.fusion);
         if self.config.fusion.refine {
             for p in &mut poses {
-                *p = crate::triangulate::refine(
+                *p = crate::retriangulate::refine(
                     &self.rig,
                     frame,
                     p,
                     self.config.fusion.support_px,
                     REFINE_MAX_MOVE_MM,
+                    &ViewAgreement::default(),
                 );
             }
         }

@@ -18,17 +18,10 @@
 //!   [`FullSkeletonConfig::max_support_distance`]); each detection supports
 //!   at most one person and each person takes at most one detection per view,
 //!   pairs taken nearest first.
-//! - **Triangulation** of each other joint from the supporting views where
-//!   its confidence exceeds [`FullSkeletonConfig::min_confidence`]: the
-//!   baseline's confidence-weighted least-squares point of the rays
-//!   (`triangulate`; one copy of that math). Residuals are reprojection
-//!   errors over the person's size in each view. While the views disagree
-//!   (mean residual above [`FullSkeletonConfig::outlier_residual`]), more
-//!   than two remain, and leaving one out makes the others agree
-//!   [`FullSkeletonConfig::outlier_ratio`] times better, that view is wrong
-//!   and is dropped. A joint whose views still disagree (mean residual above
-//!   [`FullSkeletonConfig::max_residual`]), or that fewer than two views saw,
-//!   is absent.
+//! - **Triangulation** of each other joint from the supporting views
+//!   (`retriangulate`, with refinement: sights above a confidence, wrong
+//!   views dropped, a joint the views disagree on, or that fewer than two
+//!   saw, absent), by [`FullSkeletonConfig::agreement`].
 //! - **The bound** ([`ANCHORS`]): a joint farther from its anchor on the fused
 //!   pose (heel and toes: the ankle; neck: the shoulders' midpoint; head: the
 //!   nose; mid-hip: the hips' midpoint) than the table allows is a wrong
@@ -41,10 +34,10 @@
 
 use nalgebra::{Point2, Point3};
 
-use crate::pose::{Keypoint2d, Keypoint3d, Pose2d, Pose3d};
+use crate::pose::{Keypoint3d, Pose2d, Pose3d};
+use crate::retriangulate::{Sight, ViewAgreement, diagonal, robust_point};
 use crate::rig::Rig;
 use crate::skeleton::{Skeleton, coco};
-use crate::triangulate::{Ray, nearest_point};
 
 /// How the joints beyond COCO-17 are found; see the module doc.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,19 +49,8 @@ pub struct FullSkeletonConfig {
     /// Fewest COCO-17 joints a detection and the reprojection must share to
     /// be compared.
     pub min_support_joints: usize,
-    /// A view's joint takes part in triangulation above this confidence.
-    pub min_confidence: f64,
-    /// Reprojection residuals are in units of the person's size in each view
-    /// (bounding-box diagonal) and averaged over a joint's views. Views whose
-    /// mean residual is above this are checked for a wrong one.
-    pub outlier_residual: f64,
-    /// A view is wrong, and dropped, when the mean residual of all the views
-    /// is more than this many times that of the others without it (the
-    /// others agreeing best).
-    pub outlier_ratio: f64,
-    /// A joint whose views (the wrong ones dropped) have a larger mean
-    /// residual is absent: they disagree and none of them is to blame.
-    pub max_residual: f64,
+    /// When the supporting views agree on a joint.
+    pub agreement: ViewAgreement,
 }
 
 impl Default for FullSkeletonConfig {
@@ -81,22 +63,7 @@ impl Default for FullSkeletonConfig {
             // As fusion's cross-view support: a few joints could agree by
             // chance.
             min_support_joints: 4,
-            // Pose2Sim's default likelihood threshold for triangulation:
-            // OpenPose's feet below it are mostly guesses.
-            min_confidence: 0.3,
-            // 2 % of the person's size (8 px for a person of 400 px) is
-            // about a detector's own scatter on feet and neck: views that
-            // agree this well have no wrong one worth looking for.
-            outlier_residual: 0.02,
-            // One wrong view among correct ones: without it the others agree
-            // to their own scatter, many times better. On Pose2Sim's demo a
-            // camera off by 20 px for every joint at the image's edge leaves
-            // the others agreeing only 2x better (keep it: it is not wrong).
-            outlier_ratio: 3.0,
-            // 6 % (25 px for a person of 400 px; Pose2Sim's default is 15 px):
-            // beyond a detector's error, views this far apart see different
-            // things.
-            max_residual: 0.06,
+            agreement: ViewAgreement::default(),
         }
     }
 }
@@ -214,16 +181,11 @@ pub fn complete_frame(
                 keypoints[j] = pose.keypoints[c];
             }
             for &j in &extra {
-                let seen: Vec<Seen> = support[p]
+                let seen: Vec<Sight> = support[p]
                     .iter()
                     .filter_map(|&(v, d)| {
                         let k = &source_views[v][d].keypoints[j];
-                        let size = projections[v][p].size?;
-                        if k.confidence <= config.min_confidence {
-                            return None;
-                        }
-                        let ray = Ray::through(&rig.cameras[v], k)?;
-                        Some(Seen { view: v, ray, pixel: *k, size })
+                        Sight::new(rig, v, k, projections[v][p].size?, &config.agreement)
                     })
                     .collect();
                 let bound = anchor_of(skeleton.joint_names()[j]);
@@ -249,12 +211,7 @@ impl Projected {
             let p = cam.project(&Point3::new(k.x, k.y, k.z));
             (k.confidence > 0.0 && p.in_front).then_some(p.pixel)
         });
-        let (x0, x1, y0, y1) = pixels.iter().flatten().fold(
-            (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY),
-            |(x0, x1, y0, y1), q| (x0.min(q.x), x1.max(q.x), y0.min(q.y), y1.max(q.y)),
-        );
-        // No joint, or all on one pixel, gives no size to measure by.
-        let size = Some((x1 - x0).hypot(y1 - y0)).filter(|s| s.is_finite() && *s > 0.0);
+        let size = diagonal(pixels.iter().flatten().copied());
         Projected { pixels, size }
     }
 }
@@ -306,74 +263,16 @@ fn supporting_views(
     support
 }
 
-/// One supporting view's sight of a joint.
-struct Seen {
-    view: usize,
-    ray: Ray,
-    pixel: Keypoint2d,
-    /// The person's size in that view (px), residuals are measured by.
-    size: f64,
-}
-
-impl Seen {
-    /// The reprojection residual of `x` here, in units of the person's size;
-    /// infinite for a point behind the camera (it contradicts the sight).
-    fn residual(&self, rig: &Rig, x: &Point3<f64>) -> f64 {
-        let q = rig.cameras[self.view].project(x);
-        if q.in_front {
-            (q.pixel - Point2::new(self.pixel.x, self.pixel.y)).norm() / self.size
-        } else {
-            f64::INFINITY
-        }
-    }
-}
-
-fn rays(seen: &[Seen]) -> Vec<Ray> {
-    seen.iter().map(|s| s.ray).collect()
-}
-
-/// The mean residual of `x` over `seen`.
-fn mean_residual(rig: &Rig, seen: &[Seen], x: &Point3<f64>) -> f64 {
-    seen.iter().map(|s| s.residual(rig, x)).sum::<f64>() / seen.len() as f64
-}
-
 /// A joint triangulated from `seen`, outlier views dropped, held to its
 /// anchor on `fused`; `None` when absent (see the module doc).
 fn triangulate_joint(
     rig: &Rig,
-    mut seen: Vec<Seen>,
+    seen: Vec<Sight>,
     fused: &Pose3d,
     bound: Option<(Anchor, f64)>,
     config: &FullSkeletonConfig,
 ) -> Option<Keypoint3d> {
-    let point = loop {
-        let x = nearest_point(&rays(&seen))?;
-        let all = mean_residual(rig, &seen, &x);
-        if seen.len() > 2 && all > config.outlier_residual {
-            // The view whose leaving makes the others agree best.
-            let without = (0..seen.len())
-                .filter_map(|i| {
-                    let mut others: Vec<&Seen> = seen.iter().collect();
-                    others.swap_remove(i);
-                    let rest: Vec<Ray> = others.iter().map(|s| s.ray).collect();
-                    let y = nearest_point(&rest)?;
-                    let r = others.iter().map(|s| s.residual(rig, &y)).sum::<f64>();
-                    Some((i, r / others.len() as f64))
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((i, rest)) = without
-                && all > config.outlier_ratio * rest
-            {
-                seen.swap_remove(i);
-                continue;
-            }
-        }
-        if all > config.max_residual {
-            // Views that disagree, and no one of them is to blame.
-            return None;
-        }
-        break x;
-    };
+    let (point, confidence) = robust_point(rig, seen, &config.agreement)?;
     if let Some((anchor, max_mm)) = bound {
         let at = |j: usize| {
             let k = &fused.keypoints[j];
@@ -388,14 +287,13 @@ fn triangulate_joint(
             return None;
         }
     }
-    let confidence = seen.iter().map(|s| s.pixel.confidence).sum::<f64>() / seen.len() as f64;
     Some(Keypoint3d { x: point.x, y: point.y, z: point.z, confidence })
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::pose::Frame;
+    use crate::pose::{Frame, Keypoint2d};
     use crate::skeleton::ALL_SKELETONS;
     use crate::test_support::{shelf_people, shelf_rig};
     use nalgebra::Vector3;

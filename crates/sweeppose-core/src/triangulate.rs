@@ -185,58 +185,6 @@ pub fn triangulate_frame(rig: &Rig, frame: &Frame, config: &TriangulationConfig)
     Frame3d { number: frame.number, poses }
 }
 
-/// `pose` with each joint re-triangulated from the detections that support
-/// it: in every camera, the detection onto which the pose reprojects with the
-/// smallest median joint error, if that is at most `support_px`. A joint
-/// keeps its position when fewer than two of those detections see it, or
-/// when the triangulated point lies more than `max_move_mm` away (a wrong
-/// detection, not a better estimate).
-pub fn refine(
-    rig: &Rig,
-    frame: &Frame,
-    pose: &Pose3d,
-    support_px: f64,
-    max_move_mm: f64,
-) -> Pose3d {
-    let mut chosen: Vec<(usize, usize)> = Vec::new();
-    let mut errors = Vec::new();
-    for (v, (cam, poses)) in rig.cameras.iter().zip(&frame.views).enumerate() {
-        let mut best: Option<(f64, usize)> = None;
-        for (i, det) in poses.iter().enumerate() {
-            let Some(median) =
-                crate::fuse::reprojection_median_px(cam, &pose.keypoints, det, &mut errors)
-            else {
-                continue;
-            };
-            if median <= support_px && best.is_none_or(|(e, _)| median < e) {
-                best = Some((median, i));
-            }
-        }
-        if let Some((_, i)) = best {
-            chosen.push((v, i));
-        }
-    }
-    let mut out = pose.clone();
-    if chosen.len() < 2 {
-        return out;
-    }
-    for (j, k) in out.keypoints.iter_mut().enumerate() {
-        let rays: Vec<Ray> = chosen
-            .iter()
-            .filter_map(|&(v, i)| {
-                Ray::through(&rig.cameras[v], frame.views[v][i].keypoints.get(j)?)
-            })
-            .collect();
-        if let Some(x) = nearest_point(&rays) {
-            let old = Point3::new(k.x, k.y, k.z);
-            if k.confidence > 0.0 && (x - old).norm() <= max_move_mm {
-                (k.x, k.y, k.z) = (x.x, x.y, x.z);
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
