@@ -60,15 +60,15 @@ fn csv_has_a_row_per_frame_pose_and_joint() {
     let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
     assert_eq!(text.lines().next(), Some(sweeppose_io::output::csv::HEADER));
     assert_eq!(rows.len(), 4 * 2 * 17);
-    assert!(rows.iter().all(|r| r.len() == 9));
-    assert_eq!(rows[0][3], "nose");
-    assert_eq!(rows[16][3], "right_ankle");
+    assert!(rows.iter().all(|r| r.len() == 10));
+    assert_eq!((rows[0][3], rows[0][4]), ("nose", "Nose"));
+    assert_eq!((rows[16][3], rows[16][4]), ("right_ankle", "RAnkle"));
     let ids: std::collections::BTreeSet<&str> = rows.iter().map(|r| r[2]).collect();
     assert_eq!(ids.into_iter().collect::<Vec<_>>(), ["1", "2"], "two tracks, no blanks");
     // The first person's nose, frame 0, within 50 mm of the truth.
     let truth = people(0);
     let found = rows.iter().filter(|r| r[0] == "0" && r[3] == "nose").any(|r| {
-        let p = Point3::new(r[4].parse().unwrap(), r[5].parse().unwrap(), r[6].parse().unwrap());
+        let p = Point3::new(r[5].parse().unwrap(), r[6].parse().unwrap(), r[7].parse().unwrap());
         (p - truth[0][0]).norm() < 50.0
     });
     assert!(found, "frame 0 has person 0's nose");

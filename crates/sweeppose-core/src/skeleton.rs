@@ -457,6 +457,14 @@ pub struct Pose2SimModel {
     pub markers: &'static [(&'static str, usize)],
 }
 
+impl Pose2SimModel {
+    /// The marker name of joint `joint` of this set; `None` for a joint
+    /// Pose2Sim writes no marker for (the eyes and ears of BODY_25B, ...).
+    pub fn marker_of(&self, joint: usize) -> Option<&'static str> {
+        self.markers.iter().find(|&&(_, j)| j == joint).map(|&(name, _)| name)
+    }
+}
+
 // Transcribed from Pose2Sim 0.10.49 `Pose2Sim/skeletons.py` (BSD-3-Clause):
 // names and ids only, in the order `RenderTree` visits them.
 const POSE2SIM_HALPE_26: [(&str, usize); 22] = [

@@ -4,15 +4,19 @@
 //! Wire format (comma separated, `\n` line ends, a header line first):
 //!
 //! ```text
-//! frame,pose,track_id,joint,x_mm,y_mm,z_mm,confidence,score
-//! 300,0,1,nose,1012.5,-220.25,1630,0.91,0.87
-//! 300,0,1,left_eye,,,,0,0.87
+//! frame,pose,track_id,joint,marker,x_mm,y_mm,z_mm,confidence,score
+//! 300,0,1,nose,Nose,1012.5,-220.25,1630,0.91,0.87
+//! 300,0,1,left_eye,,,,,0,0.87
 //! ```
 //!
 //! * `frame`: the frame number; `pose`: the pose's index in its frame;
 //!   `track_id`: the tracker's id, empty when tracking is off or the pose's
 //!   track is not confirmed yet.
-//! * `joint`: the joint's name from `skeleton` (COCO-17 names).
+//! * `joint`: the joint's name in `skeleton` (sweeppose's names: `nose`,
+//!   `left_heel`, ...); `marker`: its marker name as Pose2Sim and OpenSim's
+//!   `Markers_*.xml` spell it for that joint set (`Nose`, `LHeel`, ...),
+//!   empty for a joint Pose2Sim writes no marker for (eyes, ears) or a set
+//!   it has no skeleton of.
 //! * `x_mm,y_mm,z_mm`: world frame of the calibration, mm; **empty** for a
 //!   joint that could not be placed (`confidence` 0), so that no fake 0 is
 //!   read as a position.
@@ -28,7 +32,7 @@ use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
 
 /// The header line (without the newline).
-pub const HEADER: &str = "frame,pose,track_id,joint,x_mm,y_mm,z_mm,confidence,score";
+pub const HEADER: &str = "frame,pose,track_id,joint,marker,x_mm,y_mm,z_mm,confidence,score";
 
 /// Writes frames as CSV rows to any `Write`.
 pub struct CsvWriter<W: Write> {
@@ -66,6 +70,8 @@ impl<W: Write> PoseWriter for CsvWriter<W> {
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
         self.header()?;
         let names = skeleton.joint_names();
+        let model = skeleton.pose2sim();
+        let marker = |j: usize| model.as_ref().and_then(|m| m.marker_of(j)).unwrap_or("");
         // A frame's rows go out in one write: a buffered writer then only
         // flushes at row ends, so a crash leaves whole rows.
         let mut rows = String::new();
@@ -81,8 +87,9 @@ impl<W: Write> PoseWriter for CsvWriter<W> {
                 };
                 let c = num(k.confidence.max(0.0));
                 rows.push_str(&format!(
-                    "{},{p},{track},{name},{x},{y},{z},{c},{score}\n",
-                    frame.number
+                    "{},{p},{track},{name},{},{x},{y},{z},{c},{score}\n",
+                    frame.number,
+                    marker(j)
                 ));
             }
         }
@@ -127,10 +134,10 @@ mod tests {
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 1 + 17);
         assert_eq!(lines[0], HEADER);
-        assert_eq!(lines[1], "300,0,1,nose,1012.5,-220.25,1630,0.91,0.87");
-        assert_eq!(lines[2], "300,0,1,left_eye,,,,0,0.87");
-        assert_eq!(lines[17], "300,0,1,right_ankle,1012.5,-220.25,1630,0.91,0.87");
-        assert!(lines.iter().all(|l| l.split(',').count() == 9));
+        assert_eq!(lines[1], "300,0,1,nose,Nose,1012.5,-220.25,1630,0.91,0.87");
+        assert_eq!(lines[2], "300,0,1,left_eye,,,,,0,0.87");
+        assert_eq!(lines[17], "300,0,1,right_ankle,RAnkle,1012.5,-220.25,1630,0.91,0.87");
+        assert!(lines.iter().all(|l| l.split(',').count() == 10));
     }
 
     #[test]
@@ -146,9 +153,42 @@ mod tests {
         w.write_frame(&frame, Skeleton::Coco17).unwrap();
         let text = String::from_utf8(buf).unwrap();
         assert_eq!(text.lines().count(), 1 + 34, "flushed without finish");
-        assert_eq!(text.lines().nth(18), Some("4,1,,nose,1,2,3,0.5,0.5"));
+        assert_eq!(text.lines().nth(18), Some("4,1,,nose,Nose,1,2,3,0.5,0.5"));
         let mut buf = Vec::new();
         CsvWriter::new(&mut buf).finish().unwrap();
         assert_eq!(String::from_utf8(buf).unwrap(), format!("{HEADER}\n"));
+    }
+
+    #[test]
+    fn markers_are_pose2sims_names_for_the_set_written() {
+        let pose = Pose3d {
+            keypoints: vec![Keypoint3d { x: 1.0, y: 2.0, z: 3.0, confidence: 0.5 }; 25],
+            score: 0.5,
+            track_id: None,
+        };
+        let frame = Frame3d { number: 0, poses: vec![pose] };
+        let mut buf = Vec::new();
+        CsvWriter::new(&mut buf).write_frame(&frame, Skeleton::Body25B).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let markers: Vec<(&str, &str)> = text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[3], f[4])
+            })
+            .collect();
+        assert_eq!(markers.len(), 25);
+        let of = |joint: &str| markers.iter().find(|(j, _)| *j == joint).map(|(_, m)| *m);
+        assert_eq!(of("neck"), Some("Neck"));
+        assert_eq!(of("head"), Some("Head"));
+        assert_eq!(of("left_heel"), Some("LHeel"));
+        assert_eq!(of("right_small_toe"), Some("RSmallToe"));
+        assert_eq!(of("left_eye"), Some(""), "Pose2Sim writes no eye marker for BODY_25B");
+        // Every marker Pose2Sim writes for BODY_25B is in a row.
+        let model = Skeleton::Body25B.pose2sim().unwrap();
+        for (name, _) in model.markers {
+            assert!(markers.iter().any(|(_, m)| m == name), "{name}");
+        }
     }
 }

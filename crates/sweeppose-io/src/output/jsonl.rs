@@ -4,10 +4,13 @@
 //! calibration, millimetres:
 //!
 //! ```text
-//! {"frame": 300, "skeleton": "coco17", "poses": [{"keypoints": [[x, y, z, c], ...], "score": s, "track_id": null}]}
+//! {"frame": 300, "skeleton": "coco17", "pose2sim_model": "COCO_17", "poses": [{"keypoints": [[x, y, z, c], ...], "score": s, "track_id": null}]}
 //! ```
 //!
-//! `keypoints` has one entry per joint of `skeleton` (COCO-17 order), `c` in
+//! `pose2sim_model` is the joint set's name in Pose2Sim (`pose_model` of its
+//! `Config.toml`, the skeleton of its `skeletons.py` whose marker names
+//! OpenSim's `Markers_*.xml` use), absent for a set Pose2Sim has none of.
+//! `keypoints` has one entry per joint of `skeleton` (in its order), `c` in
 //! [0, 1] with 0 for a joint that could not be placed. `track_id` is an
 //! integer when tracking is on, else `null`. Every line is flushed when the
 //! writer wraps a line-buffered sink (streaming uses this).
@@ -29,6 +32,8 @@ struct LinePose {
 struct Line<'a> {
     frame: u64,
     skeleton: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pose2sim_model: Option<&'static str>,
     poses: Vec<LinePose>,
 }
 
@@ -43,6 +48,7 @@ pub fn frame_to_line(frame: &Frame3d, skeleton: Skeleton) -> String {
     let line = Line {
         frame: frame.number,
         skeleton: skeleton.name(),
+        pose2sim_model: skeleton.pose2sim().map(|m| m.name),
         poses: frame
             .poses
             .iter()
@@ -113,13 +119,17 @@ mod tests {
         let line = frame_to_line(&frame, Skeleton::Coco17);
         assert_eq!(
             line,
-            r#"{"frame":300,"skeleton":"coco17","poses":[{"keypoints":[[1.0,2.5,-3.0,0.5]],"score":0.75,"track_id":null}]}"#
+            r#"{"frame":300,"skeleton":"coco17","pose2sim_model":"COCO_17","poses":[{"keypoints":[[1.0,2.5,-3.0,0.5]],"score":0.75,"track_id":null}]}"#
         );
         let mut buf = Vec::new();
         let mut w = JsonlWriter::new(&mut buf);
         w.write_frame(&frame, Skeleton::Coco17).unwrap();
         w.finish().unwrap();
         assert_eq!(String::from_utf8(buf).unwrap(), format!("{line}\n"));
+        let line = frame_to_line(&frame, Skeleton::Body25B);
+        assert!(line.contains(r#""skeleton":"body25b","pose2sim_model":"BODY_25B""#), "{line}");
+        let line = frame_to_line(&frame, Skeleton::Panoptic15);
+        assert!(!line.contains("pose2sim_model"), "{line}");
     }
 }
 
