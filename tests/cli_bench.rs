@@ -22,6 +22,9 @@ fn bench_json_has_every_figure_for_the_kernel_asked_for() {
     assert!(o.status.success(), "{stderr}");
     let doc: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     assert_eq!(doc["kernel"], kernel);
+    // The CPU it ran on, with the flags the kernels choose by.
+    assert!(doc["cpu"]["model"].is_string(), "{doc}");
+    assert!(doc["cpu"]["flags"].is_array(), "{doc}");
     let k = &doc["kernels"][kernel];
     for net in ["jointnet_poses_per_s", "posenet_poses_per_s"] {
         for batch in ["1", "15", "64"] {

@@ -113,7 +113,8 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         }
         None => None,
     };
-    let report = SpeedReport { kernel: default.name(), kernels: figures, curves };
+    let cpu = sweeppose_eval::cpu::Cpu::this_machine();
+    let report = SpeedReport { cpu, kernel: default.name(), kernels: figures, curves };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
@@ -124,6 +125,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
 
 /// The report as markdown tables.
 fn print_tables(report: &SpeedReport) {
+    println!("CPU: {}", report.cpu.describe());
     println!("default kernel: {}", report.kernel);
     println!();
     println!(

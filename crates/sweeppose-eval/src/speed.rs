@@ -199,10 +199,12 @@ pub struct Curves {
     pub cameras: Vec<(usize, f64)>,
 }
 
-/// A whole benchmark: the default kernel's name, every kernel measured (by
+/// A whole benchmark: the CPU, the default kernel's name, every kernel measured (by
 /// name, in the order measured) and, if asked for, the cost curves.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SpeedReport {
+    /// The CPU measured on: figures from two CPUs are never one ratio.
+    pub cpu: crate::cpu::Cpu,
     pub kernel: &'static str,
     #[serde(serialize_with = "by_kernel")]
     pub kernels: Vec<KernelFigures>,
@@ -398,6 +400,9 @@ mod tests {
     #[test]
     fn the_report_serialises_to_the_bench_json_document() {
         let report = SpeedReport {
+            cpu: crate::cpu::Cpu::parse(
+                "model name : X\ncpu family : 6\nmodel : 143\nflags : avx2 amx_bf16",
+            ),
             kernel: Kernel::Portable.name(),
             kernels: vec![KernelFigures {
                 kernel: Kernel::Portable,
@@ -411,14 +416,14 @@ mod tests {
         };
         let shares = r#""stream_shares":{"score_volumes":0.5,"posenet":0.25,"jointnet":0.125,"fusion":0.125}"#;
         let want = format!(
-            r#"{{"kernel":"{k}","kernels":{{"{k}":{{"jointnet_poses_per_s":{{"1":10.0,"15":151.0,"64":640.0}},"posenet_poses_per_s":{{"1":20.0,"15":300.0,"64":1281.0}},"jointnet_gflops":{{"1":0.0,"15":2.0,"64":2.0}},"fps_shelf":{{"stream":100.0,"batched":400.0,{shares}}},"fps_campus":{{"stream":120.0,"batched":480.0,{shares}}}}}}},"ms_per_frame_by_persons_5_cameras":{{"1":2.5,"2":3.25}},"ms_per_frame_by_cameras_4_persons":{{"2":1.5}}}}"#,
+            r#"{{"cpu":{{"model":"X","family":6,"model_number":143,"flags":["avx2","amx_bf16"]}},"kernel":"{k}","kernels":{{"{k}":{{"jointnet_poses_per_s":{{"1":10.0,"15":151.0,"64":640.0}},"posenet_poses_per_s":{{"1":20.0,"15":300.0,"64":1281.0}},"jointnet_gflops":{{"1":0.0,"15":2.0,"64":2.0}},"fps_shelf":{{"stream":100.0,"batched":400.0,{shares}}},"fps_campus":{{"stream":120.0,"batched":480.0,{shares}}}}}}},"ms_per_frame_by_persons_5_cameras":{{"1":2.5,"2":3.25}},"ms_per_frame_by_cameras_4_persons":{{"2":1.5}}}}"#,
             k = Kernel::Portable.name()
         );
         assert_eq!(serde_json::to_string(&report).expect("serialises"), want);
         // Without curves the document has no curve keys.
         let bare = SpeedReport { curves: None, ..report };
         let doc = serde_json::to_value(&bare).expect("serialises");
-        assert_eq!(doc.as_object().map(|o| o.len()), Some(2));
+        assert_eq!(doc.as_object().map(|o| o.len()), Some(3));
     }
 
     #[test]
