@@ -79,5 +79,5 @@ def test_pose2sim_kinematics_run_on_our_files_and_fit_as_on_theirs(tmp_path, run
         got = next(v for k, v in rms_ours.items() if k.startswith(mine.stem))
         want = next(v for k, v in rms_theirs.items() if k.startswith(ref.stem.rsplit("_", 1)[0]))
         print(f"{ref.name}: Pose2Sim {want:.1f} mm, sweeppose ({mine.name}) {got:.1f} mm")
-        # Measured (docs/python.md): 12.8 against 12.1 and 34.4 against 32.2 mm.
+        # Measured (docs/python.md): 12.6 against 12.1 and 28.9 against 32.2 mm.
         assert got <= 1.25 * want, (ref.name, got, want)
