@@ -115,3 +115,33 @@ fn an_unknown_output_extension_is_named_before_any_work() {
     assert!(!stderr.contains("depth planes"), "no estimation ran: {stderr}");
     assert!(!dir.path().join("poses.xlsx").exists());
 }
+
+#[test]
+fn offline_smoothing_keeps_every_track_and_placed_joint() {
+    let (dir, det) = detections();
+    let plain = dir.path().join("plain.jsonl");
+    let smoothed = dir.path().join("smoothed.jsonl");
+    let track = ["--track", "--track-birth", "1"];
+    assert!(infer(&det, &plain, &track).status.success());
+    let out =
+        infer(&det, &smoothed, &[&track[..], &["--smooth-offline", "--limb-lengths"]].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let a = sweeppose_io::output::jsonl::read_poses(&plain).unwrap();
+    let b = sweeppose_io::output::jsonl::read_poses(&smoothed).unwrap();
+    assert_eq!(a.len(), b.len());
+    let mut moved: f64 = 0.0;
+    for (fa, fb) in a.iter().zip(&b) {
+        assert_eq!(fa.poses.len(), fb.poses.len());
+        for (pa, pb) in fa.poses.iter().zip(&fb.poses) {
+            assert_eq!(pa.track_id, pb.track_id);
+            for (ka, kb) in pa.keypoints.iter().zip(&pb.keypoints) {
+                assert_eq!(ka.confidence > 0.0, kb.confidence > 0.0);
+                moved = moved.max((ka.x - kb.x).abs().max((ka.z - kb.z).abs()));
+            }
+        }
+    }
+    assert!(moved > 0.0 && moved < 200.0, "{moved} mm");
+    // Without tracking there is nothing to smooth: refused, not ignored.
+    let out = infer(&det, &smoothed, &["--smooth-offline"]);
+    assert!(!out.status.success());
+}

@@ -187,3 +187,12 @@ fn under_load_every_good_frame_is_answered_and_every_bad_line_reported() {
     }
     assert!(!stderr.contains("panicked"), "{stderr}");
 }
+
+#[test]
+fn offline_smoothing_is_refused_by_a_stream_and_named() {
+    let out = stream(&["--track", "--smooth-offline"], &input());
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("--smooth-offline") && stderr.contains("--smooth"), "{stderr}");
+    assert!(out.stdout.is_empty(), "nothing written before the refusal");
+}

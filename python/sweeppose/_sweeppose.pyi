@@ -147,6 +147,10 @@ class Pipeline:
         smooth_beta: float = 0.005,
         smooth_d_cutoff: float = 1.0,
         fps: float = 30.0,
+        smooth_offline: bool = False,
+        limb_lengths: bool = False,
+        smooth_accel: float = 3000.0,
+        smooth_noise: float = 40.0,
     ) -> None: ...
     def estimate(
         self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None
@@ -161,7 +165,8 @@ class Pipeline:
     ) -> List[Frame3d]:
         """Every frame, in parallel with the GIL released, then tracked in order; output_skeleton="input" keeps Detections' own joint set."""
     def stream(self) -> "Stream":
-        """A live stream: push frames one at a time, tracked over the pushes when the pipeline tracks."""
+        """A live stream: push frames one at a time, tracked over the pushes when the pipeline tracks.
+        Refused for a pipeline with smooth_offline=True (it needs the whole run)."""
     @property
     def rig(self) -> Rig:
         """The rig this pipeline runs on."""

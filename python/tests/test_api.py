@@ -139,6 +139,27 @@ def test_tracking_gives_ids_after_birth(shelf_rig, shelf_detections):
     assert later and all(isinstance(t, int) for t in later)
 
 
+def test_offline_smoothing_moves_tracked_joints_only_and_is_refused_by_a_stream(
+    shelf_rig, shelf_detections
+):
+    plain = sp.Pipeline(shelf_rig, model="shelf", track=True, track_birth=1)
+    smoothed = sp.Pipeline(
+        shelf_rig, model="shelf", track=True, track_birth=1, smooth_offline=True, limb_lengths=True
+    )
+    a, b = plain.run(shelf_detections), smoothed.run(shelf_detections)
+    assert [r.track_ids for r in a] == [r.track_ids for r in b], "the same tracks"
+    placed = [r.poses[..., 3] > 0 for r in a]
+    assert [p.tolist() for p in placed] == [(r.poses[..., 3] > 0).tolist() for r in b]
+    moved = max(np.abs(x.poses[..., :3] - y.poses[..., :3]).max() for x, y in zip(a, b))
+    assert 0 < moved < 200, moved
+    with pytest.raises(sp.Error, match="stream"):
+        smoothed.stream()
+    with pytest.raises(sp.Error, match="needs track"):
+        sp.Pipeline(shelf_rig, model="shelf", smooth_offline=True)
+    with pytest.raises(sp.Error, match="needs smooth_offline"):
+        sp.Pipeline(shelf_rig, model="shelf", track=True, limb_lengths=True)
+
+
 def test_run_releases_the_gil(shelf_pipeline, shelf_detections):
     frames = list(shelf_detections) * 8
     during, seconds = ticks_during(lambda: shelf_pipeline.run(frames))

@@ -78,7 +78,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         }
     }
     let tracking = args.tracking.config();
-    let pipeline = args.method.pipeline(&cal.rig, tracking)?;
+    let pipeline = args.method.smoothed_pipeline(&cal.rig, tracking, args.tracking.offline())?;
     let (mut frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
     let skeleton = match args.output_skeleton {
         OutputSkeleton::Input if det.source_skeleton != Skeleton::Coco17 => {

@@ -18,6 +18,7 @@ mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
+use sweeppose_core::temporal::OfflineSmoothing;
 use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
 use sweeppose_io::calibration::CalibrationOptions;
 
@@ -342,6 +343,17 @@ impl MethodArgs {
         rig: &sweeppose_core::rig::Rig,
         tracking: Option<sweeppose_core::track::TrackerConfig>,
     ) -> anyhow::Result<sweeppose_core::Pipeline> {
+        self.smoothed_pipeline(rig, tracking, None)
+    }
+
+    /// [`MethodArgs::pipeline`], each track then smoothed over the whole run
+    /// when `offline` is given (files only).
+    pub fn smoothed_pipeline(
+        &self,
+        rig: &sweeppose_core::rig::Rig,
+        tracking: Option<sweeppose_core::track::TrackerConfig>,
+        offline: Option<OfflineSmoothing>,
+    ) -> anyhow::Result<sweeppose_core::Pipeline> {
         let shape_flags = self.depth_planes.is_some()
             || self.relative_planes.is_some()
             || self.score_function.is_some()
@@ -374,6 +386,9 @@ impl MethodArgs {
         }
         if let Some(t) = tracking {
             builder = builder.tracking(t);
+        }
+        if let Some(o) = offline {
+            builder = builder.offline_smoothing(o);
         }
         Ok(builder.build()?)
     }
@@ -462,12 +477,35 @@ pub struct TrackArgs {
     /// One-Euro cutoff of the speed estimate, Hz.
     #[arg(long, default_value_t = OneEuroConfig::default().d_cutoff_hz, value_parser = parse_positive)]
     pub smooth_d_cutoff: f64,
+    /// Zero-lag smoothing of each track over the whole run (a
+    /// Rauch-Tung-Striebel smoother; needs --track; files only, not stream).
+    #[arg(long, requires = "track")]
+    pub smooth_offline: bool,
+    /// With --smooth-offline: joint acceleration the smoother allows, mm/s^2 (lower is smoother).
+    #[arg(long, default_value_t = OfflineSmoothing::default().accel_mm_s2, value_parser = parse_positive)]
+    pub smooth_accel: f64,
+    /// With --smooth-offline: error of a measured joint, mm.
+    #[arg(long, default_value_t = OfflineSmoothing::default().noise_mm, value_parser = parse_positive)]
+    pub smooth_noise: f64,
+    /// With --smooth-offline: hold each track's thigh, shin, upper-arm and forearm lengths at their median.
+    #[arg(long, requires = "smooth_offline")]
+    pub limb_lengths: bool,
     /// Frame rate of the input, Hz (smoothing time steps; TRC DataRate).
     #[arg(long, default_value_t = OneEuroConfig::default().rate_hz, value_parser = parse_positive)]
     pub fps: f64,
 }
 
 impl TrackArgs {
+    /// The offline smoothing's settings, when --smooth-offline is given.
+    pub fn offline(&self) -> Option<OfflineSmoothing> {
+        self.smooth_offline.then_some(OfflineSmoothing {
+            rate_hz: self.fps,
+            accel_mm_s2: self.smooth_accel,
+            noise_mm: self.smooth_noise,
+            limb_lengths: self.limb_lengths,
+        })
+    }
+
     /// The tracking stage's settings, when --track is given.
     pub fn config(&self) -> Option<TrackerConfig> {
         self.track.then(|| TrackerConfig {

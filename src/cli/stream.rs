@@ -77,6 +77,11 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("note: {n}"));
     }
     let rig = &cal.rig;
+    if args.tracking.smooth_offline {
+        anyhow::bail!(
+            "--smooth-offline looks ahead over the whole run, which a stream cannot; use --smooth (One-Euro, causal)"
+        );
+    }
     let pipeline = args.method.pipeline(rig, args.tracking.config())?;
     super::note_planes(&pipeline, out);
     let options = DetectionOptions {

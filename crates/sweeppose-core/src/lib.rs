@@ -9,7 +9,7 @@
 //! 4. the networks ([`nets`], run by their own inference engine) turn score
 //!    volumes into person and joint depths, back-projected to 3D ([`estimate`]);
 //! 5. the per-view 3D poses of a frame are fused ([`fuse`]), then tracked and
-//!    smoothed ([`track`]).
+//!    smoothed ([`track`]; offline and zero-lag for files: [`temporal`]).
 //!
 //! Units: world millimetres, pixels of the original image. Frames and camera
 //! conventions are stated once, in [`camera`]. Joint orders live in [`skeleton`].
@@ -61,6 +61,7 @@ pub mod skeleton;
 pub mod softargmax;
 pub mod sweep;
 pub mod synth;
+pub mod temporal;
 #[doc(hidden)]
 pub mod test_support;
 pub mod track;
@@ -76,4 +77,5 @@ pub use pose::{Detections, Frame, Frame3d, Keypoint2d, Keypoint3d, Pose2d, Pose3
 pub use retriangulate::ViewAgreement;
 pub use rig::Rig;
 pub use skeleton::Skeleton;
+pub use temporal::OfflineSmoothing;
 pub use track::TrackerConfig;

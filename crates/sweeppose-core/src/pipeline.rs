@@ -13,7 +13,9 @@
 //! Settings that do not change the score volumes (fusion threshold, views
 //! per person, refinement, depth range) can be set on top of any of them.
 //! [`Pipeline::estimate`] runs one frame; [`Pipeline::run`] runs many in
-//! parallel, in order, then the tracking stage; [`Pipeline::stream`] keeps
+//! parallel, in order, then the tracking stage and, if asked for, the
+//! offline zero-lag smoothing of each track ([`crate::temporal`]);
+//! [`Pipeline::stream`] keeps
 //! the state of a live stream (work buffers, tracks).
 
 use std::borrow::Borrow;
@@ -31,6 +33,7 @@ use crate::pose::{Frame, Frame3d, Pose2d};
 use crate::rig::Rig;
 use crate::skeleton::{ALL_SKELETONS, Skeleton};
 use crate::sweep::Planes;
+use crate::temporal::{OfflineSmoothing, smooth_tracks};
 use crate::track::{Tracker, TrackerConfig};
 use crate::triangulate::{TriangulationConfig, triangulate_frame};
 
@@ -122,6 +125,7 @@ pub struct PipelineBuilder {
     overrides: Overrides,
     kernel: Option<Kernel>,
     tracking: Option<TrackerConfig>,
+    offline: Option<OfflineSmoothing>,
 }
 
 impl PipelineBuilder {
@@ -180,6 +184,14 @@ impl PipelineBuilder {
         self
     }
 
+    /// After tracking, filter each track over the whole run, zero-lag
+    /// ([`crate::temporal`]); [`Pipeline::run`] only, as a stream cannot
+    /// look ahead. Without tracking there are no tracks and nothing changes.
+    pub fn offline_smoothing(mut self, config: OfflineSmoothing) -> Self {
+        self.offline = Some(config);
+        self
+    }
+
     /// The pipeline, or why it cannot run on this rig.
     ///
     /// # Errors
@@ -222,7 +234,13 @@ impl PipelineBuilder {
                 Method::Sweep(Box::new(estimator.with_simd(kernel.simd())))
             }
         };
-        Ok(Pipeline { rig: self.rig, method, kernel, tracking: self.tracking })
+        Ok(Pipeline {
+            rig: self.rig,
+            method,
+            kernel,
+            tracking: self.tracking,
+            offline: self.offline,
+        })
     }
 }
 
@@ -237,6 +255,7 @@ pub struct Pipeline {
     method: Method,
     kernel: Kernel,
     tracking: Option<TrackerConfig>,
+    offline: Option<OfflineSmoothing>,
 }
 
 impl Pipeline {
@@ -249,6 +268,7 @@ impl Pipeline {
             overrides: Overrides::default(),
             kernel: None,
             tracking: None,
+            offline: None,
         }
     }
 
@@ -284,6 +304,12 @@ impl Pipeline {
     /// The tracking stage's settings, when it is on.
     pub fn tracking(&self) -> Option<&TrackerConfig> {
         self.tracking.as_ref()
+    }
+
+    /// The offline smoothing's settings, when it is on ([`Pipeline::run`]
+    /// only: a [`Stream`] cannot look ahead and leaves it out).
+    pub fn offline_smoothing(&self) -> Option<&OfflineSmoothing> {
+        self.offline.as_ref()
     }
 
     /// A frame from views keyed by camera name (cameras not named have no
@@ -399,6 +425,9 @@ impl Pipeline {
             let mut tracker = Tracker::new(config);
             for f in &mut out {
                 tracker.update(f);
+            }
+            if let Some(offline) = &self.offline {
+                smooth_tracks(&mut out, offline);
             }
         }
         Ok(out)

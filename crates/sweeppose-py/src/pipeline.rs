@@ -6,13 +6,13 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use sweeppose_core::FullSkeletonConfig;
 use sweeppose_core::config::{ScoreFunction, SweepConfig};
 use sweeppose_core::nets::{Kernel, Model};
 use sweeppose_core::pipeline::Pipeline;
 use sweeppose_core::pose::{Frame, Pose2d};
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
+use sweeppose_core::{FullSkeletonConfig, OfflineSmoothing};
 
 use crate::convert::{parse_skeleton, views_from_dict};
 use crate::errors::{guard, model_error, pipeline_error, value_error};
@@ -171,6 +171,11 @@ impl Frames {
 ///         that support the pose.
 ///     track: give each person a stable track id over frames (`run`).
 ///     smooth: One-Euro smoothing of each track's joints (needs track).
+///     smooth_offline: zero-lag smoothing of each track over the whole run
+///         (a Rauch-Tung-Striebel smoother; needs track; `run` only, a
+///         stream cannot look ahead).
+///     limb_lengths: with smooth_offline, hold each track's thigh, shin,
+///         upper-arm and forearm lengths at their median.
 ///     fusion_threshold: fusion distance threshold, mean per-joint mm.
 ///     depth_range: person depth range (lo, hi) in mm (default: derived
 ///         per camera from the rig).
@@ -184,6 +189,8 @@ impl Frames {
 ///         frames before a track gets an id, frames a track survives unseen.
 ///     smooth_min_cutoff, smooth_beta, smooth_d_cutoff, fps: One-Euro
 ///         settings (Hz, s/mm, Hz) and the input's frame rate (Hz).
+///     smooth_accel, smooth_noise: the offline smoother's joint
+///         acceleration (mm/s²) and measurement error (mm).
 ///
 /// The defaults are those of `sweeppose infer`; the same options give the
 /// same poses, bit for bit.
@@ -288,9 +295,9 @@ impl PyPipeline {
 #[pymethods]
 impl PyPipeline {
     #[new]
-    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = false, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0))]
+    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = false, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = 3000.0, smooth_noise = 40.0))]
     #[pyo3(
-        text_signature = "(rig, model='generic', *, method='sweep', refine=False, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0)"
+        text_signature = "(rig, model='generic', *, method='sweep', refine=False, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=3000.0, smooth_noise=40.0)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -316,6 +323,10 @@ impl PyPipeline {
         smooth_beta: f64,
         smooth_d_cutoff: f64,
         fps: f64,
+        smooth_offline: bool,
+        limb_lengths: bool,
+        smooth_accel: f64,
+        smooth_noise: f64,
     ) -> PyResult<PyPipeline> {
         let triangulation = match method {
             "sweep" => false,
@@ -398,6 +409,20 @@ impl PyPipeline {
         }
         if smooth && !track {
             return Err(value_error("smooth=True needs track=True"));
+        }
+        if smooth_offline && !track {
+            return Err(value_error("smooth_offline=True needs track=True"));
+        }
+        if limb_lengths && !smooth_offline {
+            return Err(value_error("limb_lengths=True needs smooth_offline=True"));
+        }
+        if smooth_offline {
+            builder = builder.offline_smoothing(OfflineSmoothing {
+                rate_hz: positive("fps", fps)?,
+                accel_mm_s2: positive("smooth_accel", smooth_accel)?,
+                noise_mm: positive("smooth_noise", smooth_noise)?,
+                limb_lengths,
+            });
         }
         if track {
             if track_birth < 1 {
@@ -550,8 +575,18 @@ impl PyPipeline {
     ///
     /// Returns:
     ///     Stream: `push(views, *, skeleton, frame)` per frame.
-    fn stream(slf: &Bound<'_, Self>) -> PyStream {
-        PyStream::new(slf)
+    ///
+    /// Raises:
+    ///     sweeppose.Error: the pipeline smooths offline (`smooth_offline`),
+    ///         which needs the whole run: use `smooth=True` for a stream.
+    fn stream(slf: &Bound<'_, Self>) -> PyResult<PyStream> {
+        if slf.borrow().inner.offline_smoothing().is_some() {
+            return Err(value_error(
+                "smooth_offline=True looks ahead over the whole run, which a stream cannot; \
+                 use smooth=True (One-Euro, causal) for a stream",
+            ));
+        }
+        Ok(PyStream::new(slf))
     }
 
     /// The rig this pipeline runs on.

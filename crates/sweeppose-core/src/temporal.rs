@@ -1,0 +1,315 @@
+//! Offline temporal filtering of tracked poses: for files, where every frame
+//! of a track is known before any is written, so the filter can look ahead
+//! and add no lag (the tracker's One-Euro smoothing, for streams, cannot).
+//!
+//! Owns, per track id over a run's frames ([`smooth_tracks`]):
+//! - **Zero-lag smoothing**: a Rauch-Tung-Striebel smoother (a Kalman filter
+//!   forward, its correction backward) per joint and axis, constant-velocity
+//!   model: white acceleration of [`OfflineSmoothing::accel_mm_s2`], joint
+//!   positions measured with [`OfflineSmoothing::noise_mm`] of error. Time
+//!   steps follow the frame numbers at [`OfflineSmoothing::rate_hz`], so a
+//!   gap in the numbering, or frames where the track or the joint is
+//!   missing, widen the prediction's uncertainty rather than break the
+//!   track. Only joints that were placed are moved: a missing joint stays
+//!   missing (nothing is presented as data that no view saw).
+//! - **Limb lengths held constant** (optional, after smoothing): per track,
+//!   each limb's length is the median over the frames where both its ends
+//!   are placed; each frame's limbs are then set to it, outwards along the
+//!   chains hip -> knee -> ankle and shoulder -> elbow -> wrist, keeping each
+//!   limb's direction. A person's bones do not change length; triangulated
+//!   ones do by centimetres, which OpenSim's rigid segments must absorb.
+//!
+//! Works on COCO-17 poses (the networks' joints), as tracking does.
+
+use nalgebra::{Matrix2, Point3, Vector2};
+use std::collections::BTreeMap;
+
+use crate::pose::Frame3d;
+use crate::skeleton::coco;
+
+/// Settings of [`smooth_tracks`]; see the module doc.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OfflineSmoothing {
+    /// Frames per second of the input.
+    pub rate_hz: f64,
+    /// Standard deviation of a joint's acceleration, mm/s²: lower is
+    /// smoother.
+    pub accel_mm_s2: f64,
+    /// Standard deviation of a joint's measured position, mm.
+    pub noise_mm: f64,
+    /// Hold each track's limb lengths at their median.
+    pub limb_lengths: bool,
+}
+
+impl Default for OfflineSmoothing {
+    fn default() -> Self {
+        OfflineSmoothing {
+            rate_hz: 30.0,
+            // Measured on Campus (real HRNet detections, 25 fps, with
+            // --refine): 3000 mm/s² over 40 mm gave 97.5 PCP (campus
+            // model, fusion 50 mm) and 97.3 (generic), against 97.1 and 96.9
+            // at 10000 over 20, and 97.0 at 500 over 40 (too smooth). What
+            // counts is their ratio: 1000/40 and 3000/80 read the same.
+            accel_mm_s2: 3000.0,
+            noise_mm: 40.0,
+            limb_lengths: false,
+        }
+    }
+}
+
+/// The limbs whose lengths are held, in chain order (parent first), so that
+/// a child is placed after its parent has moved.
+const CHAINS: [(usize, usize); 8] = [
+    (coco::LEFT_HIP, coco::LEFT_KNEE),
+    (coco::LEFT_KNEE, coco::LEFT_ANKLE),
+    (coco::RIGHT_HIP, coco::RIGHT_KNEE),
+    (coco::RIGHT_KNEE, coco::RIGHT_ANKLE),
+    (coco::LEFT_SHOULDER, coco::LEFT_ELBOW),
+    (coco::LEFT_ELBOW, coco::LEFT_WRIST),
+    (coco::RIGHT_SHOULDER, coco::RIGHT_ELBOW),
+    (coco::RIGHT_ELBOW, coco::RIGHT_WRIST),
+];
+
+/// Filters every track of `frames` (frame order, as the pipeline gives
+/// them) in place; untracked poses are left as they are. See the module doc.
+pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
+    // Per track: (frame index, pose index), in frame order.
+    let mut tracks: BTreeMap<u64, Vec<(usize, usize)>> = BTreeMap::new();
+    for (f, frame) in frames.iter().enumerate() {
+        for (p, pose) in frame.poses.iter().enumerate() {
+            if let Some(id) = pose.track_id {
+                tracks.entry(id).or_default().push((f, p));
+            }
+        }
+    }
+    for members in tracks.values() {
+        let joints =
+            members.iter().map(|&(f, p)| frames[f].poses[p].keypoints.len()).min().unwrap_or(0);
+        let times: Vec<f64> =
+            members.iter().map(|&(f, _)| frames[f].number as f64 / config.rate_hz).collect();
+        for j in 0..joints {
+            for axis in 0..3 {
+                let measured: Vec<Option<f64>> = members
+                    .iter()
+                    .map(|&(f, p)| {
+                        let k = &frames[f].poses[p].keypoints[j];
+                        (k.confidence > 0.0).then_some([k.x, k.y, k.z][axis])
+                    })
+                    .collect();
+                let smoothed = rts(&times, &measured, config);
+                for (&(f, p), s) in members.iter().zip(smoothed) {
+                    let k = &mut frames[f].poses[p].keypoints[j];
+                    if let Some(s) = s {
+                        *[&mut k.x, &mut k.y, &mut k.z][axis] = s;
+                    }
+                }
+            }
+        }
+        if config.limb_lengths && joints >= 17 {
+            hold_limb_lengths(frames, members);
+        }
+    }
+}
+
+/// The smoothed values of one coordinate measured at `times` (s, increasing;
+/// `None` where not measured), `None` where it was not measured.
+fn rts(times: &[f64], measured: &[Option<f64>], config: &OfflineSmoothing) -> Vec<Option<f64>> {
+    let Some(first) = measured.iter().position(Option::is_some) else {
+        return vec![None; measured.len()];
+    };
+    let r = config.noise_mm * config.noise_mm;
+    let q = config.accel_mm_s2 * config.accel_mm_s2;
+    let h = Vector2::new(1.0, 0.0);
+    let n = measured.len();
+    // Forward: filtered (x, P) and predicted (x, P, F) per step.
+    let mut filtered: Vec<(Vector2<f64>, Matrix2<f64>)> = Vec::with_capacity(n);
+    let mut predicted: Vec<(Vector2<f64>, Matrix2<f64>, Matrix2<f64>)> = Vec::with_capacity(n);
+    // Start at the first measurement, speed unknown (1 m/s spread).
+    let mut x = Vector2::new(measured[first].unwrap_or(0.0), 0.0);
+    let mut p = Matrix2::new(r, 0.0, 0.0, 1.0e6);
+    for k in 0..n {
+        let (f, xp, pp) = if k <= first {
+            (Matrix2::identity(), x, p)
+        } else {
+            let dt = (times[k] - times[k - 1]).max(0.0);
+            let f = Matrix2::new(1.0, dt, 0.0, 1.0);
+            // Discrete white acceleration over dt.
+            let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
+            let qm = q * Matrix2::new(dt4 / 4.0, dt3 / 2.0, dt3 / 2.0, dt2);
+            (f, f * x, f * p * f.transpose() + qm)
+        };
+        predicted.push((xp, pp, f));
+        (x, p) = match measured[k] {
+            Some(z) if k > first => {
+                let s = (h.transpose() * pp * h)[0] + r;
+                let gain = pp * h / s;
+                let x = xp + gain * (z - (h.transpose() * xp)[0]);
+                (x, (Matrix2::identity() - gain * h.transpose()) * pp)
+            }
+            _ => (xp, pp),
+        };
+        filtered.push((x, p));
+    }
+    // Backward.
+    let mut smoothed = filtered.clone();
+    for k in (first..n.saturating_sub(1)).rev() {
+        let (xf, pf) = filtered[k];
+        let (xp, pp, f) = predicted[k + 1];
+        let Some(inv) = pp.try_inverse() else { continue };
+        let c = pf * f.transpose() * inv;
+        smoothed[k].0 = xf + c * (smoothed[k + 1].0 - xp);
+    }
+    measured.iter().zip(&smoothed).map(|(m, (x, _))| m.map(|_| x[0])).collect()
+}
+
+/// Sets each frame's limbs of one track (its `(frame, pose)` members) to the
+/// track's median lengths; see the module doc.
+fn hold_limb_lengths(frames: &mut [Frame3d], members: &[(usize, usize)]) {
+    let at = |k: &crate::pose::Keypoint3d| (k.confidence > 0.0).then(|| Point3::new(k.x, k.y, k.z));
+    let lengths: Vec<Option<f64>> = CHAINS
+        .iter()
+        .map(|&(a, b)| {
+            let mut l: Vec<f64> = members
+                .iter()
+                .filter_map(|&(f, p)| {
+                    let k = &frames[f].poses[p].keypoints;
+                    Some((at(&k[b])? - at(&k[a])?).norm())
+                })
+                .collect();
+            if l.is_empty() {
+                return None;
+            }
+            let mid = l.len() / 2;
+            Some(*l.select_nth_unstable_by(mid, f64::total_cmp).1)
+        })
+        .collect();
+    for &(f, p) in members {
+        let k = &mut frames[f].poses[p].keypoints;
+        // Where each joint was before this frame's limbs moved: a child
+        // keeps its own direction from its parent's old place.
+        let before: Vec<Option<Point3<f64>>> = k.iter().map(at).collect();
+        for (&(a, b), len) in CHAINS.iter().zip(&lengths) {
+            let (Some(len), Some(pa), Some(pb), Some(na)) = (len, before[a], before[b], at(&k[a]))
+            else {
+                continue;
+            };
+            let dir = pb - pa;
+            if dir.norm() > 1e-9 {
+                let nb = na + dir.normalize() * *len;
+                (k[b].x, k[b].y, k[b].z) = (nb.x, nb.y, nb.z);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::pose::{Keypoint3d, Pose3d};
+    use crate::test_support::shelf_people;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// A person walking along x at 1 m/s, seen at 30 fps with `noise` mm of
+    /// error per coordinate; returns the frames and the true joints.
+    fn walk(frames: u64, noise: f64, seed: u64) -> (Vec<Frame3d>, Vec<Vec<Point3<f64>>>) {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let n = Normal::new(0.0, noise).unwrap();
+        let base = shelf_people()[0];
+        let mut out = Vec::new();
+        let mut truth = Vec::new();
+        for f in 0..frames {
+            let shift = 1000.0 * f as f64 / 30.0;
+            let joints: Vec<Point3<f64>> =
+                base.iter().map(|p| Point3::new(p.x + shift, p.y, p.z)).collect();
+            let keypoints = joints
+                .iter()
+                .map(|p| Keypoint3d {
+                    x: p.x + n.sample(&mut rng),
+                    y: p.y + n.sample(&mut rng),
+                    z: p.z + n.sample(&mut rng),
+                    confidence: 0.9,
+                })
+                .collect();
+            out.push(Frame3d {
+                number: f,
+                poses: vec![Pose3d { keypoints, score: 0.9, track_id: Some(1) }],
+            });
+            truth.push(joints);
+        }
+        (out, truth)
+    }
+
+    fn error(frames: &[Frame3d], truth: &[Vec<Point3<f64>>]) -> f64 {
+        let (mut sum, mut n) = (0.0, 0);
+        for (f, t) in frames.iter().zip(truth) {
+            for (k, x) in f.poses[0].keypoints.iter().zip(t) {
+                sum += (Point3::new(k.x, k.y, k.z) - x).norm();
+                n += 1;
+            }
+        }
+        sum / n as f64
+    }
+
+    #[test]
+    fn smoothing_a_noisy_walk_brings_it_closer_to_the_truth_without_lag() {
+        let (mut frames, truth) = walk(90, 20.0, 3);
+        let before = error(&frames, &truth);
+        smooth_tracks(&mut frames, &OfflineSmoothing::default());
+        let after = error(&frames, &truth);
+        assert!(after < 0.6 * before, "{before:.1} -> {after:.1} mm");
+        // No lag: the mean x error over the walk is near zero (a causal
+        // filter would trail by its delay times 1 m/s).
+        let bias: f64 =
+            frames.iter().zip(&truth).map(|(f, t)| f.poses[0].keypoints[0].x - t[0].x).sum::<f64>()
+                / frames.len() as f64;
+        assert!(bias.abs() < 3.0, "bias {bias:.1} mm");
+    }
+
+    #[test]
+    fn missing_joints_stay_missing_and_gaps_are_bridged() {
+        let (mut frames, truth) = walk(60, 10.0, 4);
+        frames[10].poses[0].keypoints[5] = Keypoint3d::default();
+        // Frames 30 to 39 are not in the run (a gap in the numbering).
+        frames.drain(30..40);
+        let truth: Vec<Vec<Point3<f64>>> = truth
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| !(30..40).contains(i))
+            .map(|(_, t)| t)
+            .collect();
+        let before = error(&frames, &truth);
+        smooth_tracks(&mut frames, &OfflineSmoothing::default());
+        assert_eq!(frames[10].poses[0].keypoints[5], Keypoint3d::default());
+        assert!(error(&frames, &truth) < before);
+        assert!(frames.iter().flat_map(|f| &f.poses[0].keypoints).all(|k| k.x.is_finite()));
+    }
+
+    #[test]
+    fn untracked_poses_are_left_alone() {
+        let (mut frames, _) = walk(10, 20.0, 5);
+        for f in &mut frames {
+            f.poses[0].track_id = None;
+        }
+        let before = frames.clone();
+        smooth_tracks(&mut frames, &OfflineSmoothing { limb_lengths: true, ..Default::default() });
+        assert_eq!(frames, before);
+    }
+
+    #[test]
+    fn limb_lengths_are_held_at_the_tracks_median() {
+        let (mut frames, truth) = walk(31, 0.0, 6);
+        // Frame 7's left shin is 80 mm too long, along its own direction.
+        let k = &mut frames[7].poses[0].keypoints;
+        let (knee, ankle) = (truth[7][coco::LEFT_KNEE], truth[7][coco::LEFT_ANKLE]);
+        let long = ankle + (ankle - knee).normalize() * 80.0;
+        (k[coco::LEFT_ANKLE].x, k[coco::LEFT_ANKLE].y, k[coco::LEFT_ANKLE].z) =
+            (long.x, long.y, long.z);
+        let config =
+            OfflineSmoothing { accel_mm_s2: 1e9, limb_lengths: true, ..Default::default() };
+        smooth_tracks(&mut frames, &config);
+        let a = &frames[7].poses[0].keypoints[coco::LEFT_ANKLE];
+        let moved_back = (Point3::new(a.x, a.y, a.z) - ankle).norm();
+        assert!(moved_back < 5.0, "ankle {moved_back:.1} mm from the truth");
+    }
+}
