@@ -224,6 +224,10 @@ pub struct MethodArgs {
     /// support the pose (beyond the paper).
     #[arg(long)]
     pub refine: bool,
+    /// Run the joint stage (JointNet) on at most K target views per person,
+    /// the best by 2D confidence: less work per frame (beyond the paper).
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=64))]
+    pub joint_views: Option<u64>,
     /// Learning-free only (a model fixes these): person depth planes D.
     #[arg(long, value_parser = clap::value_parser!(u64).range(2..=1024))]
     pub depth_planes: Option<u64>,
@@ -383,6 +387,9 @@ impl MethodArgs {
         }
         if self.refine {
             builder = builder.refine(true);
+        }
+        if let Some(k) = self.joint_views {
+            builder = builder.joint_views(k as usize);
         }
         if let Some(t) = tracking {
             builder = builder.tracking(t);

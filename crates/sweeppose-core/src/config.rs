@@ -129,6 +129,12 @@ pub struct SweepConfig {
     /// Joint level soft-argmax.
     pub joint_softargmax: SoftArgmax,
     pub fusion: FusionConfig,
+    /// Run the joint stage (JointNet) on at most this many target views per
+    /// person, the best by 2D confidence and person-depth peak; `None`: every
+    /// target pose (the paper). A setting of the run, not of the model: a
+    /// model file never holds it. See `estimate::best_views`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub joint_views: Option<usize>,
 }
 
 impl Default for SweepConfig {
@@ -148,6 +154,7 @@ impl Default for SweepConfig {
             person_softargmax: SoftArgmax::FixedWindows { window: 16 },
             joint_softargmax: SoftArgmax::Plain,
             fusion: FusionConfig::default(),
+            joint_views: None,
         }
     }
 }

@@ -116,6 +116,7 @@ struct Overrides {
     fusion_threshold_mm: Option<f64>,
     min_views: Option<usize>,
     refine: Option<bool>,
+    joint_views: Option<usize>,
 }
 
 /// Builds a [`Pipeline`]; see the module doc.
@@ -171,6 +172,13 @@ impl PipelineBuilder {
         self
     }
 
+    /// Run the joint stage on at most `k` target views per person
+    /// ([`SweepConfig::joint_views`]): less work per frame.
+    pub fn joint_views(mut self, k: usize) -> Self {
+        self.overrides.joint_views = Some(k);
+        self
+    }
+
     /// The engine's kernel, and the sweep's vector width with it (default:
     /// [`Kernel::best`]).
     pub fn kernel(mut self, kernel: Kernel) -> Self {
@@ -213,6 +221,9 @@ impl PipelineBuilder {
             }
             if let Some(r) = o.refine {
                 config.fusion.refine = r;
+            }
+            if let Some(k) = o.joint_views {
+                config.joint_views = Some(k);
             }
             config
         };
@@ -547,6 +558,35 @@ mod tests {
         for (f, got) in frames.iter().zip(&all) {
             assert_eq!(got.poses.len(), 3, "three people in frame {}", f.number);
             assert_eq!(&pipe.estimate(f).unwrap(), got, "run is estimate, frame by frame");
+        }
+    }
+
+    #[test]
+    fn joint_views_run_the_joint_stage_on_k_views_per_person_and_find_everyone() {
+        let people = shelf_people();
+        let frames = frames(2);
+        for k in [1, 2, 3] {
+            let pipe = Pipeline::builder(shelf_rig())
+                .model(shipped("shelf.safetensors"))
+                .joint_views(k)
+                .build()
+                .unwrap();
+            let estimator = pipe.estimator().unwrap();
+            for f in &frames {
+                // 5 cameras see 3 people: 15 target poses, k per person left.
+                let views = estimator.view_poses(f, &mut Workspace::default());
+                assert_eq!(views.len(), 3 * k, "k = {k}");
+                let got = pipe.estimate(f).unwrap();
+                assert_eq!(got.poses.len(), 3, "k = {k}: three people");
+                for truth in &people {
+                    let best = got
+                        .poses
+                        .iter()
+                        .map(|p| crate::pose::mpjpe_mm(truth, p))
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(best < 100.0, "k = {k}: {best:.1} mm");
+                }
+            }
         }
     }
 
