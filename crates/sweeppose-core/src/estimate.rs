@@ -124,12 +124,6 @@ pub enum EstimateError {
     BadRange(f64, f64),
 }
 
-/// Targets whose person depths put them within this distance (mm, between
-/// the back-projected hips) are one person to [`Estimator::best_views`]: a
-/// person depth a few planes off moves the point by 100-200 mm, and people
-/// stand farther apart than this.
-const PERSON_GROUP_MM: f64 = 400.0;
-
 /// How far refinement may move a joint, mm: beyond it, the triangulation
 /// used a wrong detection, not a better one.
 const REFINE_MAX_MOVE_MM: f64 = 200.0;
@@ -258,84 +252,6 @@ impl<R: DepthReader> Estimator<R> {
         }
     }
 
-    /// Which of `targets` go on to the joint stage with at most `k` views per
-    /// person. Targets are grouped into persons by where their person depth
-    /// puts them: the hips' midpoint (else the mean of the placed joints)
-    /// back-projected at that depth; pairs nearest first, within
-    /// [`PERSON_GROUP_MM`], joined while a group holds one target per camera.
-    /// In each group the `k` targets with the largest sum of 2D confidences
-    /// times person-depth peak are kept. Two people closer than the radius
-    /// whose views complement each other could be taken for one: the
-    /// one-per-camera rule keeps that to people that no camera sees both of.
-    fn best_views(
-        &self,
-        frame: &Frame,
-        targets: &[(usize, usize)],
-        depths: &[f64],
-        readings: &[DepthReading],
-        k: usize,
-    ) -> Vec<bool> {
-        use crate::skeleton::coco;
-        let roots: Vec<Option<nalgebra::Point3<f64>>> = targets
-            .iter()
-            .zip(depths)
-            .map(|(&(t, n), &depth)| {
-                let kp = &frame.views[t][n].keypoints;
-                let hips = [coco::LEFT_HIP, coco::RIGHT_HIP].map(|j| kp[j]);
-                let pixels: Vec<Point2<f64>> = if hips.iter().all(|h| h.is_present()) {
-                    hips.iter().map(|h| Point2::new(h.x, h.y)).collect()
-                } else {
-                    kp.iter().filter(|k| k.is_present()).map(|k| Point2::new(k.x, k.y)).collect()
-                };
-                if pixels.is_empty() {
-                    return None;
-                }
-                let c = pixels.iter().map(|p| p.coords).sum::<nalgebra::Vector2<f64>>()
-                    / pixels.len() as f64;
-                Some(self.rig.cameras[t].back_project(&Point2::from(c), depth, self.undistortion))
-            })
-            .collect();
-        let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
-        for i in 0..targets.len() {
-            for j in i + 1..targets.len() {
-                if let (Some(a), Some(b)) = (roots[i], roots[j]) {
-                    let d = (a - b).norm();
-                    if targets[i].0 != targets[j].0 && d <= PERSON_GROUP_MM {
-                        pairs.push((d, i, j));
-                    }
-                }
-            }
-        }
-        pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let mut sets = crate::union_find::UnionFind::new(targets.len());
-        let mut cameras: Vec<Vec<usize>> = targets.iter().map(|&(t, _)| vec![t]).collect();
-        for (_, i, j) in pairs {
-            let (ri, rj) = (sets.find(i), sets.find(j));
-            if ri == rj || cameras[ri].iter().any(|c| cameras[rj].contains(c)) {
-                continue;
-            }
-            sets.attach(rj, ri);
-            let moved = std::mem::take(&mut cameras[rj]);
-            cameras[ri].extend(moved);
-        }
-        let quality: Vec<f64> = targets
-            .iter()
-            .zip(readings)
-            .map(|(&(t, n), r)| {
-                let conf: f64 = frame.views[t][n].keypoints.iter().map(|k| k.confidence).sum();
-                conf * r.peak
-            })
-            .collect();
-        let mut keep = vec![false; targets.len()];
-        for mut group in sets.groups() {
-            group.sort_by(|&a, &b| quality[b].total_cmp(&quality[a]));
-            for &i in group.iter().take(k.max(1)) {
-                keep[i] = true;
-            }
-        }
-        keep
-    }
-
     /// Person depths of `ws.targets`, in their order.
     fn person_stage(&self, frame: &Frame, ws: &mut Workspace) -> Vec<f64> {
         let (joints, d) = (17, self.config.depth_planes);
@@ -357,7 +273,13 @@ impl<R: DepthReader> Estimator<R> {
         self.collect_targets(frame, ws);
         let mut person_depths = self.person_stage(frame, ws);
         if let Some(k) = self.config.joint_views {
-            let keep = self.best_views(frame, &ws.targets, &person_depths, &ws.readings, k);
+            let keep = crate::joint_views::best_views(
+                &self.rig,
+                self.undistortion,
+                frame,
+                (&ws.targets, &person_depths, &ws.readings),
+                k,
+            );
             let mut i = 0;
             ws.targets.retain(|_| (keep[i], i += 1).0);
             let mut i = 0;

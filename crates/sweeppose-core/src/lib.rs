@@ -52,6 +52,7 @@ pub mod config;
 pub mod estimate;
 pub mod full_skeleton;
 pub mod fuse;
+mod joint_views;
 pub mod nets;
 pub mod pipeline;
 pub mod pose;

@@ -3,13 +3,13 @@
 //! share.
 //!
 //! Owns:
-//! - **Sights** ([`Sight`]): one supporting view's detection of one joint, a
+//! - **Sights** (`Sight`): one supporting view's detection of one joint, a
 //!   ray weighted by its confidence, taken only above
 //!   [`ViewAgreement::min_confidence`].
-//! - **Agreement** ([`robust_point`]): the confidence-weighted least-squares
+//! - **Agreement** (`robust_point`): the confidence-weighted least-squares
 //!   point of the sights' rays (`triangulate`; one copy of that math).
 //!   Residuals are reprojection errors over the person's size in each view
-//!   ([`person_size`]), so that one setting serves a person near the camera
+//!   (`person_size`), so that one setting serves a person near the camera
 //!   and one far from it. While the views disagree (mean residual above
 //!   [`ViewAgreement::outlier_residual`]), the view whose leaving makes the
 //!   others agree best is wrong, and dropped, if it lies farther than
@@ -191,7 +191,7 @@ pub(crate) fn robust_point(
 /// it: in every camera, the detection onto which the pose reprojects with the
 /// smallest median joint error, if that is at most `support_px`. A joint
 /// keeps its position (and, when re-triangulated, its confidence) unless at
-/// least two of those detections agree on it ([`robust_point`]) at most
+/// least two of those detections agree on it (`robust_point`) at most
 /// `max_move_mm` from it: farther is a wrong detection, not a better
 /// estimate.
 pub fn refine(
