@@ -151,6 +151,7 @@ class Pipeline:
         limb_lengths: bool = False,
         smooth_accel: float = 3000.0,
         smooth_noise: float = 40.0,
+        joint_views: Optional[int] = None,
     ) -> None: ...
     def estimate(
         self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None

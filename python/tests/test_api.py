@@ -160,6 +160,25 @@ def test_offline_smoothing_moves_tracked_joints_only_and_is_refused_by_a_stream(
         sp.Pipeline(shelf_rig, model="shelf", track=True, limb_lengths=True)
 
 
+def test_joint_views_find_everyone_with_less_work(shelf_rig, shelf_detections):
+    full = sp.Pipeline(shelf_rig, model="shelf").run(shelf_detections)
+    fewer = sp.Pipeline(shelf_rig, model="shelf", joint_views=2).run(shelf_detections)
+    # The same people: every pose of the faster run lies near one of the full run's.
+    for a, b in zip(full, fewer):
+        assert len(b) > 0
+        for pose in b.poses:
+            placed = (pose[:, 3] > 0)[None, :] & (a.poses[:, :, 3] > 0)
+            d = np.linalg.norm(a.poses[:, :, :3] - pose[None, :, :3], axis=2)
+            mean = (d * placed).sum(axis=1) / np.maximum(placed.sum(axis=1), 1)
+            assert mean.min() < 300, mean.min()
+    assert any(
+        a.poses.shape != b.poses.shape or not np.array_equal(a.poses, b.poses)
+        for a, b in zip(full, fewer)
+    )
+    with pytest.raises(sp.Error, match="joint_views"):
+        sp.Pipeline(shelf_rig, model="shelf", joint_views=0)
+
+
 def test_run_releases_the_gil(shelf_pipeline, shelf_detections):
     frames = list(shelf_detections) * 8
     during, seconds = ticks_during(lambda: shelf_pipeline.run(frames))

@@ -180,6 +180,9 @@ impl Frames {
 ///     depth_range: person depth range (lo, hi) in mm (default: derived
 ///         per camera from the rig).
 ///     min_views: keep people seen by at least this many target cameras.
+///     joint_views: run the joint stage (JointNet) on at most this many
+///         target views per person, the best by 2D confidence: less work
+///         per frame, less accurate (docs/performance.md).
 ///     kernel: the inference engine's kernel ("portable", "avx2",
 ///         "avx512", "avx512bf16"; default: SWEEPPOSE_KERNEL if set, else
 ///         the fastest fp32 kernel of this CPU).
@@ -295,9 +298,9 @@ impl PyPipeline {
 #[pymethods]
 impl PyPipeline {
     #[new]
-    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = false, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = 3000.0, smooth_noise = 40.0))]
+    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = false, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = 3000.0, smooth_noise = 40.0, joint_views = None))]
     #[pyo3(
-        text_signature = "(rig, model='generic', *, method='sweep', refine=False, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=3000.0, smooth_noise=40.0)"
+        text_signature = "(rig, model='generic', *, method='sweep', refine=False, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=3000.0, smooth_noise=40.0, joint_views=None)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -327,6 +330,7 @@ impl PyPipeline {
         limb_lengths: bool,
         smooth_accel: f64,
         smooth_noise: f64,
+        joint_views: Option<usize>,
     ) -> PyResult<PyPipeline> {
         let triangulation = match method {
             "sweep" => false,
@@ -406,6 +410,12 @@ impl PyPipeline {
         }
         if refine {
             builder = builder.refine(true);
+        }
+        if let Some(k) = joint_views {
+            if k == 0 {
+                return Err(value_error("joint_views: must be at least 1"));
+            }
+            builder = builder.joint_views(k);
         }
         if smooth && !track {
             return Err(value_error("smooth=True needs track=True"));
