@@ -295,7 +295,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::pose::{Frame, Keypoint2d};
     use crate::skeleton::ALL_SKELETONS;
-    use crate::test_support::{shelf_people, shelf_rig};
+    use crate::test_support::{exact_views, shelf_people, shelf_rig};
     use nalgebra::Vector3;
 
     // BODY_25B's joints beyond COCO-17.
@@ -338,27 +338,10 @@ pub(crate) mod tests {
     /// Every person seen by every camera, exactly, at confidence 0.9; the
     /// order of people differs from view to view (matching is by place).
     pub(crate) fn source_frame(rig: &Rig, people: &[Vec<Point3<f64>>], number: u64) -> Frame {
-        let views = rig
-            .cameras
-            .iter()
-            .enumerate()
-            .map(|(v, cam)| {
-                let mut poses: Vec<Pose2d> = people
-                    .iter()
-                    .map(|joints| Pose2d {
-                        keypoints: joints
-                            .iter()
-                            .map(|x| {
-                                let q = cam.project(x).pixel;
-                                Keypoint2d::from_raw(q.x, q.y, 0.9)
-                            })
-                            .collect(),
-                    })
-                    .collect();
-                poses.rotate_left(v % people.len().max(1));
-                poses
-            })
-            .collect();
+        let mut views = exact_views(rig, people, 0.9);
+        for (v, poses) in views.iter_mut().enumerate() {
+            poses.rotate_left(v % people.len().max(1));
+        }
         Frame { number, views }
     }
 

@@ -11,7 +11,7 @@ use crate::estimate::DepthReading;
 use crate::pose::Frame;
 use crate::rig::Rig;
 use crate::skeleton::coco;
-use crate::union_find::UnionFind;
+use crate::union_find::one_per_camera;
 
 /// Targets whose person depths put them within this distance (mm, between
 /// the back-projected hips) are one person to [`best_views`]: a
@@ -64,18 +64,8 @@ pub(crate) fn best_views(
             }
         }
     }
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut sets = UnionFind::new(targets.len());
-    let mut cameras: Vec<Vec<usize>> = targets.iter().map(|&(t, _)| vec![t]).collect();
-    for (_, i, j) in pairs {
-        let (ri, rj) = (sets.find(i), sets.find(j));
-        if ri == rj || cameras[ri].iter().any(|c| cameras[rj].contains(c)) {
-            continue;
-        }
-        sets.attach(rj, ri);
-        let moved = std::mem::take(&mut cameras[rj]);
-        cameras[ri].extend(moved);
-    }
+    let cameras: Vec<usize> = targets.iter().map(|&(t, _)| t).collect();
+    let mut sets = one_per_camera(&cameras, pairs);
     let quality: Vec<f64> = targets
         .iter()
         .zip(readings)

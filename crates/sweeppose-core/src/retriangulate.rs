@@ -247,28 +247,11 @@ pub fn refine(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pose::Pose2d;
-    use crate::test_support::{shelf_people, shelf_rig};
+    use crate::test_support::{exact_views, shelf_people, shelf_rig};
 
     /// Every camera's exact detection of every Shelf person, confidence 0.9.
     fn clean_frame(rig: &Rig, people: &[[Point3<f64>; 17]]) -> Frame {
-        let views = rig
-            .cameras
-            .iter()
-            .map(|cam| {
-                let pose = |joints: &[Point3<f64>; 17]| Pose2d {
-                    keypoints: joints
-                        .iter()
-                        .map(|x| {
-                            let q = cam.project(x).pixel;
-                            Keypoint2d::from_raw(q.x, q.y, 0.9)
-                        })
-                        .collect(),
-                };
-                people.iter().map(pose).collect()
-            })
-            .collect();
-        Frame { number: 0, views }
+        Frame { number: 0, views: exact_views(rig, people, 0.9) }
     }
 
     fn pose_of(joints: &[Point3<f64>; 17]) -> Pose3d {

@@ -31,6 +31,33 @@ pub fn fixture(rel: &str) -> PathBuf {
     repo_root().join("tests/data").join(rel)
 }
 
+/// Every camera's exact detection of every one of `people` (any joint set,
+/// world mm), in that order, each joint at `confidence`: `[camera][person]`.
+pub fn exact_views<P: AsRef<[Point3<f64>]>>(
+    rig: &Rig,
+    people: &[P],
+    confidence: f64,
+) -> Vec<Vec<crate::pose::Pose2d>> {
+    rig.cameras
+        .iter()
+        .map(|cam| {
+            people
+                .iter()
+                .map(|joints| crate::pose::Pose2d {
+                    keypoints: joints
+                        .as_ref()
+                        .iter()
+                        .map(|x| {
+                            let q = cam.project(x).pixel;
+                            crate::pose::Keypoint2d::from_raw(q.x, q.y, confidence)
+                        })
+                        .collect(),
+                })
+                .collect()
+        })
+        .collect()
+}
+
 /// Three standing people in the Shelf rig's floor area (COCO-17, world mm).
 pub fn shelf_people() -> Vec<[Point3<f64>; 17]> {
     vec![

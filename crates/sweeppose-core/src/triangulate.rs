@@ -15,7 +15,7 @@
 use crate::camera::{Camera, Undistortion};
 use crate::pose::{Frame, Frame3d, Keypoint2d, Keypoint3d, Pose3d};
 use crate::rig::Rig;
-use crate::union_find::UnionFind;
+use crate::union_find::one_per_camera;
 use nalgebra::{Matrix3, Point2, Point3, Vector3};
 
 /// How poses are matched.
@@ -137,19 +137,8 @@ pub fn triangulate_frame(rig: &Rig, frame: &Frame, config: &TriangulationConfig)
             }
         }
     }
-    pairs.sort_by(|x, y| x.0.total_cmp(&y.0));
-    let mut sets = UnionFind::new(nodes.len());
-    // The views each group holds (valid at group roots).
-    let mut views: Vec<Vec<usize>> = nodes.iter().map(|&(v, _)| vec![v]).collect();
-    for (_, i, j) in pairs {
-        let (ri, rj) = (sets.find(i), sets.find(j));
-        if ri == rj || views[ri].iter().any(|v| views[rj].contains(v)) {
-            continue;
-        }
-        sets.attach(rj, ri);
-        let moved = std::mem::take(&mut views[rj]);
-        views[ri].extend(moved);
-    }
+    let cameras: Vec<usize> = nodes.iter().map(|&(v, _)| v).collect();
+    let mut sets = one_per_camera(&cameras, pairs);
     let mut groups: std::collections::BTreeMap<usize, Vec<(usize, usize)>> = Default::default();
     for (i, &n) in nodes.iter().enumerate() {
         let r = sets.find(i);

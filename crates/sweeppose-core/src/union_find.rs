@@ -65,9 +65,41 @@ impl UnionFind {
     }
 }
 
+/// Greedy grouping of items seen by cameras (`camera[i]` of item `i`) that
+/// allows at most one item per camera in a group: `pairs` of (cost, i, j),
+/// cheapest first, join their groups unless the two share a camera. What
+/// cross-view matching needs, where a camera sees each person once.
+pub(crate) fn one_per_camera(camera: &[usize], mut pairs: Vec<(f64, usize, usize)>) -> UnionFind {
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut sets = UnionFind::new(camera.len());
+    // The cameras each group holds (valid at group roots).
+    let mut cameras: Vec<Vec<usize>> = camera.iter().map(|&c| vec![c]).collect();
+    for (_, i, j) in pairs {
+        let (ri, rj) = (sets.find(i), sets.find(j));
+        if ri == rj || cameras[ri].iter().any(|c| cameras[rj].contains(c)) {
+            continue;
+        }
+        sets.attach(rj, ri);
+        let moved = std::mem::take(&mut cameras[rj]);
+        cameras[ri].extend(moved);
+    }
+    sets
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn one_per_camera_joins_cheapest_first_and_never_two_of_a_camera() {
+        // Items 0, 1 in camera 0; 2 in camera 1; 3 in camera 2.
+        let camera = [0, 0, 1, 2];
+        let pairs = vec![(5.0, 1, 2), (1.0, 0, 2), (2.0, 2, 3), (0.5, 0, 1)];
+        let mut sets = one_per_camera(&camera, pairs);
+        // (0, 1) share camera 0: never joined; 0-2 first, then 2-3; 1-2 is
+        // refused because 2's group holds camera 0 already.
+        assert_eq!(sets.groups(), vec![vec![0, 2, 3], vec![1]]);
+    }
 
     #[test]
     fn unions_make_components_listed_by_first_member() {
