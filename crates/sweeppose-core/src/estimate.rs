@@ -280,10 +280,10 @@ impl<R: DepthReader> Estimator<R> {
                 (&ws.targets, &person_depths, &ws.readings),
                 k,
             );
-            let mut i = 0;
-            ws.targets.retain(|_| (keep[i], i += 1).0);
-            let mut i = 0;
-            person_depths.retain(|_| (keep[i], i += 1).0);
+            let mut kept = keep.iter().copied();
+            ws.targets.retain(|_| kept.next() == Some(true));
+            let mut kept = keep.iter().copied();
+            person_depths.retain(|_| kept.next() == Some(true));
         }
 
         // Stage 2: joint depths relative to it.

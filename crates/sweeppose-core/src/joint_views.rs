@@ -64,7 +64,7 @@ pub(crate) fn best_views(
         for j in i + 1..targets.len() {
             if let (Some(a), Some(b)) = (roots[i], roots[j]) {
                 let d = (a - b).norm();
-                if targets[i].0 != targets[j].0 && d <= PERSON_GROUP_MM {
+                if d <= PERSON_GROUP_MM {
                     pairs.push((d, i, j));
                 }
             }

@@ -58,8 +58,8 @@
 //! over every frame; poses without an id are not written. The frame count is
 //! in the header, so frames are buffered and the files written on `finish`.
 
-use super::PoseWriter;
 use super::trc::TrcOptions;
+use super::{PersonFiles, PoseWriter};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use sweeppose_core::pose::{Frame3d, Keypoint3d, Pose3d};
@@ -383,63 +383,32 @@ pub fn track_path(path: &Path, id: u64) -> PathBuf {
 
 /// Buffers frames and writes the C3D file(s) on `finish`.
 pub struct C3dWriter {
-    path: PathBuf,
+    files: PersonFiles,
     options: C3dOptions,
-    skeleton: Skeleton,
-    frames: Vec<Frame3d>,
-    written: Vec<PathBuf>,
 }
 
 impl C3dWriter {
     pub fn new(path: impl Into<PathBuf>, options: C3dOptions) -> Self {
-        C3dWriter {
-            path: path.into(),
-            options,
-            skeleton: Skeleton::Coco17,
-            frames: Vec::new(),
-            written: Vec::new(),
-        }
+        C3dWriter { files: PersonFiles::new(path.into()), options }
     }
 
     /// The files written by `finish`.
     pub fn written(&self) -> &[PathBuf] {
-        &self.written
-    }
-
-    fn write_file(
-        &mut self,
-        path: PathBuf,
-        rows: &[(u64, Option<&Pose3d>)],
-        person: &str,
-    ) -> std::io::Result<()> {
-        let context = |e: std::io::Error, doing: &str| {
-            std::io::Error::new(e.kind(), format!("{doing} {}: {e}", path.display()))
-        };
-        let file = std::fs::File::create(&path).map_err(|e| context(e, "creating"))?;
-        write_c3d(&mut std::io::BufWriter::new(file), self.skeleton, rows, &self.options, person)
-            .map_err(|e| context(e, "writing"))?;
-        self.written.push(path);
-        Ok(())
+        self.files.written()
     }
 }
 
 impl PoseWriter for C3dWriter {
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
-        self.skeleton = skeleton;
-        self.frames.push(frame.clone());
+        self.files.push(frame, skeleton);
         Ok(())
     }
 
     fn finish(&mut self) -> std::io::Result<()> {
-        let frames = std::mem::take(&mut self.frames);
-        let path = self.path.clone();
-        let persons = super::persons_per_file(&frames, self.options.per_track, &path, |id| {
-            track_path(&path, id)
-        })?;
-        for (file, person, rows) in persons {
-            self.write_file(file, &rows, &person)?;
-        }
-        Ok(())
+        let options = &self.options;
+        self.files.finish(options.per_track, track_path, |out, _, skeleton, rows, person| {
+            write_c3d(out, skeleton, rows, options, person)
+        })
     }
 }
 

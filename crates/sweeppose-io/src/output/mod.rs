@@ -96,6 +96,65 @@ pub(crate) fn persons_per_file<'f>(
         .collect())
 }
 
+/// What a one-person-per-file writer (TRC, C3D) holds until `finish`: the
+/// frames in order, their joint set, and the files written. The two formats
+/// differ only in how one person's rows become bytes.
+pub(crate) struct PersonFiles {
+    path: std::path::PathBuf,
+    skeleton: Skeleton,
+    frames: Vec<Frame3d>,
+    written: Vec<std::path::PathBuf>,
+}
+
+/// One person's rows, as [`persons_per_file`] gives them.
+pub(crate) type Rows<'f> = [(u64, Option<&'f Pose3d>)];
+
+impl PersonFiles {
+    pub(crate) fn new(path: std::path::PathBuf) -> Self {
+        PersonFiles { path, skeleton: Skeleton::Coco17, frames: Vec::new(), written: Vec::new() }
+    }
+
+    pub(crate) fn push(&mut self, frame: &Frame3d, skeleton: Skeleton) {
+        self.skeleton = skeleton;
+        self.frames.push(frame.clone());
+    }
+
+    pub(crate) fn written(&self) -> &[std::path::PathBuf] {
+        &self.written
+    }
+
+    /// Writes each person's file ([`persons_per_file`]; tracked: at
+    /// `track_path(path, id)`) through `write(out, path, skeleton, rows,
+    /// person)` on a buffered file; an error names the file.
+    pub(crate) fn finish(
+        &mut self,
+        per_track: bool,
+        track_path: impl Fn(&Path, u64) -> std::path::PathBuf,
+        mut write: impl FnMut(
+            &mut std::io::BufWriter<std::fs::File>,
+            &Path,
+            Skeleton,
+            &Rows<'_>,
+            &str,
+        ) -> std::io::Result<()>,
+    ) -> std::io::Result<()> {
+        let frames = std::mem::take(&mut self.frames);
+        let path = self.path.clone();
+        for (file, person, rows) in
+            persons_per_file(&frames, per_track, &path, |id| track_path(&path, id))?
+        {
+            let context = |e: std::io::Error, doing: &str| {
+                std::io::Error::new(e.kind(), format!("{doing} {}: {e}", file.display()))
+            };
+            let out = std::fs::File::create(&file).map_err(|e| context(e, "creating"))?;
+            write(&mut std::io::BufWriter::new(out), &file, self.skeleton, &rows, &person)
+                .map_err(|e| context(e, "writing"))?;
+            self.written.push(file);
+        }
+        Ok(())
+    }
+}
+
 /// Writes `frames` (poses of joint set `skeleton`) to `path` in `format`,
 /// as `sweeppose infer --out` and the Python `write` do; returns the files
 /// written (TRC and C3D of tracked poses: one per track, named after `path`).

@@ -40,7 +40,7 @@
 //! an id are not written. NumFrames is in the header, so frames are buffered
 //! and the files written on `finish`.
 
-use super::PoseWriter;
+use super::{PersonFiles, PoseWriter};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use sweeppose_core::pose::{Frame3d, Pose3d};
@@ -307,67 +307,40 @@ pub fn track_path(path: &Path, id: u64) -> PathBuf {
 
 /// Buffers frames and writes the TRC file(s) on `finish`.
 pub struct TrcWriter {
-    path: PathBuf,
+    files: PersonFiles,
     options: TrcOptions,
-    skeleton: Skeleton,
-    frames: Vec<Frame3d>,
-    written: Vec<PathBuf>,
 }
 
 impl TrcWriter {
     pub fn new(path: impl Into<PathBuf>, options: TrcOptions) -> Self {
-        TrcWriter {
-            path: path.into(),
-            options,
-            skeleton: Skeleton::Coco17,
-            frames: Vec::new(),
-            written: Vec::new(),
-        }
+        TrcWriter { files: PersonFiles::new(path.into()), options }
     }
 
     /// The files written by `finish`.
     pub fn written(&self) -> &[PathBuf] {
-        &self.written
-    }
-
-    fn write_file(
-        &mut self,
-        path: PathBuf,
-        rows: &[(u64, Option<&Pose3d>)],
-    ) -> std::io::Result<()> {
-        // Pose2Sim knows the detector sets only; other joint sets keep ours.
-        let pose2sim = match self.options.pose2sim_markers {
-            true => TrcColumns::pose2sim(self.skeleton, self.skeleton),
-            false => None,
-        };
-        let columns = pose2sim.unwrap_or_else(|| TrcColumns::joints(self.skeleton));
-        let file = std::fs::File::create(&path).map_err(|e| {
-            std::io::Error::new(e.kind(), format!("creating {}: {e}", path.display()))
-        })?;
-        let name = path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        write_trc(&mut std::io::BufWriter::new(file), &name, &columns, rows, &self.options)?;
-        self.written.push(path);
-        Ok(())
+        self.files.written()
     }
 }
 
 impl PoseWriter for TrcWriter {
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
-        self.skeleton = skeleton;
-        self.frames.push(frame.clone());
+        self.files.push(frame, skeleton);
         Ok(())
     }
 
     fn finish(&mut self) -> std::io::Result<()> {
-        let frames = std::mem::take(&mut self.frames);
-        let path = self.path.clone();
-        let persons = super::persons_per_file(&frames, self.options.per_track, &path, |id| {
-            track_path(&path, id)
-        })?;
-        for (file, _, rows) in persons {
-            self.write_file(file, &rows)?;
-        }
-        Ok(())
+        let options = &self.options;
+        self.files.finish(options.per_track, track_path, |out, path, skeleton, rows, _| {
+            // Pose2Sim knows the detector sets only; other joint sets keep ours.
+            let pose2sim = match options.pose2sim_markers {
+                true => TrcColumns::pose2sim(skeleton, skeleton),
+                false => None,
+            };
+            let columns = pose2sim.unwrap_or_else(|| TrcColumns::joints(skeleton));
+            let name =
+                path.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            write_trc(out, &name, &columns, rows, options)
+        })
     }
 }
 
