@@ -8,6 +8,7 @@ mod detections;
 mod eval;
 mod eval_depth;
 mod eval_panoptic;
+mod fit_noise;
 mod infer;
 mod plot;
 mod pose2sim;
@@ -45,6 +46,8 @@ enum Command {
     Infer(infer::Args),
     /// Evaluate predictions with the published protocols.
     Eval(eval::Args),
+    /// Fit a detector error model on real detections against 3D ground truth.
+    FitNoise(fit_noise::Args),
     /// Train PoseNet and JointNet on synthetic scenes from MoCap.
     #[cfg(feature = "train")]
     Train(train::Args),
@@ -101,6 +104,7 @@ pub fn main() -> ExitCode {
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
         Command::Eval(args) => eval::run(args, out),
+        Command::FitNoise(args) => fit_noise::run(args, out),
         #[cfg(feature = "train")]
         Command::Train(args) => train::run_train(args, out),
         Command::Stream(args) => stream::run(args, out),

@@ -16,6 +16,7 @@ pub mod benchmark;
 pub mod cpu;
 pub mod demo;
 pub mod depth_recall;
+pub mod detector_fit;
 pub mod kernels;
 pub mod panoptic;
 pub mod pcp;

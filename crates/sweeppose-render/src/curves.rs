@@ -1,7 +1,8 @@
 //! Training curves as a PNG: both losses per step (a running mean, since single
 //! batches are noisy) beside the validation MPJPE and recall, from the CSV log
 //! that `train` writes (`step,person_loss_mm,relative_loss_mm,val_mpjpe_mm,
-//! val_recall_500`).
+//! val_recall_500`); beside them the other curves the tools draw: cost
+//! scaling, depth recall, and a detector error model against real errors.
 
 use super::RenderError;
 use plotters::coord::Shift;
@@ -285,17 +286,7 @@ pub fn depth_recall_png(
             .draw()
             .map_err(err)?;
         for (i, (name, errors)) in series.iter().enumerate() {
-            let mut sorted = errors.clone();
-            sorted.sort_by(f64::total_cmp);
-            let n = sorted.len().max(1) as f64;
-            // A step per error: the empirical distribution, drawn exactly.
-            let mut points = vec![(0.0, 0.0)];
-            for (k, &e) in sorted.iter().enumerate().take_while(|(_, e)| **e <= max_mm) {
-                points.push((e, k as f64 / n));
-                points.push((e, (k + 1) as f64 / n));
-            }
-            let last = points.last().map_or(0.0, |p| p.1);
-            points.push((max_mm, last));
+            let points = cdf_points(errors, max_mm);
             // Past the palette: black, then greys, so that no two curves share a colour.
             let [r, g, b] = super::PALETTE.get(i).copied().unwrap_or_else(|| {
                 let grey = (((i - super::PALETTE.len()) * 60) % 200) as u8;
@@ -316,6 +307,89 @@ pub fn depth_recall_png(
             .label_font(("sans-serif", 12))
             .draw()
             .map_err(err)?;
+        Ok(())
+    })
+}
+
+/// The empirical distribution of `values` up to `max` as a step line, one
+/// step per value, drawn exactly.
+fn cdf_points(values: &[f64], max: f64) -> Vec<(f64, f64)> {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len().max(1) as f64;
+    let mut points = vec![(0.0, 0.0)];
+    for (k, &e) in sorted.iter().enumerate().take_while(|(_, e)| **e <= max) {
+        points.push((e, k as f64 / n));
+        points.push((e, (k + 1) as f64 / n));
+    }
+    let last = points.last().map_or(0.0, |p| p.1);
+    points.push((max, last));
+    points
+}
+
+/// A detector error model against the real detections it describes, as a
+/// grid of panels (4 per row, 300 x 260 each): per joint group, the share of
+/// keypoints within each error (percent of the person's size), real and
+/// sampled from the model.
+pub fn detector_errors_png(
+    panels: &[(String, Vec<f64>, Vec<f64>)],
+    max_percent: f64,
+    caption: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    let columns = 4usize;
+    let rows = panels.len().div_ceil(columns).max(1);
+    let (pw, ph) = (300u32, 260u32);
+    let (w, h) = (pw * columns as u32, ph * rows as u32 + 30);
+    png(path, (w, h), |root| {
+        let (title, grid) = root.split_vertically(30);
+        title
+            .draw_text(caption, &("sans-serif", 16).into_font().color(&BLACK), (10, 8))
+            .map_err(err)?;
+        let areas = grid.split_evenly((rows, columns));
+        for ((name, real, sampled), area) in panels.iter().zip(&areas) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(format!("{name} ({} real)", real.len()), ("sans-serif", 13).into_font())
+                .margin(8)
+                .x_label_area_size(30)
+                .y_label_area_size(36)
+                .build_cartesian_2d(0.0..max_percent, 0.0..1.02)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("error, % of person size")
+                .label_style(("sans-serif", 10))
+                .draw()
+                .map_err(err)?;
+            let [r, g, b] = super::PALETTE[0];
+            let real_colour = RGBColor(r, g, b);
+            let [r, g, b] = super::PALETTE[1];
+            let sampled_colour = RGBColor(r, g, b);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    cdf_points(real, max_percent),
+                    real_colour.stroke_width(2),
+                )))
+                .map_err(err)?
+                .label("real, held out")
+                .legend(legend_line(real_colour));
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    cdf_points(sampled, max_percent),
+                    sampled_colour.stroke_width(2),
+                )))
+                .map_err(err)?
+                .label("sampled")
+                .legend(legend_line(sampled_colour));
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .position(SeriesLabelPosition::LowerRight)
+                .label_font(("sans-serif", 10))
+                .draw()
+                .map_err(err)?;
+        }
         Ok(())
     })
 }

@@ -8,6 +8,7 @@
 //! [`scene`] draws whole scenes for training and adds detector failures;
 //! [`sequence`] places MoCap clips for scenes that move.
 
+pub mod detector;
 pub mod figure;
 pub mod rigs;
 pub mod scene;

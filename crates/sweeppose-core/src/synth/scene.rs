@@ -14,13 +14,18 @@
 //! release's intended confidences (`0.5 + 0.5 exp(-|δ|²/4σ²)`, randomly
 //! lowered for distal joints), and, each at its configured rate, missed
 //! joints, missed people, left/right swaps and false-positive partial poses.
+//! With a fitted [`DetectorModel`] (`SceneConfig::detector`) the model draws
+//! each detection instead: its noise, confidences, misses and swaps, and its
+//! rate of false positives.
 
 use crate::pose::{Frame, Joints, Keypoint2d, Pose2d};
 use crate::rig::Rig;
 use crate::skeleton::coco;
+use crate::synth::detector::{DetectorModel, LEFT_RIGHT};
 use nalgebra::{Point2, Point3};
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
+use std::sync::Arc;
 
 /// Where people stand: an axis-aligned floor rectangle, world mm.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,6 +53,9 @@ pub struct SceneConfig {
     pub swap_rate: f64,
     /// Per view: expected number of false-positive partial poses.
     pub false_positives: f64,
+    /// A detector error model fitted on real detections: when set, it stands
+    /// in for the five figures above.
+    pub detector: Option<Arc<DetectorModel>>,
 }
 
 impl Default for SceneConfig {
@@ -63,6 +71,7 @@ impl Default for SceneConfig {
             missed_person_rate: 0.02,
             swap_rate: 0.01,
             false_positives: 0.1,
+            detector: None,
         }
     }
 }
@@ -217,7 +226,7 @@ fn confidence<R: Rng>(joint: usize, delta2: f64, sigma: f64, rng: &mut R) -> f64
 
 /// Left and right swapped, as a detector confuses them (COCO pairs).
 fn swap_sides(keypoints: &mut [Keypoint2d]) {
-    for (l, r) in [(1, 2), (3, 4), (5, 6), (7, 8), (9, 10), (11, 12), (13, 14), (15, 16)] {
+    for (l, r) in LEFT_RIGHT {
         keypoints.swap(l, r);
     }
 }
@@ -236,6 +245,13 @@ pub fn observe_scene<R: Rng>(
     let mut who = vec![Vec::new(); rig.len()];
     for (c, cam) in rig.cameras.iter().enumerate() {
         for (person, joints) in people.iter().enumerate() {
+            if let Some(model) = &config.detector {
+                if let Some(keypoints) = fitted_detection(cam, joints, model, rng) {
+                    frame.views[c].push(Pose2d { keypoints });
+                    who[c].push(Some(person));
+                }
+                continue;
+            }
             if rng.random_bool(config.missed_person_rate.clamp(0.0, 1.0)) {
                 continue;
             }
@@ -271,7 +287,11 @@ pub fn observe_scene<R: Rng>(
         }
         // False positives: a random person's pose, shifted in the image and
         // cut to a random subset of joints, with low confidences.
-        let mut expected = config.false_positives.max(0.0);
+        let mut expected = match &config.detector {
+            Some(model) => model.false_positives_per_view,
+            None => config.false_positives,
+        }
+        .max(0.0);
         while expected > 0.0 && !people.is_empty() {
             if !rng.random_bool(expected.min(1.0)) {
                 break;
@@ -302,6 +322,28 @@ pub fn observe_scene<R: Rng>(
         }
     }
     Scene { people: people.to_vec(), frame, who }
+}
+
+/// One camera's detection of a person by a fitted model; `None` when the
+/// model misses the person or its hips lie outside the image (the release's
+/// rule: no detection without hips).
+fn fitted_detection<R: Rng>(
+    cam: &crate::camera::Camera,
+    joints: &Joints,
+    model: &DetectorModel,
+    rng: &mut R,
+) -> Option<Vec<Keypoint2d>> {
+    let truth = joints.map(|x| {
+        let p = cam.project(&x);
+        p.in_front.then_some(p.pixel)
+    });
+    let hips_in = [coco::LEFT_HIP, coco::RIGHT_HIP]
+        .iter()
+        .all(|&h| truth[h].is_some_and(|p| cam.contains(&p)));
+    if !hips_in {
+        return None;
+    }
+    model.detect(&truth, |p| cam.contains(p), rng)
 }
 
 #[cfg(test)]
