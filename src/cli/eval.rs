@@ -104,9 +104,10 @@ pub(super) struct SceneArgs {
     /// the area the rig sees with two cameras).
     #[arg(long, value_parser = super::parse_region)]
     region: Option<sweeppose_core::synth::scene::GroundRegion>,
-    /// 2D noise, pixels per axis.
-    #[arg(long, default_value_t = SceneOptions::default().noise_px)]
-    noise: f64,
+    /// 2D noise: pixels per axis, or fitted:FILE (a `fit-noise` model,
+    /// which brings its own failures).
+    #[arg(long, default_value = "1", value_parser = super::parse_noise)]
+    noise: super::Noise,
     /// Add the training's detector failures (missed joints and people, swaps,
     /// false positives) to the noise.
     #[arg(long)]
@@ -159,8 +160,9 @@ impl SceneArgs {
             seed: self.seed,
             persons: [*self.persons.start() as usize, *self.persons.end() as usize],
             region: self.region,
-            noise_px: self.noise,
+            noise_px: self.noise.pixels(),
             detector_failures: self.detector_failures,
+            detector: self.noise.fitted(),
             pose_rate_hz: self.pose_rate,
             cameras: self.cameras.clone(),
         }

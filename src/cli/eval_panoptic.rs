@@ -5,8 +5,8 @@
 //! 25/50/100/150 mm, MPJPE and recall as the release computes them.
 
 use super::{CalibrationArgs, MethodArgs, Output, print_report};
-use anyhow::bail;
 use std::path::PathBuf;
+use sweeppose_core::synth::scene::SceneConfig;
 use sweeppose_eval::panoptic::{PanopticResult, read_sequence_folder, score_sequence, test_frames};
 use sweeppose_eval::synthetic::observation;
 
@@ -18,9 +18,10 @@ pub struct PanopticArgs {
     /// Frames A..B (frame numbers of the body3DScene files).
     #[arg(long, value_parser = super::detections::parse_range)]
     frames: Option<std::ops::RangeInclusive<u64>>,
-    /// 2D noise of the projected ground truth, pixels per axis.
-    #[arg(long, default_value_t = 1.0)]
-    noise: f64,
+    /// 2D noise of the projected ground truth: pixels per axis, or
+    /// fitted:FILE (a `fit-noise` model, which brings its own failures).
+    #[arg(long, default_value = "1", value_parser = super::parse_noise)]
+    noise: super::Noise,
     /// Add the training's detector failures to the noise.
     #[arg(long)]
     detector_failures: bool,
@@ -33,11 +34,11 @@ pub struct PanopticArgs {
 }
 
 pub fn run(a: PanopticArgs, json: bool, out: Output) -> anyhow::Result<()> {
-    if !(a.noise >= 0.0 && a.noise.is_finite()) {
-        bail!("--noise must be a non-negative number of pixels");
-    }
     let sequence = read_sequence_folder(&a.data, &a.calib.options(), a.frames.as_ref())?;
-    let scene = observation(a.noise, a.detector_failures);
+    let scene = SceneConfig {
+        detector: a.noise.fitted(),
+        ..observation(a.noise.pixels(), a.detector_failures)
+    };
     let frames = test_frames(&sequence.rig, &sequence.frames, &scene, a.seed);
     let pipeline = a.method.pipeline(&sequence.rig, None)?;
     let (estimates, seconds) = super::run_pipeline(&pipeline, &frames, out)?;

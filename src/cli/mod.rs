@@ -63,6 +63,44 @@ enum Command {
     Bench(bench::Args),
 }
 
+/// `--noise`: 2D noise in pixels per axis, or a fitted detector error model.
+#[derive(Debug, Clone)]
+pub enum Noise {
+    Pixels(f64),
+    Fitted(std::sync::Arc<sweeppose_core::synth::detector::DetectorModel>),
+}
+
+impl Noise {
+    /// The pixel noise (a fitted model brings its own; 0 stands beside it).
+    pub fn pixels(&self) -> f64 {
+        match self {
+            Noise::Pixels(px) => *px,
+            Noise::Fitted(_) => 0.0,
+        }
+    }
+
+    pub fn fitted(&self) -> Option<std::sync::Arc<sweeppose_core::synth::detector::DetectorModel>> {
+        match self {
+            Noise::Pixels(_) => None,
+            Noise::Fitted(m) => Some(m.clone()),
+        }
+    }
+}
+
+/// Parses `--noise`: a non-negative number of pixels, or `fitted:FILE`,
+/// read and checked here so that a bad file stops before any work.
+pub fn parse_noise(s: &str) -> Result<Noise, String> {
+    if let Some(path) = s.strip_prefix("fitted:") {
+        let model = sweeppose_eval::detector_fit::read_model(std::path::Path::new(path))
+            .map_err(|e| e.to_string())?;
+        return Ok(Noise::Fitted(std::sync::Arc::new(model)));
+    }
+    match s.parse::<f64>() {
+        Ok(px) if px >= 0.0 && px.is_finite() => Ok(Noise::Pixels(px)),
+        _ => Err(format!("'{s}' is neither a non-negative number of pixels nor fitted:FILE")),
+    }
+}
+
 /// Settled once: whether messages go to stderr.
 #[derive(Clone, Copy)]
 pub struct Output {

@@ -87,6 +87,10 @@ pub struct Args {
     /// Poses kept per second of motion.
     #[arg(long, default_value_t = 10.0)]
     pose_rate: f64,
+    /// 2D noise of the training scenes: pixels per axis (with the default
+    /// detector failures), or fitted:FILE (a `fit-noise` model).
+    #[arg(long, default_value = "1", value_parser = super::parse_noise)]
+    noise: super::Noise,
 }
 
 fn parse_sigma_unit(s: &str) -> Result<SigmaUnit, String> {
@@ -130,6 +134,8 @@ impl Args {
             scene: SceneConfig {
                 persons: [*self.persons.start() as usize, *self.persons.end() as usize],
                 region: self.region,
+                noise_px: self.noise.pixels(),
+                detector: self.noise.fitted(),
                 ..Default::default()
             },
             sweep: SweepConfig {

@@ -7,6 +7,8 @@
 //! arguments to it); [`scene_set`] reads the files and makes the set.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use sweeppose_core::synth::detector::DetectorModel;
 
 use sweeppose_core::rig::Rig;
 use sweeppose_core::synth::scene::{GroundRegion, SceneConfig};
@@ -41,6 +43,9 @@ pub struct SceneOptions {
     /// Add the training's detector failures to the noise (see
     /// [`observation`]).
     pub detector_failures: bool,
+    /// A fitted detector error model (`fit-noise`): when set, it draws the
+    /// detections in place of `noise_px` and `detector_failures`.
+    pub detector: Option<Arc<DetectorModel>>,
     /// MoCap poses kept per second of motion.
     pub pose_rate_hz: f64,
     /// Use only these cameras of the rig, by name, in this order (empty: all).
@@ -62,6 +67,7 @@ impl Default for SceneOptions {
             region: None,
             noise_px: 1.0,
             detector_failures: false,
+            detector: None,
             pose_rate_hz: 10.0,
             cameras: Vec::new(),
         }
@@ -84,6 +90,7 @@ impl SceneOptions {
         SceneConfig {
             persons: self.persons,
             region: self.region,
+            detector: self.detector.clone(),
             ..observation(self.noise_px, self.detector_failures)
         }
     }

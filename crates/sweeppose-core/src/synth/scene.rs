@@ -395,6 +395,60 @@ mod tests {
     }
 
     #[test]
+    fn a_fitted_detector_model_draws_the_detections() {
+        use crate::synth::detector::{CONFIDENCE_BINS, ERROR_BANDS, JointErrors};
+        let rig = shelf_rig();
+        let people = vec![Figure::standing(0.0, 0.0, 0.0).joints()];
+        let mut confidence = [[0.0; CONFIDENCE_BINS]; ERROR_BANDS.len() + 1];
+        for h in &mut confidence {
+            h[CONFIDENCE_BINS - 1] = 1.0;
+        }
+        let joint = |missed_rate| JointErrors {
+            joint: "j".into(),
+            core_px: 3.0,
+            tail_rate: 1e-4,
+            tail_px: 3.0,
+            missed_rate,
+            confidence,
+            fitted_on: 1,
+        };
+        let mut joints = vec![joint(0.0); 17];
+        joints[coco::NOSE] = joint(1.0);
+        let model = DetectorModel {
+            source: "test".into(),
+            reference_size_px: 300.0,
+            size_exponent: 0.0,
+            joints,
+            swap_rate: 0.0,
+            missed_person_rate: 0.0,
+            false_positives_per_view: 0.0,
+        };
+        let config = SceneConfig { detector: Some(Arc::new(model)), ..SceneConfig::default() };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let (mut sq, mut n) = (0.0, 0);
+        for f in 0..50 {
+            let scene = observe_scene(&rig, &people, &config, f, &mut rng);
+            for (c, view) in scene.frame.views.iter().enumerate() {
+                for pose in view {
+                    // The nose is always missed, the rest carry the model's confidence.
+                    assert!(!pose.keypoints[coco::NOSE].is_present());
+                    for (k, x) in pose.keypoints.iter().zip(&people[0]).skip(1) {
+                        if k.is_present() {
+                            assert!(k.confidence >= 0.9);
+                            let p = rig.cameras[c].project(x).pixel;
+                            sq += (k.x - p.x).powi(2) + (k.y - p.y).powi(2);
+                            n += 1;
+                        }
+                    }
+                }
+            }
+        }
+        // 3 px per axis: a mean squared distance of 18 px^2.
+        let ms = sq / f64::from(n);
+        assert!((ms - 18.0).abs() < 2.0, "{ms} over {n}");
+    }
+
+    #[test]
     fn place_keeps_height_and_moves_the_hips() {
         let pose = Figure::standing(100.0, 200.0, 0.0).joints();
         let moved = place(&pose, 1.0, 1500.0, -700.0);
