@@ -306,7 +306,7 @@ mod tests {
              60\t60\t1\t1\tm\t60\t1\t1\nFrame#\tTime\tFoo\t\t\n\t\tX1\tY1\tZ1\n1\t0\t1\t2\t3\n",
         )
         .unwrap();
-        let err = read_truth(&[path.clone()], true).unwrap_err().to_string();
+        let err = read_truth(std::slice::from_ref(&path), true).unwrap_err().to_string();
         assert!(err.contains("p.trc") && err.contains("COCO-17"), "{err}");
     }
 }

@@ -423,7 +423,7 @@ pub fn fit(views: &[FitView], source: &str) -> Option<DetectorModel> {
     for pass in 0..2 {
         joints = (0..17).map(|j| fit_joint(&m, j, reference, exponent)).collect::<Vec<_>>();
         if pass == 0 {
-            exponent = size_exponent(&m, &joints, reference, exponent);
+            exponent = size_exponent(&m, &joints, reference);
         }
     }
     // Joints the data has no truth for take the fitted joints' medians.
@@ -526,16 +526,10 @@ fn normalised(h: [f64; CONFIDENCE_BINS]) -> [f64; CONFIDENCE_BINS] {
 
 /// The slope of log error over log size among core keypoints (each joint's
 /// own mean taken out), clamped to `[0, 2]`.
-fn size_exponent(
-    m: &Matched,
-    joints: &[(JointErrors, Vec<f64>)],
-    reference: f64,
-    _exponent: f64,
-) -> f64 {
+fn size_exponent(m: &Matched, joints: &[(JointErrors, Vec<f64>)], reference: f64) -> f64 {
     let mut xs = Vec::new();
     let mut ys = Vec::new();
-    for j in 0..17 {
-        let w = &joints[j].1;
+    for (j, (_, w)) in joints.iter().enumerate() {
         let errors: Vec<&JointError> = m.errors.iter().filter(|e| e.joint == j).collect();
         if w.len() != errors.len() {
             continue;
