@@ -8,7 +8,8 @@ cd "$(dirname "$0")/.."
 cargo build --release --quiet --features train
 bin=./target/release/sweeppose
 data=${PANOPTIC:-../shared/data/panoptic}
-for variant in "--noise 1" "--noise 1 --detector-failures" "--noise 3 --detector-failures"; do
+for variant in "--noise 1" "--noise 1 --detector-failures" "--noise 3 --detector-failures" \
+               "--noise fitted:models/detector-noise.json"; do
     echo
     echo "$variant:"
     first=1

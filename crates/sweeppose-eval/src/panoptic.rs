@@ -338,14 +338,19 @@ impl crate::report::Report for PanopticResult {
         );
         s.push_str("|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {:.1} % | {:.1} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.1} % | {:.1} |\n",
             self.sequence,
             self.cameras.join(","),
             self.method,
             self.frames,
             self.bodies,
             self.ap.iter().map(|a| format!("{:.1}", a.percent)).collect::<Vec<_>>().join(" | "),
-            self.mpjpe_mm,
+            // No body found: no MPJPE, said as a dash rather than NaN.
+            if self.mpjpe_mm.is_finite() {
+                format!("{:.1}", self.mpjpe_mm)
+            } else {
+                "-".to_string()
+            },
             self.recall_500_percent,
             self.frames_per_second
         ));
