@@ -26,6 +26,10 @@ echo; echo "### Shelf rig, 1 px noise and detector failures"; echo
 synthetic tests/data/calibration_shelf.json -1000..2000,-1600..1600 --persons 1..5 --detector-failures
 echo; echo "### Campus rig, 1 px noise and detector failures"; echo
 synthetic tests/data/calibration_campus.json -2500..8500,-1000..10000 --persons 1..4 --detector-failures
+echo; echo "### Shelf rig, the fitted detector noise (models/detector-noise.json)"; echo
+synthetic tests/data/calibration_shelf.json -1000..2000,-1600..1600 --persons 1..5 --noise fitted:models/detector-noise.json
+echo; echo "### Campus rig, the fitted detector noise (models/detector-noise.json)"; echo
+synthetic tests/data/calibration_campus.json -2500..8500,-1000..10000 --persons 1..4 --noise fitted:models/detector-noise.json
 echo; echo "### Campus, real HRNet detections (222 test frames), fusion threshold 50 mm"; echo
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 cp "$DATA/campus/actorsGT.mat" "$DATA/campus/pred_campus_maskrcnn_hrnet_coco.testframes.json" tests/data/calibration_campus.json "$tmp/"

@@ -3,6 +3,9 @@
 //! benchmark folders where ../shared has them. Results are read from
 //! `--json`; one test checks that the table says the same.
 
+mod common;
+
+use common::shared;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -127,17 +130,6 @@ fn depth_recall_compares_methods_and_draws_the_curve() {
     let o = eval_on_shelf("depth-recall", &[]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--learning-free"));
-}
-
-/// `../shared/data/<rel>`, or `None` (with a note) when this clone has none.
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent (shared data is not part of a clone)", p.display());
-        None
-    }
 }
 
 #[test]

@@ -2,6 +2,9 @@
 //! fitting on the real Campus detections where ../shared has them, and the
 //! shipped model file driving a synthetic test set everywhere.
 
+mod common;
+
+use common::shared;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -12,17 +15,6 @@ fn root(rel: &str) -> PathBuf {
 
 fn sweeppose(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sweeppose")).args(args).output().expect("runs")
-}
-
-/// `../shared/data/<rel>`, or `None` (with a note) when this clone has none.
-fn shared(rel: &str) -> Option<PathBuf> {
-    let p = root("../shared/data").join(rel);
-    if p.exists() {
-        Some(p)
-    } else {
-        eprintln!("skipped: {} is absent (shared data is not part of a clone)", p.display());
-        None
-    }
 }
 
 #[test]
@@ -64,26 +56,20 @@ fn campus_detections_fit_a_model_that_reads_back_and_draws() {
     assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
 }
 
+/// `sweeppose eval synthetic` with the baseline on the shipped Shelf rig and
+/// clip, `--noise noise`, then `extra`.
+fn synthetic(noise: &str, extra: &[&str]) -> std::process::Output {
+    let (cal, mocap) = (root("tests/data/calibration_shelf.json"), root("tests/data/mocap"));
+    let mut args = vec!["eval", "synthetic", "--calibration", cal.to_str().unwrap()];
+    args.extend(["--mocap", mocap.to_str().unwrap(), "--triangulate", "--noise", noise]);
+    args.extend(extra);
+    sweeppose(&args)
+}
+
 #[test]
 fn the_shipped_noise_model_drives_a_synthetic_test_set() {
     let noise = format!("fitted:{}", root("models/detector-noise.json").display());
-    let args = |noise: &str| {
-        sweeppose(&[
-            "--quiet",
-            "eval",
-            "synthetic",
-            "--calibration",
-            root("tests/data/calibration_shelf.json").to_str().unwrap(),
-            "--mocap",
-            root("tests/data/mocap").to_str().unwrap(),
-            "--frames",
-            "5",
-            "--triangulate",
-            "--noise",
-            noise,
-            "--json",
-        ])
-    };
+    let args = |noise: &str| synthetic(noise, &["--quiet", "--frames", "5", "--json"]);
     let o = args(&noise);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let r: Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -99,17 +85,7 @@ fn a_bad_noise_file_is_refused_by_name() {
     let tmp = tempfile::tempdir().unwrap();
     let bad = tmp.path().join("noise.json");
     std::fs::write(&bad, "{\"source\": 3}").unwrap();
-    let o = sweeppose(&[
-        "eval",
-        "synthetic",
-        "--calibration",
-        root("tests/data/calibration_shelf.json").to_str().unwrap(),
-        "--mocap",
-        root("tests/data/mocap").to_str().unwrap(),
-        "--triangulate",
-        "--noise",
-        &format!("fitted:{}", bad.display()),
-    ]);
+    let o = synthetic(&format!("fitted:{}", bad.display()), &[]);
     assert_eq!(o.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("noise.json") && stderr.contains("line 1"), "{stderr}");

@@ -18,7 +18,7 @@ use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
 use sweeppose_core::pose::Frame;
 use sweeppose_core::rig::Rig;
-use sweeppose_core::skeleton::{COCO17_NAMES, TUM14_BODY_FROM_COCO17, coco17_index_of_marker};
+use sweeppose_core::skeleton::{COCO17_NAMES, TUM14_BODY_FROM_COCO17};
 use sweeppose_core::synth::detector::{DetectorModel, FitView, Matched, match_views};
 use sweeppose_io::ReadError;
 use sweeppose_io::output::trc::read_trc;
@@ -46,12 +46,7 @@ pub fn read_truth(paths: &[PathBuf], y_up: bool) -> Result<Truth, ReadError> {
             }
         } else {
             let trc = read_trc(path)?;
-            let map: Vec<(usize, usize)> = trc
-                .markers
-                .iter()
-                .enumerate()
-                .filter_map(|(m, name)| coco17_index_of_marker(name).map(|c| (m, c)))
-                .collect();
+            let map = trc.coco17_columns();
             if map.len() < 4 {
                 return Err(ReadError::format(
                     path,

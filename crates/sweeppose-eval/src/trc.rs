@@ -11,7 +11,6 @@
 use std::collections::HashMap;
 
 use sweeppose_core::pose::Frame3d;
-use sweeppose_core::skeleton::coco17_index_of_marker;
 use sweeppose_io::output::trc::Trc;
 
 /// Joints a reference row and a pose need in common to be compared.
@@ -68,12 +67,7 @@ pub fn compare_trc(
     predictions: &[Frame3d],
     options: &TrcOptions,
 ) -> Result<TrcComparison, TrcError> {
-    let map: Vec<(usize, usize)> = reference
-        .markers
-        .iter()
-        .enumerate()
-        .filter_map(|(m, name)| coco17_index_of_marker(name).map(|c| (m, c)))
-        .collect();
+    let map = reference.coco17_columns();
     if map.len() < MIN_JOINTS {
         return Err(TrcError::TooFewMarkers { found: map.len() });
     }

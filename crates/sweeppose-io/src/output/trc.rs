@@ -55,6 +55,20 @@ pub struct Trc {
     pub rows: Vec<(u64, Vec<Option<[f64; 3]>>)>,
 }
 
+impl Trc {
+    /// `(column, COCO-17 joint)` for every marker named after a COCO-17 joint
+    /// (Pose2Sim's names, `Nose` to `RAnkle`).
+    pub fn coco17_columns(&self) -> Vec<(usize, usize)> {
+        self.markers
+            .iter()
+            .enumerate()
+            .filter_map(|(m, name)| {
+                sweeppose_core::skeleton::coco17_index_of_marker(name).map(|c| (m, c))
+            })
+            .collect()
+    }
+}
+
 /// Reads a TRC file (the layout above, as OpenSim and Pose2Sim write it; `m`,
 /// `cm` or `mm` units), converting to mm and keeping the file's axes.
 pub fn read_trc(path: &Path) -> Result<Trc, crate::ReadError> {
