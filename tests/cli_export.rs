@@ -78,7 +78,8 @@ fn csv_has_a_row_per_frame_pose_and_joint() {
 fn trc_writes_the_best_pose_or_one_file_per_track() {
     let (dir, det) = detections();
     let out_path = dir.path().join("poses.trc");
-    let out = infer(&det, &out_path, &["--fps", "60", "--trc-units", "m", "--trc-y-up"]);
+    let out =
+        infer(&det, &out_path, &["--per-frame", "--fps", "60", "--trc-units", "m", "--trc-y-up"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&out_path).unwrap();
     let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
@@ -122,7 +123,7 @@ fn offline_smoothing_keeps_every_track_and_placed_joint() {
     let plain = dir.path().join("plain.jsonl");
     let smoothed = dir.path().join("smoothed.jsonl");
     let track = ["--track", "--track-birth", "1"];
-    assert!(infer(&det, &plain, &track).status.success());
+    assert!(infer(&det, &plain, &[&track[..], &["--no-smooth-offline"]].concat()).status.success());
     let out =
         infer(&det, &smoothed, &[&track[..], &["--smooth-offline", "--limb-lengths"]].concat());
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -142,6 +143,13 @@ fn offline_smoothing_keeps_every_track_and_placed_joint() {
     }
     assert!(moved > 0.0 && moved < 200.0, "{moved} mm");
     // Without tracking there is nothing to smooth: refused, not ignored.
-    let out = infer(&det, &smoothed, &["--smooth-offline"]);
+    let out = infer(&det, &smoothed, &["--per-frame", "--smooth-offline"]);
     assert!(!out.status.success());
+    // Tracked and smoothed is what infer does unasked (the fitted noise).
+    let default = dir.path().join("default.jsonl");
+    let out = infer(&det, &default, &["--track-birth", "1"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let c = sweeppose_io::output::jsonl::read_poses(&default).unwrap();
+    assert!(c.iter().flat_map(|f| &f.poses).all(|p| p.track_id.is_some()));
+    assert_ne!(a, c, "smoothed by default");
 }

@@ -31,7 +31,7 @@ fn the_lift_example_prints_what_infer_writes() {
         .arg(&calibration)
         .arg("--detections")
         .arg(&detections)
-        .args(["--skeleton", "body25b", "--model"])
+        .args(["--skeleton", "body25b", "--per-frame", "--model"])
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/generic.safetensors"))
         .arg("--out")
         .arg(&out)

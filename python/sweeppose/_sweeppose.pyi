@@ -129,7 +129,7 @@ class Pipeline:
         model: Union[str, "os.PathLike[str]", None] = "generic",
         *,
         method: str = "sweep",
-        refine: bool = False,
+        refine: Optional[bool] = None,
         track: bool = False,
         smooth: bool = False,
         fusion_threshold: Optional[float] = None,
@@ -149,8 +149,8 @@ class Pipeline:
         fps: float = 30.0,
         smooth_offline: bool = False,
         limb_lengths: bool = False,
-        smooth_accel: float = 3000.0,
-        smooth_noise: float = 40.0,
+        smooth_accel: Optional[float] = None,
+        smooth_noise: Optional[float] = None,
         joint_views: Optional[int] = None,
     ) -> None: ...
     def estimate(

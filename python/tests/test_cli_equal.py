@@ -30,7 +30,8 @@ def test_frames_estimated_from_numpy_equal_infer_byte_for_byte(tmp_path, run_cli
     cli_out = tmp_path / "cli.jsonl"
     run_cli(
         "infer", "--calibration", QUALISYS_CALIB, "--detections", OPENPOSE,
-        "--skeleton", "body25b", "--model", GENERIC, "--output-skeleton", "coco17", "--out", cli_out,
+        "--skeleton", "body25b", "--model", GENERIC, "--output-skeleton", "coco17", "--per-frame",
+        "--out", cli_out,
     )
     # estimate gives COCO-17 (the contract); infer's default is the input's joint set.
     pipe = sp.Pipeline(sp.Rig.load(QUALISYS_CALIB), model="generic")
@@ -44,13 +45,14 @@ def test_frames_estimated_from_numpy_equal_infer_byte_for_byte(tmp_path, run_cli
 @pytest.mark.parametrize(
     "flags, kwargs",
     [
-        (["--model", SHELF], dict(model="shelf")),
-        (["--model", SHELF, "--track", "--smooth"], dict(model="shelf", track=True, smooth=True)),
-        (["--model", SHELF, "--refine", "--fusion-threshold", "60"], dict(model="shelf", refine=True, fusion_threshold=60.0)),
-        (["--no-model", "--depth-planes", "48"], dict(model=None, depth_planes=48)),
-        (["--triangulate"], dict(model=None, method="triangulation")),
+        (["--model", SHELF, "--per-frame"], dict(model="shelf")),
+        (["--model", SHELF, "--track", "--smooth", "--no-smooth-offline"], dict(model="shelf", track=True, smooth=True)),
+        (["--model", SHELF], dict(model="shelf", track=True, smooth_offline=True)),
+        (["--model", SHELF, "--no-refine", "--fusion-threshold", "60", "--per-frame"], dict(model="shelf", refine=False, fusion_threshold=60.0)),
+        (["--no-model", "--depth-planes", "48", "--per-frame"], dict(model=None, depth_planes=48)),
+        (["--triangulate", "--per-frame"], dict(model=None, method="triangulation")),
     ],
-    ids=["shelf", "tracked", "refined", "learning-free", "triangulation"],
+    ids=["shelf", "tracked", "infer-defaults", "unrefined", "learning-free", "triangulation"],
 )
 @pytest.mark.parametrize("ext", ["jsonl", "csv", "trc"])
 def test_a_run_writes_what_infer_writes(tmp_path, run_cli, shelf_rig, shelf_detections, flags, kwargs, ext):

@@ -111,7 +111,7 @@ def test_the_input_joint_set_from_python_equals_infer(tmp_path, run_cli):
     sp.write(tmp_path / "py.jsonl", full)
     run_cli(
         "infer", "--calibration", str(QUALISYS_CALIB), "--detections", str(OPENPOSE),
-        "--skeleton", "body25b", "--model", "generic", "--out", str(tmp_path / "cli.jsonl"),
+        "--skeleton", "body25b", "--model", "generic", "--per-frame", "--out", str(tmp_path / "cli.jsonl"),
     )
     assert (tmp_path / "py.jsonl").read_bytes() == (tmp_path / "cli.jsonl").read_bytes()
     back = sp.read_poses(tmp_path / "py.jsonl")

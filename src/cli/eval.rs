@@ -238,8 +238,8 @@ fn other_kernel_pipeline(
     if let Some(m) = method.min_views {
         builder = builder.min_views(m);
     }
-    if method.refine {
-        builder = builder.refine(true);
+    if let Some(on) = method.refine_choice() {
+        builder = builder.refine(on);
     }
     Ok(builder.build()?)
 }

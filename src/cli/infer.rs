@@ -31,6 +31,13 @@ pub struct Args {
     method: MethodArgs,
     #[command(flatten)]
     tracking: TrackArgs,
+    /// Each frame on its own: no tracking and no temporal smoothing (by
+    /// default people are tracked and each track smoothed over the run).
+    #[arg(long, conflicts_with_all = ["track", "smooth", "smooth_offline", "limb_lengths"])]
+    per_frame: bool,
+    /// Track people but leave their joints as each frame gives them.
+    #[arg(long, conflicts_with_all = ["smooth_offline", "per_frame"])]
+    no_smooth_offline: bool,
     /// TRC length unit: mm or m.
     #[arg(long, default_value = "mm")]
     trc_units: TrcUnits,
@@ -77,8 +84,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    let tracking = args.tracking.config();
-    let pipeline = args.method.smoothed_pipeline(&cal.rig, tracking, args.tracking.offline())?;
+    // Tracked and smoothed unless asked not to: measured better on every
+    // real set with a ground truth (docs/results.md, "Defaults").
+    let tracking = (!args.per_frame).then(|| args.tracking.tracker());
+    let offline =
+        (!args.per_frame && !args.no_smooth_offline).then(|| args.tracking.offline_settings());
+    let pipeline = args.method.smoothed_pipeline(&cal.rig, tracking, offline)?;
     let (mut frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
     let skeleton = match args.output_skeleton {
         OutputSkeleton::Input if det.source_skeleton != Skeleton::Coco17 => {

@@ -263,9 +263,14 @@ pub struct MethodArgs {
     #[arg(long)]
     pub min_views: Option<usize>,
     /// After fusion, re-triangulate each joint from the detections that
-    /// support the pose (beyond the paper).
+    /// support the pose (beyond the paper). The shipped models do by
+    /// default; this asks for it where a model file says otherwise.
     #[arg(long)]
     pub refine: bool,
+    /// Keep the method's joints as fusion gives them: no re-triangulation
+    /// from the supporting detections.
+    #[arg(long, conflicts_with = "refine")]
+    pub no_refine: bool,
     /// Run the joint stage (JointNet) on at most K target views per person,
     /// the best by 2D confidence: less work per frame (beyond the paper).
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..=64))]
@@ -360,6 +365,12 @@ pub fn load_model(path: &std::path::Path) -> anyhow::Result<sweeppose_core::nets
 }
 
 impl MethodArgs {
+    /// `--refine` or `--no-refine`, where one is given (else the model's
+    /// own setting).
+    pub fn refine_choice(&self) -> Option<bool> {
+        (self.refine || self.no_refine).then_some(self.refine)
+    }
+
     /// The learning-free configuration the flags give (the defaults, with
     /// the shape flags applied).
     fn learning_free_config(&self) -> sweeppose_core::config::SweepConfig {
@@ -427,8 +438,8 @@ impl MethodArgs {
         if let Some(m) = self.min_views {
             builder = builder.min_views(m);
         }
-        if self.refine {
-            builder = builder.refine(true);
+        if let Some(on) = self.refine_choice() {
+            builder = builder.refine(on);
         }
         if let Some(k) = self.joint_views {
             builder = builder.joint_views(k as usize);
@@ -514,8 +525,8 @@ pub struct TrackArgs {
     /// Missed frames a track survives and can be re-identified after.
     #[arg(long, default_value_t = TrackerConfig::default().max_gap)]
     pub track_max_gap: u32,
-    /// One-Euro smoothing of each track's joints (needs --track).
-    #[arg(long, requires = "track")]
+    /// One-Euro smoothing of each track's joints (causal; needs tracking).
+    #[arg(long)]
     pub smooth: bool,
     /// One-Euro cutoff at rest, Hz.
     #[arg(long, default_value_t = OneEuroConfig::default().min_cutoff_hz, value_parser = parse_positive)]
@@ -527,17 +538,20 @@ pub struct TrackArgs {
     #[arg(long, default_value_t = OneEuroConfig::default().d_cutoff_hz, value_parser = parse_positive)]
     pub smooth_d_cutoff: f64,
     /// Zero-lag smoothing of each track over the whole run (a
-    /// Rauch-Tung-Striebel smoother; needs --track; files only, not stream).
-    #[arg(long, requires = "track")]
+    /// Rauch-Tung-Striebel smoother; files only, not stream; `infer` does
+    /// it by default).
+    #[arg(long)]
     pub smooth_offline: bool,
-    /// With --smooth-offline: joint acceleration the smoother allows, mm/s^2 (lower is smoother).
-    #[arg(long, default_value_t = OfflineSmoothing::default().accel_mm_s2, value_parser = parse_positive)]
-    pub smooth_accel: f64,
-    /// With --smooth-offline: error of a measured joint, mm.
-    #[arg(long, default_value_t = OfflineSmoothing::default().noise_mm, value_parser = parse_positive)]
-    pub smooth_noise: f64,
+    /// With --smooth-offline: joint acceleration the smoother allows, mm/s^2
+    /// (lower is smoother; default: fitted per joint to the run's tracks).
+    #[arg(long, value_parser = parse_positive)]
+    pub smooth_accel: Option<f64>,
+    /// With --smooth-offline: error of a measured joint, mm (default: fitted
+    /// per joint to the run's tracks).
+    #[arg(long, value_parser = parse_positive)]
+    pub smooth_noise: Option<f64>,
     /// With --smooth-offline: hold each track's thigh, shin, upper-arm and forearm lengths at their median.
-    #[arg(long, requires = "smooth_offline")]
+    #[arg(long)]
     pub limb_lengths: bool,
     /// Frame rate of the input, Hz (smoothing time steps; TRC DataRate).
     #[arg(long, default_value_t = OneEuroConfig::default().rate_hz, value_parser = parse_positive)]
@@ -545,19 +559,24 @@ pub struct TrackArgs {
 }
 
 impl TrackArgs {
-    /// The offline smoothing's settings, when --smooth-offline is given.
-    pub fn offline(&self) -> Option<OfflineSmoothing> {
-        self.smooth_offline.then_some(OfflineSmoothing {
+    /// The offline smoothing these flags set, asked for or not.
+    pub fn offline_settings(&self) -> OfflineSmoothing {
+        OfflineSmoothing {
             rate_hz: self.fps,
             accel_mm_s2: self.smooth_accel,
             noise_mm: self.smooth_noise,
             limb_lengths: self.limb_lengths,
-        })
+        }
     }
 
     /// The tracking stage's settings, when --track is given.
     pub fn config(&self) -> Option<TrackerConfig> {
-        self.track.then(|| TrackerConfig {
+        self.track.then(|| self.tracker())
+    }
+
+    /// The tracking stage these flags set, asked for or not.
+    pub fn tracker(&self) -> TrackerConfig {
+        TrackerConfig {
             max_distance_mm: self.track_max_distance,
             birth_frames: self.track_birth,
             max_gap: self.track_max_gap,
@@ -568,7 +587,7 @@ impl TrackArgs {
                 rate_hz: self.fps,
             }),
             ..TrackerConfig::default()
-        })
+        }
     }
 }
 

@@ -20,11 +20,6 @@ pub struct Args {
     trial: PathBuf,
     #[command(flatten)]
     method: MethodArgs,
-    /// Keep the method's joints as they are: no re-triangulation from the
-    /// supporting detections (which `pose2sim` does by default: Pose2Sim's
-    /// kinematics fit it far better, see docs/python.md).
-    #[arg(long, conflicts_with = "refine")]
-    no_refine: bool,
     /// Frame rate, Hz, instead of the settings' `frame_rate` (needed where
     /// that is 'auto': sweeppose does not read the videos).
     #[arg(long, value_parser = super::parse_positive)]
@@ -62,7 +57,11 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
     if args.method.model.is_none() && !args.method.no_model && !args.method.triangulate {
         args.method.model = Some(PathBuf::from("generic"));
     }
-    args.method.refine = !args.no_refine;
+    // Re-triangulated unless the user says otherwise, whatever a model file
+    // says: Pose2Sim's kinematics fit it far better (docs/python.md).
+    if args.method.refine_choice().is_none() {
+        args.method.refine = true;
+    }
     let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
     let options = DetectionOptions {
         skeleton: Some(trial.pose_model),

@@ -77,9 +77,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("note: {n}"));
     }
     let rig = &cal.rig;
-    if args.tracking.smooth_offline {
+    if args.tracking.smooth && !args.tracking.track {
+        anyhow::bail!("--smooth smooths tracks: give --track too");
+    }
+    if args.tracking.smooth_offline || args.tracking.limb_lengths {
         anyhow::bail!(
-            "--smooth-offline looks ahead over the whole run, which a stream cannot; use --smooth (One-Euro, causal)"
+            "--smooth-offline and --limb-lengths look ahead over the whole run, which a stream cannot; use --smooth (One-Euro, causal)"
         );
     }
     let pipeline = args.method.pipeline(rig, args.tracking.config())?;

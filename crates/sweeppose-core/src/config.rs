@@ -84,7 +84,7 @@ pub struct FusionConfig {
     pub support_px: f64,
     /// After fusion, re-triangulate each joint from the detections that
     /// support the pose (beyond the paper; `triangulate::refine`). Absent in
-    /// model files written before it existed: off.
+    /// model files written before it existed: off (what those files ran with).
     #[serde(default)]
     pub refine: bool,
 }
@@ -92,11 +92,18 @@ pub struct FusionConfig {
 impl Default for FusionConfig {
     fn default() -> Self {
         FusionConfig {
-            threshold_mm: 100.0,
+            // Two people's mean per-joint distance cannot be this small
+            // (bodies do not overlap), while one person's per-view poses
+            // can be this far apart: on the Pose2Sim demo 100 mm left a
+            // second pose on one person in 4 frames of 10 (3.42 poses per
+            // frame for 2 people and a ghost; 3.00 at 200), and no
+            // measured set read worse at 200 with refinement (docs/results.md).
+            threshold_mm: 200.0,
             weighting: FusionWeighting::Confidence,
             min_views: 2,
             support_px: 30.0,
-            refine: false,
+            // Measured better on every real set (docs/results.md).
+            refine: true,
         }
     }
 }

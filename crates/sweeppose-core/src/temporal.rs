@@ -12,6 +12,10 @@
 //!   missing, widen the prediction's uncertainty rather than break the
 //!   track. Only joints that were placed are moved: a missing joint stays
 //!   missing (nothing is presented as data that no view saw).
+//! - **Noise levels fitted to the run** where not given: per joint, the
+//!   (acceleration, measurement error) pair under which the run's tracks
+//!   are most likely (the Kalman filter's innovations, maximum likelihood
+//!   over a grid), so a far, noisy rig is smoothed more than a close one.
 //! - **Limb lengths held constant** (optional, after smoothing): per track,
 //!   each limb's length is the median over the frames where both its ends
 //!   are placed; each frame's limbs are then set to it, outwards along the
@@ -33,29 +37,36 @@ pub struct OfflineSmoothing {
     /// Frames per second of the input.
     pub rate_hz: f64,
     /// Standard deviation of a joint's acceleration, mm/s²: lower is
-    /// smoother.
-    pub accel_mm_s2: f64,
-    /// Standard deviation of a joint's measured position, mm.
-    pub noise_mm: f64,
+    /// smoother. `None`: fitted to the run's tracks, per joint
+    /// (`fit_noise`).
+    pub accel_mm_s2: Option<f64>,
+    /// Standard deviation of a joint's measured position, mm. `None`:
+    /// fitted to the run's tracks, per joint (`fit_noise`).
+    pub noise_mm: Option<f64>,
     /// Hold each track's limb lengths at their median.
     pub limb_lengths: bool,
 }
 
 impl Default for OfflineSmoothing {
     fn default() -> Self {
-        OfflineSmoothing {
-            rate_hz: 30.0,
-            // Measured on Campus (real HRNet detections, 25 fps, with
-            // --refine): 3000 mm/s² over 40 mm gave 97.5 PCP (campus
-            // model, fusion 50 mm) and 97.3 (generic), against 97.1 and 96.9
-            // at 10000 over 20, and 97.0 at 500 over 40 (too smooth). What
-            // counts is their ratio: 1000/40 and 3000/80 read the same.
-            accel_mm_s2: 3000.0,
-            noise_mm: 40.0,
-            limb_lengths: false,
-        }
+        // Fitted rather than fixed: the best fixed pair differs between
+        // rigs by more than a factor of five in their ratio (Campus, people
+        // 5-10 m from 3 cameras at 25 fps, read best at 3000 mm/s² over 40
+        // mm; the Pose2Sim demo, 3-4 m from 4 cameras at 60 fps, wants 20000
+        // over 40 or more), and what differs is the measurement noise, which
+        // the tracks themselves show.
+        OfflineSmoothing { rate_hz: 30.0, accel_mm_s2: None, noise_mm: None, limb_lengths: false }
     }
 }
+
+/// The grids `fit_noise` searches: joint accelerations from a slow walk's
+/// to a swung wrist's, mm/s², and errors from a close rig's to a far
+/// one's, mm.
+const ACCEL_GRID_MM_S2: [f64; 12] = [
+    300.0, 500.0, 1000.0, 2000.0, 3000.0, 5000.0, 10000.0, 20000.0, 30000.0, 50000.0, 100000.0,
+    200000.0,
+];
+const NOISE_GRID_MM: [f64; 11] = [2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0, 200.0];
 
 /// The limbs whose lengths are held, in chain order (parent first), so that
 /// a child is placed after its parent has moved.
@@ -73,30 +84,41 @@ const CHAINS: [(usize, usize); 8] = [
 /// Filters every track of `frames` (frame order, as the pipeline gives
 /// them) in place; untracked poses are left as they are. See the module doc.
 pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
-    // Per track: (frame index, pose index), in frame order.
-    let mut tracks: BTreeMap<u64, Vec<(usize, usize)>> = BTreeMap::new();
-    for (f, frame) in frames.iter().enumerate() {
-        for (p, pose) in frame.poses.iter().enumerate() {
-            if let Some(id) = pose.track_id {
-                tracks.entry(id).or_default().push((f, p));
-            }
-        }
-    }
+    let tracks = track_members(frames);
+    // Per joint, every (times, measured coordinate) series of every track.
+    let mut by_joint: Vec<Vec<Series>> = Vec::new();
     for members in tracks.values() {
-        let joints =
-            members.iter().map(|&(f, p)| frames[f].poses[p].keypoints.len()).min().unwrap_or(0);
         let times: Vec<f64> =
             members.iter().map(|&(f, _)| frames[f].number as f64 / config.rate_hz).collect();
-        for j in 0..joints {
+        let joints = joint_count(frames, members);
+        if by_joint.len() < joints {
+            by_joint.resize(joints, Vec::new());
+        }
+        for (j, series) in by_joint.iter_mut().enumerate().take(joints) {
             for axis in 0..3 {
-                let measured: Vec<Option<f64>> = members
+                let measured = members
                     .iter()
                     .map(|&(f, p)| {
                         let k = &frames[f].poses[p].keypoints[j];
                         (k.confidence > 0.0).then_some([k.x, k.y, k.z][axis])
                     })
                     .collect();
-                let smoothed = rts(&times, &measured, config);
+                series.push(Series { times: times.clone(), measured });
+            }
+        }
+    }
+    let noise: Vec<(f64, f64)> =
+        by_joint.iter().map(|s| fit_noise(s, config.accel_mm_s2, config.noise_mm)).collect();
+    // The series were pushed track by track, axis by axis: read them back
+    // in that order.
+    let mut cursor = vec![0; by_joint.len()];
+    for members in tracks.values() {
+        for j in 0..joint_count(frames, members) {
+            let (accel, noise_mm) = noise[j];
+            for axis in 0..3 {
+                let series = &by_joint[j][cursor[j]];
+                cursor[j] += 1;
+                let smoothed = rts(&series.times, &series.measured, accel, noise_mm);
                 for (&(f, p), s) in members.iter().zip(smoothed) {
                     let k = &mut frames[f].poses[p].keypoints[j];
                     if let Some(s) = s {
@@ -105,25 +127,87 @@ pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
                 }
             }
         }
-        if config.limb_lengths && joints >= 17 {
+        if config.limb_lengths && joint_count(frames, members) >= 17 {
             hold_limb_lengths(frames, members);
         }
     }
 }
 
-/// The smoothed values of one coordinate measured at `times` (s, increasing;
-/// `None` where not measured), `None` where it was not measured.
-fn rts(times: &[f64], measured: &[Option<f64>], config: &OfflineSmoothing) -> Vec<Option<f64>> {
-    let Some(first) = measured.iter().position(Option::is_some) else {
-        return vec![None; measured.len()];
-    };
-    let r = config.noise_mm * config.noise_mm;
-    let q = config.accel_mm_s2 * config.accel_mm_s2;
+/// One coordinate of one joint of one track: its times (s) and values
+/// (`None` where the joint was not placed).
+#[derive(Debug, Clone)]
+struct Series {
+    times: Vec<f64>,
+    measured: Vec<Option<f64>>,
+}
+
+/// The (acceleration mm/s², noise mm) under which `series` are most likely:
+/// the pair of the grids whose Kalman filter gives the measurements the
+/// highest likelihood (the innovations' Gaussian densities), with a given
+/// value held rather than searched. Maximum likelihood reads the noise the
+/// rig and detector actually have, where one fixed pair suits one rig.
+fn fit_noise(series: &[Series], accel: Option<f64>, noise: Option<f64>) -> (f64, f64) {
+    let accels = accel.map_or(ACCEL_GRID_MM_S2.to_vec(), |a| vec![a]);
+    let noises = noise.map_or(NOISE_GRID_MM.to_vec(), |n| vec![n]);
+    let mut best = (f64::NEG_INFINITY, accels[0], noises[0]);
+    for &a in &accels {
+        for &n in &noises {
+            let ll: f64 = series
+                .iter()
+                .filter_map(|s| forward(&s.times, &s.measured, a, n))
+                .map(|f| f.log_likelihood)
+                .sum();
+            if ll > best.0 {
+                best = (ll, a, n);
+            }
+        }
+    }
+    (best.1, best.2)
+}
+
+/// Per track id, its `(frame index, pose index)` members in frame order.
+fn track_members(frames: &[Frame3d]) -> BTreeMap<u64, Vec<(usize, usize)>> {
+    let mut tracks: BTreeMap<u64, Vec<(usize, usize)>> = BTreeMap::new();
+    for (f, frame) in frames.iter().enumerate() {
+        for (p, pose) in frame.poses.iter().enumerate() {
+            if let Some(id) = pose.track_id {
+                tracks.entry(id).or_default().push((f, p));
+            }
+        }
+    }
+    tracks
+}
+
+/// The joints every member of a track has.
+fn joint_count(frames: &[Frame3d], members: &[(usize, usize)]) -> usize {
+    members.iter().map(|&(f, p)| frames[f].poses[p].keypoints.len()).min().unwrap_or(0)
+}
+
+/// The Kalman filter's forward pass over one coordinate: per step the
+/// filtered (x, P) and the predicted (x, P, F), and the log-likelihood of the
+/// measurements after the first (the sum of the innovations' log densities,
+/// less the constant), which `fit_noise` maximises.
+struct Forward {
+    first: usize,
+    filtered: Vec<(Vector2<f64>, Matrix2<f64>)>,
+    predicted: Vec<(Vector2<f64>, Matrix2<f64>, Matrix2<f64>)>,
+    log_likelihood: f64,
+}
+
+fn forward(
+    times: &[f64],
+    measured: &[Option<f64>],
+    accel_mm_s2: f64,
+    noise_mm: f64,
+) -> Option<Forward> {
+    let first = measured.iter().position(Option::is_some)?;
+    let r = noise_mm * noise_mm;
+    let q = accel_mm_s2 * accel_mm_s2;
     let h = Vector2::new(1.0, 0.0);
     let n = measured.len();
-    // Forward: filtered (x, P) and predicted (x, P, F) per step.
-    let mut filtered: Vec<(Vector2<f64>, Matrix2<f64>)> = Vec::with_capacity(n);
-    let mut predicted: Vec<(Vector2<f64>, Matrix2<f64>, Matrix2<f64>)> = Vec::with_capacity(n);
+    let mut filtered = Vec::with_capacity(n);
+    let mut predicted = Vec::with_capacity(n);
+    let mut log_likelihood = 0.0;
     // Start at the first measurement, speed unknown (1 m/s spread).
     let mut x = Vector2::new(measured[first].unwrap_or(0.0), 0.0);
     let mut p = Matrix2::new(r, 0.0, 0.0, 1.0e6);
@@ -142,15 +226,33 @@ fn rts(times: &[f64], measured: &[Option<f64>], config: &OfflineSmoothing) -> Ve
         (x, p) = match measured[k] {
             Some(z) if k > first => {
                 let s = (h.transpose() * pp * h)[0] + r;
+                let nu = z - (h.transpose() * xp)[0];
+                log_likelihood -= 0.5 * (s.ln() + nu * nu / s);
                 let gain = pp * h / s;
-                let x = xp + gain * (z - (h.transpose() * xp)[0]);
+                let x = xp + gain * nu;
                 (x, (Matrix2::identity() - gain * h.transpose()) * pp)
             }
             _ => (xp, pp),
         };
         filtered.push((x, p));
     }
-    // Backward.
+    Some(Forward { first, filtered, predicted, log_likelihood })
+}
+
+/// The smoothed values of one coordinate measured at `times` (s, increasing;
+/// `None` where not measured), `None` where it was not measured.
+fn rts(
+    times: &[f64],
+    measured: &[Option<f64>],
+    accel_mm_s2: f64,
+    noise_mm: f64,
+) -> Vec<Option<f64>> {
+    let Some(Forward { first, filtered, predicted, .. }) =
+        forward(times, measured, accel_mm_s2, noise_mm)
+    else {
+        return vec![None; measured.len()];
+    };
+    let n = measured.len();
     let mut smoothed = filtered.clone();
     for k in (first..n.saturating_sub(1)).rev() {
         let (xf, pf) = filtered[k];
@@ -266,6 +368,32 @@ mod tests {
         assert!(bias.abs() < 3.0, "bias {bias:.1} mm");
     }
 
+    /// Every (times, x) series of a run's one track, joint by joint.
+    fn x_series(frames: &[Frame3d], rate_hz: f64) -> Vec<Series> {
+        let times: Vec<f64> = frames.iter().map(|f| f.number as f64 / rate_hz).collect();
+        (0..17)
+            .map(|j| Series {
+                times: times.clone(),
+                measured: frames.iter().map(|f| Some(f.poses[0].keypoints[j].x)).collect(),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_fitted_noise_is_the_noise_the_joints_were_measured_with() {
+        for (noise, lo, hi) in [(5.0, 5.0, 5.0), (20.0, 15.0, 20.0), (60.0, 60.0, 60.0)] {
+            let (frames, _) = walk(300, noise, 7);
+            let (_, fitted) = fit_noise(&x_series(&frames, 30.0), None, None);
+            assert!((lo..=hi).contains(&fitted), "{noise} mm measured, {fitted} fitted");
+        }
+        // A value given is held, the other one searched.
+        let (frames, _) = walk(300, 20.0, 8);
+        let (accel, fitted) = fit_noise(&x_series(&frames, 30.0), Some(777.0), None);
+        assert_eq!(accel, 777.0);
+        assert!(NOISE_GRID_MM.contains(&fitted));
+        assert_eq!(fit_noise(&x_series(&frames, 30.0), Some(1.0), Some(2.0)), (1.0, 2.0));
+    }
+
     #[test]
     fn missing_joints_stay_missing_and_gaps_are_bridged() {
         let (mut frames, truth) = walk(60, 10.0, 4);
@@ -306,7 +434,7 @@ mod tests {
         (k[coco::LEFT_ANKLE].x, k[coco::LEFT_ANKLE].y, k[coco::LEFT_ANKLE].z) =
             (long.x, long.y, long.z);
         let config =
-            OfflineSmoothing { accel_mm_s2: 1e9, limb_lengths: true, ..Default::default() };
+            OfflineSmoothing { accel_mm_s2: Some(1e9), limb_lengths: true, ..Default::default() };
         smooth_tracks(&mut frames, &config);
         let a = &frames[7].poses[0].keypoints[coco::LEFT_ANKLE];
         let moved_back = (Point3::new(a.x, a.y, a.z) - ankle).norm();

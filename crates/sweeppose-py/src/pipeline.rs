@@ -168,7 +168,8 @@ impl Frames {
 ///     method: "sweep" (default: the plane sweep) or "triangulation" (the
 ///         baseline: cross-view matching and triangulation; no model).
 ///     refine: after fusion, re-triangulate each joint from the detections
-///         that support the pose.
+///         that support the pose; None: the model's setting (on for the
+///         shipped models).
 ///     track: give each person a stable track id over frames (`run`).
 ///     smooth: One-Euro smoothing of each track's joints (needs track).
 ///     smooth_offline: zero-lag smoothing of each track over the whole run
@@ -193,10 +194,12 @@ impl Frames {
 ///     smooth_min_cutoff, smooth_beta, smooth_d_cutoff, fps: One-Euro
 ///         settings (Hz, s/mm, Hz) and the input's frame rate (Hz).
 ///     smooth_accel, smooth_noise: the offline smoother's joint
-///         acceleration (mm/s²) and measurement error (mm).
+///         acceleration (mm/s²) and measurement error (mm); None: fitted
+///         per joint to the run's tracks.
 ///
-/// The defaults are those of `sweeppose infer`; the same options give the
-/// same poses, bit for bit.
+/// The defaults are those of `sweeppose infer --per-frame` (`infer` also
+/// tracks and smooths by default: `track=True, smooth_offline=True` here);
+/// the same options give the same poses, bit for bit.
 ///
 /// Raises:
 ///     sweeppose.Error: an unknown option value, options that do not go
@@ -298,9 +301,9 @@ impl PyPipeline {
 #[pymethods]
 impl PyPipeline {
     #[new]
-    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = false, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = 3000.0, smooth_noise = 40.0, joint_views = None))]
+    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = None, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = None, smooth_noise = None, joint_views = None))]
     #[pyo3(
-        text_signature = "(rig, model='generic', *, method='sweep', refine=False, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=3000.0, smooth_noise=40.0, joint_views=None)"
+        text_signature = "(rig, model='generic', *, method='sweep', refine=None, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=None, smooth_noise=None, joint_views=None)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -308,7 +311,7 @@ impl PyPipeline {
         rig: Bound<'_, PyRig>,
         model: ModelArg,
         method: &str,
-        refine: bool,
+        refine: Option<bool>,
         track: bool,
         smooth: bool,
         fusion_threshold: Option<f64>,
@@ -328,8 +331,8 @@ impl PyPipeline {
         fps: f64,
         smooth_offline: bool,
         limb_lengths: bool,
-        smooth_accel: f64,
-        smooth_noise: f64,
+        smooth_accel: Option<f64>,
+        smooth_noise: Option<f64>,
         joint_views: Option<usize>,
     ) -> PyResult<PyPipeline> {
         let triangulation = match method {
@@ -408,8 +411,8 @@ impl PyPipeline {
         if let Some(m) = min_views {
             builder = builder.min_views(m);
         }
-        if refine {
-            builder = builder.refine(true);
+        if let Some(on) = refine {
+            builder = builder.refine(on);
         }
         if let Some(k) = joint_views {
             if k == 0 {
@@ -429,8 +432,8 @@ impl PyPipeline {
         if smooth_offline {
             builder = builder.offline_smoothing(OfflineSmoothing {
                 rate_hz: positive("fps", fps)?,
-                accel_mm_s2: positive("smooth_accel", smooth_accel)?,
-                noise_mm: positive("smooth_noise", smooth_noise)?,
+                accel_mm_s2: smooth_accel.map(|v| positive("smooth_accel", v)).transpose()?,
+                noise_mm: smooth_noise.map(|v| positive("smooth_noise", v)).transpose()?,
                 limb_lengths,
             });
         }
