@@ -34,7 +34,7 @@ echo; echo "### Campus, real HRNet detections (222 test frames), fusion threshol
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 cp "$DATA/campus/actorsGT.mat" "$DATA/campus/pred_campus_maskrcnn_hrnet_coco.testframes.json" tests/data/calibration_campus.json "$tmp/"
 echo "| method | Actor 1 | Actor 2 | Actor 3 | Average |"; echo "|---|---:|---:|---:|---:|"
-methods | while read -r m; do for r in "" "--refine"; do
+methods | while read -r m; do for r in "--no-refine" "--refine"; do
   # shellcheck disable=SC2086
   total=$("$BIN" eval campus --quiet --data "$tmp" --fusion-threshold 50 $m $r | grep "Total PCP" | tr -d '*')
   echo "| ${m#--model } $r ${total#| Total PCP }"
