@@ -165,11 +165,11 @@ pub fn compare(model: &DetectorModel, held_out: &[FitView], seed: u64) -> (Match
     let sampled: Vec<FitView> = held_out
         .iter()
         .map(|v| {
-            let inside = |p: &Point2<f64>| {
-                p.x >= 0.0 && p.y >= 0.0 && p.x <= v.width - 1.0 && p.y <= v.height - 1.0
-            };
-            let detections =
-                v.truths.iter().filter_map(|t| model.detect(t, inside, &mut rng)).collect();
+            let detections = v
+                .truths
+                .iter()
+                .filter_map(|t| model.detect(t, |p| v.contains(p), &mut rng))
+                .collect();
             FitView { detections, ..v.clone() }
         })
         .collect();

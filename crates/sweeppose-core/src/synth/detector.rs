@@ -213,16 +213,10 @@ fn confidence_bin(c: f64) -> usize {
 /// The diagonal of the box around the body joints in `truth`, px; `None`
 /// with fewer than 4 of them.
 pub fn person_size(truth: &[Option<Point2<f64>>; 17]) -> Option<f64> {
-    let body: Vec<&Point2<f64>> = truth[BODY].iter().flatten().collect();
-    if body.len() < 4 {
+    if truth[BODY].iter().flatten().count() < 4 {
         return None;
     }
-    let (mut lo, mut hi) = (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY));
-    for p in body {
-        lo = lo.inf(&p.coords);
-        hi = hi.sup(&p.coords);
-    }
-    Some((hi - lo).norm()).filter(|d| *d > 1.0)
+    crate::retriangulate::diagonal(truth[BODY].iter().flatten().copied()).filter(|d| *d > 1.0)
 }
 
 /// One view of a real set: the ground-truth people projected (COCO-17, `None`
@@ -237,7 +231,8 @@ pub struct FitView {
 }
 
 impl FitView {
-    fn contains(&self, p: &Point2<f64>) -> bool {
+    /// Whether `p` lies in this view's image.
+    pub fn contains(&self, p: &Point2<f64>) -> bool {
         p.x >= 0.0 && p.y >= 0.0 && p.x <= self.width - 1.0 && p.y <= self.height - 1.0
     }
 }
@@ -420,8 +415,10 @@ pub fn fit(views: &[FitView], source: &str) -> Option<DetectorModel> {
     // core errors grow with size, and pass 2 with it.
     let mut exponent = 1.0;
     let mut joints = Vec::new();
+    let pooled = pooled_confidence(&m);
     for pass in 0..2 {
-        joints = (0..17).map(|j| fit_joint(&m, j, reference, exponent)).collect::<Vec<_>>();
+        joints =
+            (0..17).map(|j| fit_joint(&m, j, reference, exponent, &pooled)).collect::<Vec<_>>();
         if pass == 0 {
             exponent = size_exponent(&m, &joints, reference);
         }
@@ -434,7 +431,6 @@ pub fn fit(views: &[FitView], source: &str) -> Option<DetectorModel> {
     let tail_rate = stand_in(|e| e.tail_rate)?;
     let tail = stand_in(|e| e.tail_px)?;
     let missed = stand_in(|e| e.missed_rate)?;
-    let pooled = pooled_confidence(&m);
     let joints = joints
         .into_iter()
         .map(|(e, _)| {
@@ -465,7 +461,15 @@ pub fn fit(views: &[FitView], source: &str) -> Option<DetectorModel> {
 }
 
 /// One joint's errors, and the core responsibility of each of its radii.
-fn fit_joint(m: &Matched, j: usize, reference: f64, exponent: f64) -> (JointErrors, Vec<f64>) {
+/// One joint's errors; `pooled` (every joint's confidence histograms) stands
+/// in for a band with too few keypoints of its own.
+fn fit_joint(
+    m: &Matched,
+    j: usize,
+    reference: f64,
+    exponent: f64,
+    pooled: &ConfidenceByError,
+) -> (JointErrors, Vec<f64>) {
     let errors: Vec<&JointError> = m.errors.iter().filter(|e| e.joint == j).collect();
     let radii: Vec<f64> =
         errors.iter().map(|e| e.error_px / (e.size_px / reference).powf(exponent)).collect();
@@ -489,7 +493,6 @@ fn fit_joint(m: &Matched, j: usize, reference: f64, exponent: f64) -> (JointErro
     e.tail_rate = rate;
     e.tail_px = scale;
     let (own, counts) = confidence_histograms(errors.iter().copied());
-    let pooled = pooled_confidence(m);
     for (band, h) in e.confidence.iter_mut().enumerate() {
         *h = if counts[band] >= 10 { own[band] } else { pooled[band] };
     }
