@@ -154,7 +154,7 @@ fn fit_noise(series: &[Series], accel: Option<f64>, noise: Option<f64>) -> (f64,
         for &n in &noises {
             let ll: f64 = series
                 .iter()
-                .filter_map(|s| forward(&s.times, &s.measured, a, n))
+                .filter_map(|s| forward(&s.times, &s.measured, a, n, false))
                 .map(|f| f.log_likelihood)
                 .sum();
             if ll > best.0 {
@@ -186,7 +186,8 @@ fn joint_count(frames: &[Frame3d], members: &[(usize, usize)]) -> usize {
 /// The Kalman filter's forward pass over one coordinate: per step the
 /// filtered (x, P) and the predicted (x, P, F), and the log-likelihood of the
 /// measurements after the first (the sum of the innovations' log densities,
-/// less the constant), which `fit_noise` maximises.
+/// less the constant), which `fit_noise` maximises. With `keep` false the
+/// steps are not kept (the search needs only the likelihood).
 struct Forward {
     first: usize,
     filtered: Vec<(Vector2<f64>, Matrix2<f64>)>,
@@ -199,14 +200,15 @@ fn forward(
     measured: &[Option<f64>],
     accel_mm_s2: f64,
     noise_mm: f64,
+    keep: bool,
 ) -> Option<Forward> {
     let first = measured.iter().position(Option::is_some)?;
     let r = noise_mm * noise_mm;
     let q = accel_mm_s2 * accel_mm_s2;
     let h = Vector2::new(1.0, 0.0);
     let n = measured.len();
-    let mut filtered = Vec::with_capacity(n);
-    let mut predicted = Vec::with_capacity(n);
+    let mut filtered = Vec::with_capacity(if keep { n } else { 0 });
+    let mut predicted = Vec::with_capacity(if keep { n } else { 0 });
     let mut log_likelihood = 0.0;
     // Start at the first measurement, speed unknown (1 m/s spread).
     let mut x = Vector2::new(measured[first].unwrap_or(0.0), 0.0);
@@ -222,7 +224,9 @@ fn forward(
             let qm = q * Matrix2::new(dt4 / 4.0, dt3 / 2.0, dt3 / 2.0, dt2);
             (f, f * x, f * p * f.transpose() + qm)
         };
-        predicted.push((xp, pp, f));
+        if keep {
+            predicted.push((xp, pp, f));
+        }
         (x, p) = match measured[k] {
             Some(z) if k > first => {
                 let s = (h.transpose() * pp * h)[0] + r;
@@ -234,7 +238,9 @@ fn forward(
             }
             _ => (xp, pp),
         };
-        filtered.push((x, p));
+        if keep {
+            filtered.push((x, p));
+        }
     }
     Some(Forward { first, filtered, predicted, log_likelihood })
 }
@@ -248,7 +254,7 @@ fn rts(
     noise_mm: f64,
 ) -> Vec<Option<f64>> {
     let Some(Forward { first, filtered, predicted, .. }) =
-        forward(times, measured, accel_mm_s2, noise_mm)
+        forward(times, measured, accel_mm_s2, noise_mm, true)
     else {
         return vec![None; measured.len()];
     };
