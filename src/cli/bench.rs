@@ -102,12 +102,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         Some(path) => {
             out.note(&format!("bench: cost curves with the {} kernel", default.name()));
             let c = curves(&Engine::new(&model, default)?, &model, args.seconds)?;
-            sweeppose_render::curves::cost_curves_png(
-                &c.persons,
-                &c.cameras,
-                default.name(),
-                path,
-            )?;
+            let series = [sweeppose_render::curves::CostSeries {
+                label: "default",
+                persons: &c.persons,
+                cameras: &c.cameras,
+            }];
+            sweeppose_render::curves::cost_curves_png(&series, default.name(), path)?;
             out.note(&format!("wrote {}", path.display()));
             Some(c)
         }

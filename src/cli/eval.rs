@@ -194,7 +194,7 @@ pub(super) fn scene_set(a: &SceneArgs, out: Output) -> anyhow::Result<SceneSet> 
 }
 
 fn run_synthetic(a: SyntheticArgs, json: bool, out: Output) -> anyhow::Result<()> {
-    if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
+    if a.method.model.is_none() && !a.method.fast && !a.method.no_model && !a.method.triangulate {
         bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
     }
     let method = super::method_name(&a.method);
@@ -222,7 +222,7 @@ fn other_kernel_pipeline(
     rig: &sweeppose_core::rig::Rig,
 ) -> anyhow::Result<Pipeline> {
     use sweeppose_core::nets::Kernel;
-    let Some(path) = &method.model else {
+    let Some(path) = &method.model_path()? else {
         bail!("--compare-kernel compares a model's engine kernels; give --model");
     };
     let kernel = Kernel::from_name(name)
@@ -258,7 +258,7 @@ fn run_benchmark(
             e => e.into(),
         },
     )?;
-    if a.method.model.is_none() && !a.method.no_model && !a.method.triangulate {
+    if a.method.model.is_none() && !a.method.fast && !a.method.no_model && !a.method.triangulate {
         bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
     }
     let cal = read_calibration(&folder.calibration, &Default::default())?;

@@ -246,6 +246,11 @@ pub struct MethodArgs {
     /// checkpoint (`.ckpt`).
     #[arg(long, conflicts_with = "no_model")]
     pub model: Option<std::path::PathBuf>,
+    /// The fast preset (beyond the paper): the model's `-fast` variant,
+    /// narrower networks with 32 joint planes (docs/performance.md), for a
+    /// shipped name or a file with `<name>-fast.safetensors` beside it.
+    #[arg(long, conflicts_with_all = ["no_model", "triangulate"])]
+    pub fast: bool,
     /// Run without networks: depths at the argmax of the score volumes.
     #[arg(long)]
     pub no_model: bool,
@@ -365,6 +370,31 @@ pub fn load_model(path: &std::path::Path) -> anyhow::Result<sweeppose_core::nets
 }
 
 impl MethodArgs {
+    /// The model to load: `--model`, or its fast variant with `--fast` (the
+    /// shipped generic model's where no model is given).
+    pub fn model_path(&self) -> anyhow::Result<Option<std::path::PathBuf>> {
+        use std::path::PathBuf;
+        if !self.fast {
+            return Ok(self.model.clone());
+        }
+        let given = self.model.clone().unwrap_or_else(|| PathBuf::from("generic"));
+        let stem = given.file_stem().and_then(|s| s.to_str()).unwrap_or_default().to_string();
+        let beside = given.with_file_name(format!("{stem}-fast.safetensors"));
+        if given.exists() && beside.exists() {
+            return Ok(Some(beside));
+        }
+        match sweeppose_core::nets::shipped::fast_variant(&stem) {
+            Some(name) if !given.exists() || sweeppose_core::nets::shipped_model(&stem).is_some() => {
+                Ok(Some(PathBuf::from(name)))
+            }
+            _ => anyhow::bail!(
+                "--fast: {} has no fast variant (no {} and no shipped {stem}-fast); give the fast model with --model",
+                given.display(),
+                beside.display()
+            ),
+        }
+    }
+
     /// `--refine` or `--no-refine`, where one is given (else the model's
     /// own setting).
     pub fn refine_choice(&self) -> Option<bool> {
@@ -415,13 +445,13 @@ impl MethodArgs {
             || self.relative_planes.is_some()
             || self.score_function.is_some()
             || self.sigmas.is_some();
-        if shape_flags && self.model.is_some() {
+        if shape_flags && (self.model.is_some() || self.fast) {
             anyhow::bail!(
                 "--depth-planes, --relative-planes, --score-function and --sigmas are fixed by the model's training; they apply to --no-model only"
             );
         }
         let mut builder = sweeppose_core::Pipeline::builder(rig.clone()).kernel(kernel_from_env()?);
-        builder = match (&self.model, self.no_model, self.triangulate) {
+        builder = match (&self.model_path()?, self.no_model, self.triangulate) {
             (Some(path), _, _) => builder.model(load_model(path)?),
             (None, true, _) => builder.learning_free(self.learning_free_config()),
             (None, false, true) => builder.triangulation(Default::default()),
@@ -483,7 +513,7 @@ pub fn run_method(
 
 /// The name of the method chosen by `method`, for tables.
 pub fn method_name(method: &MethodArgs) -> String {
-    match (&method.model, method.triangulate) {
+    match (&method.model_path().ok().flatten(), method.triangulate) {
         (Some(p), _) => p.display().to_string(),
         (None, true) => "triangulation (baseline)".into(),
         (None, false) => "learning-free".into(),

@@ -60,6 +60,43 @@ pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
     Ok(log)
 }
 
+/// Reads the points of [`speed_accuracy_png`] from a CSV file with the header
+/// `variant,set,frames_per_s,mpjpe_mm`, one row per variant and set.
+pub fn read_speed_accuracy(path: &Path) -> Result<Vec<SpeedAccuracy>, ReadError> {
+    let text = sweeppose_io::read_text(path)?;
+    let mut points = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let place = format!("line {}", i + 1);
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        if f.len() != 4 {
+            return Err(ReadError::format(path, place, format!("{} fields, expected 4", f.len())));
+        }
+        let num = |k: usize| -> Result<f64, ReadError> {
+            match f[k].parse::<f64>() {
+                Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+                _ => Err(ReadError::format(
+                    path,
+                    place.clone(),
+                    format!("'{}' is not a non-negative number", f[k]),
+                )),
+            }
+        };
+        points.push(SpeedAccuracy {
+            variant: f[0].to_string(),
+            set: f[1].to_string(),
+            frames_per_s: num(2)?,
+            mpjpe_mm: num(3)?,
+        });
+    }
+    if points.is_empty() {
+        return Err(ReadError::format(path, "line 2", "no points"));
+    }
+    Ok(points)
+}
+
 /// The running mean of `values` over the last `window` entries.
 fn running_mean(values: &[f64], window: usize) -> Vec<f64> {
     let mut out = Vec::with_capacity(values.len());
@@ -209,24 +246,38 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
     })
 }
 
+/// One configuration's cost curves: milliseconds per frame against persons
+/// (on 5 cameras) and against cameras (with 4 persons).
+#[derive(Debug, Clone, Copy)]
+pub struct CostSeries<'a> {
+    pub label: &'a str,
+    pub persons: &'a [(usize, f64)],
+    pub cameras: &'a [(usize, f64)],
+}
+
+/// The colours of successive series.
+const PALETTE: [RGBColor; 4] =
+    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+
 /// Cost scaling as a 1100 x 450 PNG: milliseconds per frame against persons
-/// (left) and against cameras (right).
-pub fn cost_curves_png(
-    persons: &[(usize, f64)],
-    cameras: &[(usize, f64)],
+/// (left) and against cameras (right), one line per series.
+pub fn cost_curves_png<'a>(
+    series: &[CostSeries<'a>],
     kernel: &str,
     path: &Path,
 ) -> Result<(), RenderError> {
     let (w, h) = (1100u32, 450u32);
     png(path, (w, h), |root| {
         let (left, right) = root.split_horizontally(w / 2);
-        let series = [
-            (persons, "persons in the frame (5 cameras)", &left),
-            (cameras, "cameras in the rig (4 persons)", &right),
+        let panels = [
+            (true, "persons in the frame (5 cameras)", &left),
+            (false, "cameras in the rig (4 persons)", &right),
         ];
-        for (points, label, area) in series {
-            let x_max = points.iter().map(|p| p.0).max().unwrap_or(1) as f64;
-            let y_max = points.iter().map(|p| p.1).fold(0.0, f64::max).max(1e-3) * 1.15;
+        for (persons, label, area) in panels {
+            let points_of = |s: &CostSeries<'a>| if persons { s.persons } else { s.cameras };
+            let all = series.iter().flat_map(|s| points_of(s).iter());
+            let x_max = all.clone().map(|p| p.0).max().unwrap_or(1) as f64;
+            let y_max = all.map(|p| p.1).fold(0.0, f64::max).max(1e-3) * 1.15;
             let mut chart = ChartBuilder::on(area)
                 .caption(
                     format!("ms per frame, one frame at a time ({kernel})"),
@@ -244,18 +295,105 @@ pub fn cost_curves_png(
                 .label_style(("sans-serif", 12))
                 .draw()
                 .map_err(err)?;
-            let line: Vec<(f64, f64)> = points.iter().map(|&(x, y)| (x as f64, y)).collect();
-            let colour = RGBColor(31, 119, 180);
+            for (s, colour) in series.iter().zip(PALETTE.iter().cycle()) {
+                let line: Vec<(f64, f64)> =
+                    points_of(s).iter().map(|&(x, y)| (x as f64, y)).collect();
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        line.clone(),
+                        colour.stroke_width(2),
+                    )))
+                    .map_err(err)?
+                    .label(s.label)
+                    .legend(legend_line(*colour));
+                chart
+                    .draw_series(line.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+                    .map_err(err)?;
+            }
+            if series.len() > 1 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperLeft)
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK.mix(0.3))
+                    .label_font(("sans-serif", 12))
+                    .draw()
+                    .map_err(err)?;
+            }
+        }
+        Ok(())
+    })
+}
+
+/// One network variant measured: its speed and its error on one test set.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedAccuracy {
+    /// The variant, as the legend and its label name it.
+    pub variant: String,
+    /// The test set (one line per set).
+    pub set: String,
+    pub frames_per_s: f64,
+    pub mpjpe_mm: f64,
+}
+
+/// Accuracy against speed as an 800 x 500 PNG: MPJPE (mm) against frames per
+/// second, one line per test set through its variants (in the order given),
+/// each point labelled with its variant.
+pub fn speed_accuracy_png(
+    points: &[SpeedAccuracy],
+    title: &str,
+    path: &Path,
+) -> Result<(), RenderError> {
+    let mut sets: Vec<&str> = Vec::new();
+    for p in points {
+        if !sets.contains(&p.set.as_str()) {
+            sets.push(&p.set);
+        }
+    }
+    let x_max = points.iter().map(|p| p.frames_per_s).fold(0.0, f64::max).max(1.0) * 1.15;
+    let y_max = points.iter().map(|p| p.mpjpe_mm).fold(0.0, f64::max).max(1.0) * 1.2;
+    png(path, (800, 500), |root| {
+        let mut chart = ChartBuilder::on(root)
+            .caption(title, ("sans-serif", 15).into_font())
+            .margin(14)
+            .x_label_area_size(38)
+            .y_label_area_size(52)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("frames per second, one frame at a time")
+            .y_desc("MPJPE (mm)")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        for (set, colour) in sets.iter().zip(PALETTE.iter().cycle()) {
+            let mine: Vec<&SpeedAccuracy> = points.iter().filter(|p| p.set == *set).collect();
+            let line: Vec<(f64, f64)> = mine.iter().map(|p| (p.frames_per_s, p.mpjpe_mm)).collect();
             chart
                 .draw_series(std::iter::once(PathElement::new(
                     line.clone(),
                     colour.stroke_width(2),
                 )))
-                .map_err(err)?;
+                .map_err(err)?
+                .label(*set)
+                .legend(legend_line(*colour));
             chart
-                .draw_series(line.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+                .draw_series(mine.iter().map(|p| {
+                    EmptyElement::at((p.frames_per_s, p.mpjpe_mm))
+                        + Circle::new((0, 0), 4, colour.filled())
+                        + Text::new(p.variant.clone(), (6, -14), ("sans-serif", 11).into_font())
+                }))
                 .map_err(err)?;
         }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
         Ok(())
     })
 }
@@ -440,5 +578,38 @@ mod tests {
             vec![("a".to_string(), vec![5.0, 20.0, 80.0, 900.0]), ("b".to_string(), Vec::new())];
         depth_recall_png(&series, 500.0, "test", &png).unwrap();
         assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+    }
+
+    #[test]
+    fn cost_curves_and_speed_against_accuracy_draw() {
+        let dir = tempfile::tempdir().unwrap();
+        let costs = dir.path().join("costs.png");
+        let (p, c) = ([(1, 2.0), (4, 7.5)], [(2, 1.0), (5, 3.0)]);
+        let series = [
+            CostSeries { label: "default", persons: &p, cameras: &c },
+            CostSeries { label: "--fast", persons: &p[..1], cameras: &c[..1] },
+        ];
+        cost_curves_png(&series, "avx2", &costs).unwrap();
+        assert!(std::fs::metadata(&costs).unwrap().len() > 1000);
+        let png = dir.path().join("speed.png");
+        let point = |variant: &str, set: &str, frames_per_s, mpjpe_mm| SpeedAccuracy {
+            variant: variant.into(),
+            set: set.into(),
+            frames_per_s,
+            mpjpe_mm,
+        };
+        let points = [point("128", "1 px", 50.0, 9.6), point("64", "1 px", 150.0, 9.5)];
+        speed_accuracy_png(&points, "test", &png).unwrap();
+        assert!(std::fs::metadata(&png).unwrap().len() > 1000);
+        let csv = dir.path().join("points.csv");
+        std::fs::write(
+            &csv,
+            "variant,set,frames_per_s,mpjpe_mm\n128,1 px,50,9.6\n64,1 px,150,9.5\n",
+        )
+        .unwrap();
+        assert_eq!(read_speed_accuracy(&csv).unwrap(), points);
+        std::fs::write(&csv, "variant,set,frames_per_s,mpjpe_mm\n128,1 px,fast,9.6\n").unwrap();
+        let e = read_speed_accuracy(&csv).unwrap_err().to_string();
+        assert!(e.contains("points.csv") && e.contains("line 2") && e.contains("'fast'"), "{e}");
     }
 }

@@ -22,6 +22,13 @@ pub fn shipped_model(name: &str) -> Option<Result<Model, ModelError>> {
     Some(Model::from_bytes(Path::new(&file), bytes))
 }
 
+/// The shipped fast variant of the shipped model `name` (`<name>-fast`:
+/// narrower networks, 32 joint planes; docs/performance.md), if there is one.
+pub fn fast_variant(name: &str) -> Option<&'static str> {
+    let fast = format!("{name}-fast");
+    SHIPPED_MODELS.iter().map(|(n, _)| *n).find(|n| *n == fast)
+}
+
 /// The shipped models' names, for help texts and errors.
 pub fn shipped_names() -> Vec<&'static str> {
     SHIPPED_MODELS.iter().map(|(n, _)| *n).collect()
