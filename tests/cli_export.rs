@@ -153,3 +153,36 @@ fn offline_smoothing_keeps_every_track_and_placed_joint() {
     assert!(c.iter().flat_map(|f| &f.poses).all(|p| p.track_id.is_some()));
     assert_ne!(a, c, "smoothed by default");
 }
+
+#[test]
+fn fast_runs_the_models_fast_variant_or_says_it_has_none() {
+    let (dir, det) = detections();
+    let run = |extra: &[&str], out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_sweeppose"))
+            .args(["infer", "--per-frame", "--calibration"])
+            .arg(data("calibration_shelf.json"))
+            .arg("--detections")
+            .arg(&det)
+            .arg("--out")
+            .arg(out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let fast = dir.path().join("fast.jsonl");
+    let out = run(&["--model", "shelf", "--fast"], &fast);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Both people of every frame, as the full model finds them.
+    let poses = sweeppose_io::output::jsonl::read_poses(&fast).unwrap();
+    assert_eq!(poses.len(), 4);
+    assert!(poses.iter().all(|f| f.poses.len() == 2), "{poses:?}");
+    // A file beside which no fast variant lies, and which no shipped model
+    // is named after, is refused by name.
+    let own = dir.path().join("mine.safetensors");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("models/shelf.safetensors"), &own)
+        .unwrap();
+    let out = run(&["--model", own.to_str().unwrap(), "--fast"], &fast);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("mine.safetensors") && stderr.contains("no fast variant"), "{stderr}");
+}

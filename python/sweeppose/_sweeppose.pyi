@@ -152,6 +152,7 @@ class Pipeline:
         smooth_accel: Optional[float] = None,
         smooth_noise: Optional[float] = None,
         joint_views: Optional[int] = None,
+        fast: bool = False,
     ) -> None: ...
     def estimate(
         self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None

@@ -179,6 +179,18 @@ def test_joint_views_find_everyone_with_less_work(shelf_rig, shelf_detections):
         sp.Pipeline(shelf_rig, model="shelf", joint_views=0)
 
 
+def test_fast_swaps_in_the_models_fast_variant(shelf_rig, shelf_detections):
+    fast = sp.Pipeline(shelf_rig, model="shelf", fast=True)
+    assert fast.model == "shelf-fast"
+    assert fast.config["relative_planes"] == 32
+    by_path = sp.Pipeline(shelf_rig, model=ROOT / "models" / "shelf.safetensors", fast=True)
+    assert by_path.model.endswith("shelf-fast.safetensors")
+    views = shelf_detections[0].views
+    np.testing.assert_array_equal(fast.estimate(views).poses, by_path.estimate(views).poses)
+    with pytest.raises(sp.Error, match="fast=True needs a model"):
+        sp.Pipeline(shelf_rig, model=None, fast=True)
+
+
 def test_run_releases_the_gil(shelf_pipeline, shelf_detections):
     frames = list(shelf_detections) * 8
     during, seconds = ticks_during(lambda: shelf_pipeline.run(frames))
@@ -244,7 +256,8 @@ def test_tracked_results_write_one_trc_per_track(tmp_path, shelf_rig, shelf_dete
 
 
 def test_module_constants():
-    assert sp.MODELS == ["generic", "shelf", "campus"]
+    assert sp.MODELS[:3] == ["generic", "shelf", "campus"]
+    assert all(m.endswith("-fast") and m[:-5] in sp.MODELS for m in sp.MODELS[3:])
     assert "body25" in sp.SKELETONS and "tum14" not in sp.SKELETONS
     assert sp.__version__.count(".") == 2
 

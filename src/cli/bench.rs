@@ -6,7 +6,9 @@
 use super::Output;
 use std::path::PathBuf;
 use sweeppose_core::nets::{Engine, Kernel};
-use sweeppose_eval::speed::{Scenes, SpeedReport, check_model, curves, frame_ms, measure};
+use sweeppose_eval::speed::{
+    FastFigures, Scenes, SpeedReport, check_model, curves, frame_ms, measure, scene_figures,
+};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -98,15 +100,58 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("bench: measuring the {} kernel", kernel.name()));
         figures.push(measure(&model, kernel, &scenes, args.seconds)?);
     }
+    // The fast preset: the model's `-fast` variant (the built-in Shelf
+    // model's when none is given), with the default kernel.
+    let fast_model = {
+        let method = super::MethodArgs {
+            model: Some(args.model.clone().unwrap_or_else(|| super::demo::MODEL.into())),
+            fast: true,
+            ..super::MethodArgs::default()
+        };
+        match method.model_path() {
+            Ok(Some(path)) => Some((path.display().to_string(), super::load_model(&path)?)),
+            _ => {
+                out.note("bench: no fast variant of this model, so no fast preset figures");
+                None
+            }
+        }
+    };
+    let mut fast = match &fast_model {
+        Some((name, m)) => {
+            check_model(m)?;
+            out.note(&format!(
+                "bench: the fast preset ({name}) with the {} kernel",
+                default.name()
+            ));
+            let (shelf, campus) =
+                scene_figures(&Engine::new(m, default)?, m, &scenes, args.seconds)?;
+            Some(FastFigures { model: name.clone(), shelf, campus, curves: None })
+        }
+        None => None,
+    };
     let curves = match &args.curves {
         Some(path) => {
             out.note(&format!("bench: cost curves with the {} kernel", default.name()));
             let c = curves(&Engine::new(&model, default)?, &model, args.seconds)?;
-            let series = [sweeppose_render::curves::CostSeries {
+            let fast_curves = match (&fast_model, &mut fast) {
+                (Some((_, m)), Some(f)) => {
+                    f.curves = Some(curves(&Engine::new(m, default)?, m, args.seconds)?);
+                    f.curves.as_ref()
+                }
+                _ => None,
+            };
+            let mut series = vec![sweeppose_render::curves::CostSeries {
                 label: "default",
                 persons: &c.persons,
                 cameras: &c.cameras,
             }];
+            if let Some(fc) = fast_curves {
+                series.push(sweeppose_render::curves::CostSeries {
+                    label: "--fast",
+                    persons: &fc.persons,
+                    cameras: &fc.cameras,
+                });
+            }
             sweeppose_render::curves::cost_curves_png(&series, default.name(), path)?;
             out.note(&format!("wrote {}", path.display()));
             Some(c)
@@ -114,7 +159,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         None => None,
     };
     let cpu = sweeppose_eval::cpu::Cpu::this_machine();
-    let report = SpeedReport { cpu, kernel: default.name(), kernels: figures, curves };
+    let report = SpeedReport { cpu, kernel: default.name(), kernels: figures, curves, fast };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

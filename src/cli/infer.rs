@@ -71,7 +71,11 @@ pub enum OutputSkeleton {
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // Before any work: an output nobody can write is known from its name.
     let format = OutputFormat::from_path(&args.out).map_err(anyhow::Error::msg)?;
-    if args.method.model.is_none() && !args.method.fast && !args.method.no_model && !args.method.triangulate {
+    if args.method.model.is_none()
+        && !args.method.fast
+        && !args.method.no_model
+        && !args.method.triangulate
+    {
         anyhow::bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
     }
     let cal = read_calibration(&args.calibration, &args.calib.options())?;

@@ -239,7 +239,7 @@ pub fn parse_region(s: &str) -> Result<sweeppose_core::synth::scene::GroundRegio
 
 /// The method's options shared by `infer` and `stream`: which depth reader,
 /// and the configuration overrides.
-#[derive(clap::Args, Debug, Clone)]
+#[derive(clap::Args, Debug, Clone, Default)]
 pub struct MethodArgs {
     /// The trained model whose networks read the depths: a safetensors file,
     /// a shipped model's name (generic, shelf, campus) or a training
@@ -384,7 +384,9 @@ impl MethodArgs {
             return Ok(Some(beside));
         }
         match sweeppose_core::nets::shipped::fast_variant(&stem) {
-            Some(name) if !given.exists() || sweeppose_core::nets::shipped_model(&stem).is_some() => {
+            Some(name)
+                if !given.exists() || sweeppose_core::nets::shipped_model(&stem).is_some() =>
+            {
                 Ok(Some(PathBuf::from(name)))
             }
             _ => anyhow::bail!(

@@ -54,7 +54,11 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
     }
     // The generic model unless the user chose a method: a Pose2Sim rig is
     // nobody's training rig.
-    if args.method.model.is_none() && !args.method.fast && !args.method.no_model && !args.method.triangulate {
+    if args.method.model.is_none()
+        && !args.method.fast
+        && !args.method.no_model
+        && !args.method.triangulate
+    {
         args.method.model = Some(PathBuf::from("generic"));
     }
     // Re-triangulated unless the user says otherwise, whatever a model file

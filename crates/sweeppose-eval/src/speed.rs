@@ -210,6 +210,22 @@ pub struct SpeedReport {
     pub kernels: Vec<KernelFigures>,
     #[serde(flatten)]
     pub curves: Option<Curves>,
+    /// The fast preset's frames, where its model could be had.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fast: Option<FastFigures>,
+}
+
+/// The `--fast` preset (issue 19) on the frames of both scenes with the
+/// default kernel: its model's name and, if asked for, its cost curves.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FastFigures {
+    pub model: String,
+    #[serde(rename = "fps_shelf")]
+    pub shelf: FrameFigures,
+    #[serde(rename = "fps_campus")]
+    pub campus: FrameFigures,
+    #[serde(flatten)]
+    pub curves: Option<Curves>,
 }
 
 fn rounded<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
@@ -303,9 +319,21 @@ pub fn measure(
         posenet
             .push(b as f64 * rate(seconds, || engine.person_depths(&v, JOINTS, PLANES, &mut out)));
     }
-    let shelf = frame_figures(&engine, &model.config, &scenes.shelf, seconds)?;
-    let campus = frame_figures(&engine, &model.config, &scenes.campus, seconds)?;
+    let (shelf, campus) = scene_figures(&engine, model, scenes, seconds)?;
     Ok(KernelFigures { kernel, jointnet, posenet, jointnet_gflops, shelf, campus })
+}
+
+/// The frames of both scenes (Shelf-like, Campus-like) with `engine`.
+pub fn scene_figures(
+    engine: &Engine,
+    model: &Model,
+    scenes: &Scenes,
+    seconds: f64,
+) -> Result<(FrameFigures, FrameFigures), SpeedError> {
+    Ok((
+        frame_figures(engine, &model.config, &scenes.shelf, seconds)?,
+        frame_figures(engine, &model.config, &scenes.campus, seconds)?,
+    ))
 }
 
 /// A rig and synthetic frames of people in front of it.
@@ -413,6 +441,7 @@ mod tests {
                 campus: frames(120.0, 480.0),
             }],
             curves: Some(Curves { persons: vec![(1, 2.5), (2, 3.25)], cameras: vec![(2, 1.5)] }),
+            fast: None,
         };
         let shares = r#""stream_shares":{"score_volumes":0.5,"posenet":0.25,"jointnet":0.125,"fusion":0.125}"#;
         let want = format!(
@@ -424,6 +453,18 @@ mod tests {
         let bare = SpeedReport { curves: None, ..report };
         let doc = serde_json::to_value(&bare).expect("serialises");
         assert_eq!(doc.as_object().map(|o| o.len()), Some(3));
+        // The fast preset's object: its model and both scenes' frames.
+        let fast = FastFigures {
+            model: "shelf-fast".into(),
+            shelf: frames(500.4, 900.0),
+            campus: frames(800.0, 1200.0),
+            curves: None,
+        };
+        let doc =
+            serde_json::to_value(SpeedReport { fast: Some(fast), ..bare }).expect("serialises");
+        assert_eq!(doc["fast"]["model"], "shelf-fast");
+        assert_eq!(doc["fast"]["fps_shelf"]["stream"], 500.0);
+        assert_eq!(doc["fast"]["fps_campus"]["batched"], 1200.0);
     }
 
     #[test]

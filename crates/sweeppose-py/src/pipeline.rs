@@ -55,6 +55,37 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ModelArg {
     }
 }
 
+/// `model`'s fast variant (`fast=True`, as the command line's `--fast`): a
+/// shipped name's `-fast` model, or the `<stem>-fast.safetensors` beside a file.
+fn fast_model(model: ModelArg, triangulation: bool) -> PyResult<ModelArg> {
+    let no_variant = |what: &str| {
+        value_error(format!("fast=True: {what} has no fast variant; give the fast model as model="))
+    };
+    match model {
+        _ if triangulation => {
+            Err(value_error("fast=True is for the sweep's networks, not triangulation"))
+        }
+        ModelArg::LearningFree => {
+            Err(value_error("fast=True needs a model (it swaps in the model's fast variant)"))
+        }
+        ModelArg::Default => sweeppose_core::nets::shipped::fast_variant("generic")
+            .map(ModelArg::Shipped)
+            .ok_or_else(|| no_variant("generic")),
+        ModelArg::Shipped(n) => sweeppose_core::nets::shipped::fast_variant(n)
+            .map(ModelArg::Shipped)
+            .ok_or_else(|| no_variant(n)),
+        ModelArg::Path(p) => {
+            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
+            let beside = p.with_file_name(format!("{stem}-fast.safetensors"));
+            if beside.is_file() {
+                Ok(ModelArg::Path(beside))
+            } else {
+                Err(no_variant(&p.display().to_string()))
+            }
+        }
+    }
+}
+
 /// A shipped model by name.
 pub fn shipped_model(name: &str) -> PyResult<Model> {
     match sweeppose_core::nets::shipped_model(name) {
@@ -193,6 +224,8 @@ impl Frames {
 ///         frames before a track gets an id, frames a track survives unseen.
 ///     smooth_min_cutoff, smooth_beta, smooth_d_cutoff, fps: One-Euro
 ///         settings (Hz, s/mm, Hz) and the input's frame rate (Hz).
+///     fast: the model's fast variant (`-fast`: narrower networks), as the
+///         command line's `--fast`.
 ///     smooth_accel, smooth_noise: the offline smoother's joint
 ///         acceleration (mm/s²) and measurement error (mm); None: fitted
 ///         per joint to the run's tracks.
@@ -301,9 +334,9 @@ impl PyPipeline {
 #[pymethods]
 impl PyPipeline {
     #[new]
-    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = None, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = None, smooth_noise = None, joint_views = None))]
+    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = None, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = None, smooth_noise = None, joint_views = None, fast = false))]
     #[pyo3(
-        text_signature = "(rig, model='generic', *, method='sweep', refine=None, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=None, smooth_noise=None, joint_views=None)"
+        text_signature = "(rig, model='generic', *, method='sweep', refine=None, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=None, smooth_noise=None, joint_views=None, fast=False)"
     )]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -334,6 +367,7 @@ impl PyPipeline {
         smooth_accel: Option<f64>,
         smooth_noise: Option<f64>,
         joint_views: Option<usize>,
+        fast: bool,
     ) -> PyResult<PyPipeline> {
         let triangulation = match method {
             "sweep" => false,
@@ -348,6 +382,7 @@ impl PyPipeline {
             || relative_planes.is_some()
             || score_function.is_some()
             || sigmas.is_some();
+        let model = if fast { fast_model(model, triangulation)? } else { model };
         let mut builder = Pipeline::builder(rig.get().rig.clone()).kernel(self::kernel(kernel)?);
         let (model_name, method_name) = match (triangulation, &model) {
             (true, ModelArg::Default | ModelArg::LearningFree) => {

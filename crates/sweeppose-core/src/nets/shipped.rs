@@ -1,16 +1,20 @@
 //! The models that ship with sweeppose, built into the library so that a
 //! binary or a wheel finds them wherever it is installed: `generic` (any rig;
-//! the default), `shelf` and `campus` (trained for those rigs). docs/models.md
-//! says how each was trained.
+//! the default), `shelf` and `campus` (trained for those rigs), and the fast
+//! variants of some of them. docs/models.md says how each was trained.
 
 use super::model::{Model, ModelError};
 use std::path::Path;
 
-/// The shipped models: (name, safetensors bytes).
-pub const SHIPPED_MODELS: [(&str, &[u8]); 3] = [
+/// The shipped models: (name, safetensors bytes). A `-fast` model is its
+/// namesake trained with narrower networks (width 64, 32 joint planes) for
+/// `--fast` (issue 19; docs/performance.md).
+pub const SHIPPED_MODELS: [(&str, &[u8]); 5] = [
     ("generic", include_bytes!("../../../../models/generic.safetensors")),
     ("shelf", include_bytes!("../../../../models/shelf.safetensors")),
     ("campus", include_bytes!("../../../../models/campus.safetensors")),
+    ("shelf-fast", include_bytes!("../../../../models/shelf-fast.safetensors")),
+    ("campus-fast", include_bytes!("../../../../models/campus-fast.safetensors")),
 ];
 
 /// The shipped model called `name`, read as the file
@@ -45,5 +49,7 @@ mod tests {
             assert_eq!(model.joint_set, crate::skeleton::Skeleton::Coco17, "{name}");
         }
         assert!(shipped_model("nope").is_none());
+        assert_eq!(fast_variant("shelf"), Some("shelf-fast"));
+        assert_eq!(fast_variant("nope"), None);
     }
 }
