@@ -21,6 +21,8 @@ import json, sys
 ort = json.load(open(sys.argv[1]))
 sp = json.load(open(sys.argv[2]))
 batches = ["1", "15", "64"]
+cpu = sp["cpu"]
+print(f"CPU: {cpu['model']} (family {cpu['family']}, model {cpu['model_number']}; {' '.join(cpu['flags'])})\n")
 print(f"ONNX Runtime {ort.get('onnxruntime', '?')}, {ort.get('threads', '?')} threads; default kernel: {sp['kernel']}\n")
 for net in ["jointnet", "posenet"]:
     key = f"{net}_poses_per_s"
@@ -39,11 +41,21 @@ for name, k in sp["kernels"].items():
         s = f["stream_shares"]
         shares = " | ".join(f"{100 * s[x]:.0f} %" for x in ["score_volumes", "posenet", "jointnet", "fusion"])
         print(f"| {name} | {label} | {f['stream']:.0f} | {f['batched']:.0f} | {shares} |")
+fast = sp.get("fast")
+if fast:
+    for frames, label in [("fps_shelf", "Shelf-like (5 cameras, 4 people)"), ("fps_campus", "Campus-like (3 cameras, 3 people)")]:
+        f = fast[frames]
+        s = f["stream_shares"]
+        shares = " | ".join(f"{100 * s[x]:.0f} %" for x in ["score_volumes", "posenet", "jointnet", "fusion"])
+        base = sp["kernels"][sp["kernel"]][frames]
+        print(f"| {sp['kernel']}, --fast ({fast['model']}) | {label} | {f['stream']:.0f} ({f['stream'] / base['stream']:.1f}x) | {f['batched']:.0f} ({f['batched'] / base['batched']:.1f}x) | {shares} |")
 print()
 for key, label in [("ms_per_frame_by_persons_5_cameras", "persons (5 cameras)"), ("ms_per_frame_by_cameras_4_persons", "cameras (4 persons)")]:
     if key in sp:
         print(f"| {label} | " + " | ".join(sp[key]) + " |")
         print("|---|" + "---:|" * len(sp[key]))
         print("| ms per frame | " + " | ".join(f"{v:.2f}" for v in sp[key].values()) + " |")
+        if fast and key in fast:
+            print("| ms per frame, --fast | " + " | ".join(f"{v:.2f}" for v in fast[key].values()) + " |")
         print()
 PY

@@ -118,7 +118,6 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     };
     let mut fast = match &fast_model {
         Some((name, m)) => {
-            check_model(m)?;
             out.note(&format!(
                 "bench: the fast preset ({name}) with the {} kernel",
                 default.name()
@@ -206,6 +205,17 @@ fn print_tables(report: &SpeedReport) {
                 s[1],
                 s[2],
                 s[3]
+            );
+        }
+    }
+    if let Some(f) = &report.fast {
+        for (name, x) in
+            [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
+        {
+            let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
+            println!(
+                "| {}, --fast ({}) | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
+                report.kernel, f.model, x.stream_fps, x.batched_fps, s[0], s[1], s[2], s[3]
             );
         }
     }
