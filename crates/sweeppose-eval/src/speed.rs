@@ -38,8 +38,6 @@ pub const SHELF_CALIBRATION: &str = include_str!("../../../tests/data/calibratio
 pub const CAMPUS_CALIBRATION: &str = include_str!("../../../tests/data/calibration_campus.json");
 /// Batch sizes of the network figures (the ORT anchor's).
 pub const BATCHES: [usize; 3] = [1, 15, 64];
-/// The depth planes (D) a benchmarked model must have.
-pub const PLANES: usize = 64;
 /// The joints (J) a benchmarked model must have.
 pub const JOINTS: usize = 17;
 /// Persons of the cost curve against persons (on 5 cameras).
@@ -50,7 +48,7 @@ pub const CURVE_CAMERAS: [usize; 7] = [2, 3, 4, 6, 8, 12, 16];
 /// Why a measurement could not run.
 #[derive(Debug, thiserror::Error)]
 pub enum SpeedError {
-    #[error("bench needs a COCO-17 model with {PLANES} depth planes")]
+    #[error("bench needs a COCO-17 model")]
     Model,
     #[error(transparent)]
     Engine(#[from] EngineError),
@@ -94,12 +92,12 @@ fn rate(seconds: f64, mut f: impl FnMut()) -> f64 {
 }
 
 /// Score volumes in [0, 1] with a peak per row, as real ones have.
-fn random_volumes(batch: usize) -> Vec<f32> {
+fn random_volumes(batch: usize, planes: usize) -> Vec<f32> {
     use rand::Rng;
     let mut rng = StdRng::seed_from_u64(batch as u64);
-    let mut v = vec![0.0f32; batch * JOINTS * PLANES];
-    for row in v.chunks_exact_mut(PLANES) {
-        let peak = rng.random_range(0.0..PLANES as f32);
+    let mut v = vec![0.0f32; batch * JOINTS * planes];
+    for row in v.chunks_exact_mut(planes) {
+        let peak = rng.random_range(0.0..planes as f32);
         for (d, x) in row.iter_mut().enumerate() {
             *x = (-((d as f32 - peak) / 4.0).powi(2)).exp() * rng.random_range(0.5..1.0);
         }
@@ -244,13 +242,9 @@ fn by_kernel<S: Serializer>(figures: &[KernelFigures], s: S) -> Result<S::Ok, S:
     s.collect_map(figures.iter().map(|f| (f.kernel.name(), f)))
 }
 
-/// The benchmark's model check: COCO-17 with [`PLANES`] depth planes.
+/// The benchmark's model check: COCO-17 (the built-in scenes' joints).
 pub fn check_model(model: &Model) -> Result<(), SpeedError> {
-    if model.joints() == JOINTS && model.config.depth_planes == PLANES {
-        Ok(())
-    } else {
-        Err(SpeedError::Model)
-    }
+    if model.joints() == JOINTS { Ok(()) } else { Err(SpeedError::Model) }
 }
 
 fn frame_figures(
@@ -310,14 +304,17 @@ pub fn measure(
     let engine = Engine::new(model, kernel)?;
     let mut out = Vec::new();
     let (mut jointnet, mut posenet, mut jointnet_gflops) = (Vec::new(), Vec::new(), Vec::new());
+    // Volumes of the model's own shapes: J x D for PoseNet, J x D_rel for
+    // JointNet (the release's, and so ORT's, are both 64).
+    let (d, d_rel) = (model.config.depth_planes, model.config.relative_planes);
     for b in BATCHES {
-        let v = random_volumes(b);
+        let v = random_volumes(b, d_rel);
         let poses =
-            b as f64 * rate(seconds, || engine.relative_depths(&v, JOINTS, PLANES, &mut out));
+            b as f64 * rate(seconds, || engine.relative_depths(&v, JOINTS, d_rel, &mut out));
         jointnet.push(poses);
-        jointnet_gflops.push(poses * engine.jointnet_flops(PLANES) / 1e9);
-        posenet
-            .push(b as f64 * rate(seconds, || engine.person_depths(&v, JOINTS, PLANES, &mut out)));
+        jointnet_gflops.push(poses * engine.jointnet_flops(d_rel) / 1e9);
+        let v = random_volumes(b, d);
+        posenet.push(b as f64 * rate(seconds, || engine.person_depths(&v, JOINTS, d, &mut out)));
     }
     let (shelf, campus) = scene_figures(&engine, model, scenes, seconds)?;
     Ok(KernelFigures { kernel, jointnet, posenet, jointnet_gflops, shelf, campus })
