@@ -16,6 +16,9 @@ DATA=${DATA:-../shared/data}
 OUT=${OUT:-docs/fast_models.png}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 echo "variant,set,frames_per_s,mpjpe_mm" > "$tmp/points.csv"
+cpu=$("$BIN" --quiet bench --json --seconds 0.05 --kernels portable \
+  | python3 -c 'import json,sys; c=json.load(sys.stdin)["cpu"]; print("%s, family %s model %s" % (c["model"], c["family"], c["model_number"]))')
+echo "CPU: $cpu"; echo
 echo "| variant | model | Shelf-like fps | MPJPE 1 px | with failures | fitted noise |"
 echo "|---|---|---:|---:|---:|---:|"
 for arg in "$@"; do
@@ -36,5 +39,5 @@ for arg in "$@"; do
   echo "$row |"
 done
 "$BIN" --quiet plot speed-accuracy --points "$tmp/points.csv" --out "$OUT" \
-  --title "Shelf rig: MPJPE against Shelf-like frames per second ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs))"
+  --title "Shelf rig: MPJPE against Shelf-like frames/s, width, person planes D, joint planes R ($cpu)"
 echo; echo "wrote $OUT"

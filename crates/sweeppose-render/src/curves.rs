@@ -338,7 +338,7 @@ pub struct SpeedAccuracy {
 
 /// Accuracy against speed as an 800 x 500 PNG: MPJPE (mm) against frames per
 /// second, one line per test set through its variants (in the order given),
-/// each point labelled with its variant.
+/// each variant named above its highest point.
 pub fn speed_accuracy_png(
     points: &[SpeedAccuracy],
     title: &str,
@@ -378,17 +378,27 @@ pub fn speed_accuracy_png(
                 .map_err(err)?
                 .label(*set)
                 .legend(legend_line(*colour));
+            // Each variant is named once, above its highest point, so that
+            // the names of close lines do not overlap.
+            let named = |p: &SpeedAccuracy| {
+                points
+                    .iter()
+                    .filter(|q| q.variant == p.variant)
+                    .max_by(|a, b| a.mpjpe_mm.total_cmp(&b.mpjpe_mm))
+                    .is_some_and(|top| top.set == p.set)
+            };
             chart
                 .draw_series(mine.iter().map(|p| {
+                    let name = if named(p) { p.variant.clone() } else { String::new() };
                     EmptyElement::at((p.frames_per_s, p.mpjpe_mm))
                         + Circle::new((0, 0), 4, colour.filled())
-                        + Text::new(p.variant.clone(), (6, -14), ("sans-serif", 11).into_font())
+                        + Text::new(name, (6, -14), ("sans-serif", 11).into_font())
                 }))
                 .map_err(err)?;
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::MiddleRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK.mix(0.3))
             .label_font(("sans-serif", 12))
