@@ -42,7 +42,26 @@ fn bench_json_has_every_figure_for_the_kernel_asked_for() {
             .map(|s| shares[s].as_f64().unwrap_or(-1.0))
             .sum();
         assert!((sum - 1.0).abs() < 1e-6, "{frames} shares sum to {sum}");
+        // The fast preset (the built-in Shelf model's fast variant).
+        assert!(doc["fast"][frames]["stream"].as_f64().unwrap_or(0.0) > 0.0, "fast {frames}");
     }
+    assert_eq!(doc["fast"]["model"], "shelf-fast");
+}
+
+#[test]
+fn a_reader_that_goes_away_ends_the_output_without_a_panic() {
+    let mut child = sweeppose()
+        .args(["bench", "--json", "--quiet", "--seconds", "0.01", "--kernels", "portable"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Nobody reads: the JSON is printed into a closed pipe.
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(o.status.success(), "{stderr}");
 }
 
 #[test]

@@ -134,6 +134,7 @@ impl Output {
 }
 
 pub fn main() -> ExitCode {
+    quiet_on_closed_pipe();
     let cli = Cli::parse();
     let out = Output { quiet: cli.quiet };
     let result = match cli.command {
@@ -158,6 +159,25 @@ pub fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Ends the process quietly where stdout's reader has gone (`sweeppose bench
+/// --json | head -c 100`): `println!` panics on a closed pipe, and a closed
+/// pipe is the reader's choice, not an error of ours.
+fn quiet_on_closed_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or_default();
+        if message.contains("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info)
+    }));
 }
 
 /// Shared calibration options of every subcommand that reads a rig
