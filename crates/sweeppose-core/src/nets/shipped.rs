@@ -7,14 +7,15 @@ use super::model::{Model, ModelError};
 use std::path::Path;
 
 /// The shipped models: (name, safetensors bytes). A `-fast` model is its
-/// namesake trained with narrower networks (width 64, 32 joint planes) for
-/// `--fast` (issue 19; docs/performance.md).
-pub const SHIPPED_MODELS: [(&str, &[u8]); 5] = [
+/// namesake trained with narrower networks and fewer planes for `--fast`
+/// (issue 19; docs/models.md says which).
+pub const SHIPPED_MODELS: [(&str, &[u8]); 6] = [
     ("generic", include_bytes!("../../../../models/generic.safetensors")),
     ("shelf", include_bytes!("../../../../models/shelf.safetensors")),
     ("campus", include_bytes!("../../../../models/campus.safetensors")),
     ("shelf-fast", include_bytes!("../../../../models/shelf-fast.safetensors")),
     ("campus-fast", include_bytes!("../../../../models/campus-fast.safetensors")),
+    ("generic-fast", include_bytes!("../../../../models/generic-fast.safetensors")),
 ];
 
 /// The shipped model called `name`, read as the file
