@@ -20,29 +20,40 @@ pub struct TrainingLog {
     pub validation: Vec<(u64, f64, f64)>,
 }
 
-/// Reads a training CSV log.
-pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
+/// The data rows of a small CSV file: the header skipped, blank lines left
+/// out, each row its place (`line N`) and its `fields` trimmed fields.
+fn csv_rows(path: &Path, fields: usize) -> Result<Vec<(String, Vec<String>)>, ReadError> {
     let text = sweeppose_io::read_text(path)?;
-    let mut log = TrainingLog::default();
+    let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         if line.trim().is_empty() {
             continue;
         }
         let place = format!("line {}", i + 1);
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        if f.len() != 5 {
-            return Err(ReadError::format(path, place, format!("{} fields, expected 5", f.len())));
+        let f: Vec<String> = line.split(',').map(|x| x.trim().to_string()).collect();
+        if f.len() != fields {
+            let why = format!("{} fields, expected {fields}", f.len());
+            return Err(ReadError::format(path, place, why));
         }
-        let num = |k: usize| -> Result<f64, ReadError> {
-            let v: f64 = f[k].parse().map_err(|_| {
-                ReadError::format(path, place.clone(), format!("'{}' is not a number", f[k]))
-            })?;
-            if v.is_finite() {
-                Ok(v)
-            } else {
-                Err(ReadError::format(path, place.clone(), format!("'{}' is not finite", f[k])))
-            }
-        };
+        rows.push((place, f));
+    }
+    Ok(rows)
+}
+
+/// A finite number of a CSV row, or an error naming the file and the place.
+fn csv_number(path: &Path, place: &str, field: &str) -> Result<f64, ReadError> {
+    match field.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(ReadError::format(path, place, format!("'{field}' is not finite"))),
+        Err(_) => Err(ReadError::format(path, place, format!("'{field}' is not a number"))),
+    }
+}
+
+/// Reads a training CSV log.
+pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
+    let mut log = TrainingLog::default();
+    for (place, f) in csv_rows(path, 5)? {
+        let num = |k: usize| csv_number(path, &place, &f[k]);
         let step = f[0].parse::<u64>().map_err(|_| {
             ReadError::format(path, place.clone(), format!("step '{}' is not a count", f[0]))
         })?;
@@ -63,30 +74,15 @@ pub fn read_training_log(path: &Path) -> Result<TrainingLog, ReadError> {
 /// Reads the points of [`speed_accuracy_png`] from a CSV file with the header
 /// `variant,set,frames_per_s,mpjpe_mm`, one row per variant and set.
 pub fn read_speed_accuracy(path: &Path) -> Result<Vec<SpeedAccuracy>, ReadError> {
-    let text = sweeppose_io::read_text(path)?;
     let mut points = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1) {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let place = format!("line {}", i + 1);
-        let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        if f.len() != 4 {
-            return Err(ReadError::format(path, place, format!("{} fields, expected 4", f.len())));
-        }
-        let num = |k: usize| -> Result<f64, ReadError> {
-            match f[k].parse::<f64>() {
-                Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
-                _ => Err(ReadError::format(
-                    path,
-                    place.clone(),
-                    format!("'{}' is not a non-negative number", f[k]),
-                )),
-            }
+    for (place, f) in csv_rows(path, 4)? {
+        let num = |k: usize| match csv_number(path, &place, &f[k])? {
+            v if v >= 0.0 => Ok(v),
+            v => Err(ReadError::format(path, place.clone(), format!("{v} is negative"))),
         };
         points.push(SpeedAccuracy {
-            variant: f[0].to_string(),
-            set: f[1].to_string(),
+            variant: f[0].clone(),
+            set: f[1].clone(),
             frames_per_s: num(2)?,
             mpjpe_mm: num(3)?,
         });
