@@ -127,6 +127,23 @@ fn png(
     super::write_png(path, &super::RgbImage { width: w, height: h, data })
 }
 
+/// Draws the series labels of `chart` in its corner `position`: one style
+/// for every plot of this module.
+fn draw_legend<'a, 'b: 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, BitMapBackend<'b>, CT>,
+    position: SeriesLabelPosition,
+    font_px: u32,
+) -> Result<(), RenderError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", font_px))
+        .draw()
+        .map_err(err)
+}
+
 /// A legend's sample of a 2-pixel line in `colour`.
 fn legend_line(colour: RGBColor) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
     move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
@@ -181,13 +198,7 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
                 .label(name)
                 .legend(legend_line(colour));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
 
         let top_val =
             log.validation.iter().filter(|v| v.1.is_finite()).fold(10.0f64, |m, v| m.max(v.1))
@@ -230,14 +241,7 @@ pub fn training_curves_png(log: &TrainingLog, title: &str, path: &Path) -> Resul
             .map_err(err)?
             .label("found")
             .legend(legend_line(green));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::MiddleRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
         Ok(())
     })
 }
@@ -307,14 +311,7 @@ pub fn cost_curves_png<'a>(
                     .map_err(err)?;
             }
             if series.len() > 1 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperLeft)
-                    .background_style(WHITE.mix(0.8))
-                    .border_style(BLACK.mix(0.3))
-                    .label_font(("sans-serif", 12))
-                    .draw()
-                    .map_err(err)?;
+                draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 12)?;
             }
         }
         Ok(())
@@ -392,14 +389,7 @@ pub fn speed_accuracy_png(
                 }))
                 .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::MiddleRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
         Ok(())
     })
 }
@@ -443,14 +433,7 @@ pub fn depth_recall_png(
                 .label(name.as_str())
                 .legend(legend_line(colour));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(("sans-serif", 12))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 12)?;
         Ok(())
     })
 }
@@ -525,14 +508,7 @@ pub fn detector_errors_png(
                 .map_err(err)?
                 .label("sampled")
                 .legend(legend_line(sampled_colour));
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::LowerRight)
-                .label_font(("sans-serif", 10))
-                .draw()
-                .map_err(err)?;
+            draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 10)?;
         }
         Ok(())
     })
