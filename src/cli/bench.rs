@@ -103,11 +103,8 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // The fast preset: the model's `-fast` variant (the built-in Shelf
     // model's when none is given), with the default kernel.
     let fast_model = {
-        let method = super::MethodArgs {
-            model: Some(args.model.clone().unwrap_or_else(|| super::demo::MODEL.into())),
-            fast: true,
-            ..super::MethodArgs::default()
-        };
+        let given = args.model.clone().unwrap_or_else(|| super::demo::MODEL.into());
+        let method = super::MethodArgs { model: Some(given), fast: true, ..Default::default() };
         match method.model_path() {
             Ok(Some(path)) => Some((path.display().to_string(), super::load_model(&path)?)),
             _ => {

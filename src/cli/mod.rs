@@ -393,26 +393,17 @@ impl MethodArgs {
     /// The model to load: `--model`, or its fast variant with `--fast` (the
     /// shipped generic model's where no model is given).
     pub fn model_path(&self) -> anyhow::Result<Option<std::path::PathBuf>> {
-        use std::path::PathBuf;
+        use sweeppose_core::nets::shipped::{FastVariant, fast_variant_of};
         if !self.fast {
             return Ok(self.model.clone());
         }
-        let given = self.model.clone().unwrap_or_else(|| PathBuf::from("generic"));
-        let stem = given.file_stem().and_then(|s| s.to_str()).unwrap_or_default().to_string();
-        let beside = given.with_file_name(format!("{stem}-fast.safetensors"));
-        if given.exists() && beside.exists() {
-            return Ok(Some(beside));
-        }
-        match sweeppose_core::nets::shipped::fast_variant(&stem) {
-            Some(name)
-                if !given.exists() || sweeppose_core::nets::shipped_model(&stem).is_some() =>
-            {
-                Ok(Some(PathBuf::from(name)))
-            }
-            _ => anyhow::bail!(
-                "--fast: {} has no fast variant (no {} and no shipped {stem}-fast); give the fast model with --model",
-                given.display(),
-                beside.display()
+        let given = self.model.clone().unwrap_or_else(|| "generic".into());
+        match fast_variant_of(&given) {
+            Some(FastVariant::File(path)) => Ok(Some(path)),
+            Some(FastVariant::Shipped(name)) => Ok(Some(name.into())),
+            None => anyhow::bail!(
+                "--fast: {} has no fast variant (no <name>-fast.safetensors beside it, and no shipped one); give the fast model with --model",
+                given.display()
             ),
         }
     }

@@ -58,31 +58,27 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ModelArg {
 /// `model`'s fast variant (`fast=True`, as the command line's `--fast`): a
 /// shipped name's `-fast` model, or the `<stem>-fast.safetensors` beside a file.
 fn fast_model(model: ModelArg, triangulation: bool) -> PyResult<ModelArg> {
-    let no_variant = |what: &str| {
-        value_error(format!("fast=True: {what} has no fast variant; give the fast model as model="))
-    };
-    match model {
+    use sweeppose_core::nets::shipped::{FastVariant, fast_variant_of};
+    let given = match model {
         _ if triangulation => {
-            Err(value_error("fast=True is for the sweep's networks, not triangulation"))
+            return Err(value_error("fast=True is for the sweep's networks, not triangulation"));
         }
         ModelArg::LearningFree => {
-            Err(value_error("fast=True needs a model (it swaps in the model's fast variant)"))
+            return Err(value_error(
+                "fast=True needs a model (it swaps in the model's fast variant)",
+            ));
         }
-        ModelArg::Default => sweeppose_core::nets::shipped::fast_variant("generic")
-            .map(ModelArg::Shipped)
-            .ok_or_else(|| no_variant("generic")),
-        ModelArg::Shipped(n) => sweeppose_core::nets::shipped::fast_variant(n)
-            .map(ModelArg::Shipped)
-            .ok_or_else(|| no_variant(n)),
-        ModelArg::Path(p) => {
-            let stem = p.file_stem().and_then(|s| s.to_str()).unwrap_or_default();
-            let beside = p.with_file_name(format!("{stem}-fast.safetensors"));
-            if beside.is_file() {
-                Ok(ModelArg::Path(beside))
-            } else {
-                Err(no_variant(&p.display().to_string()))
-            }
-        }
+        ModelArg::Default => PathBuf::from("generic"),
+        ModelArg::Shipped(n) => PathBuf::from(n),
+        ModelArg::Path(p) => p,
+    };
+    match fast_variant_of(&given) {
+        Some(FastVariant::File(path)) => Ok(ModelArg::Path(path)),
+        Some(FastVariant::Shipped(name)) => Ok(ModelArg::Shipped(name)),
+        None => Err(value_error(format!(
+            "fast=True: {} has no fast variant; give the fast model as model=",
+            given.display()
+        ))),
     }
 }
 

@@ -4,7 +4,7 @@
 //! variants of some of them. docs/models.md says how each was trained.
 
 use super::model::{Model, ModelError};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// The shipped models: (name, safetensors bytes). A `-fast` model is its
 /// namesake trained with narrower networks and fewer planes for `--fast`
@@ -34,6 +34,28 @@ pub fn fast_variant(name: &str) -> Option<&'static str> {
     SHIPPED_MODELS.iter().map(|(n, _)| *n).find(|n| *n == fast)
 }
 
+/// Where `--fast` finds a model's fast variant.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum FastVariant {
+    /// A file beside the model's.
+    File(PathBuf),
+    /// A shipped model.
+    Shipped(&'static str),
+}
+
+/// The fast variant of `model`, a model file or a shipped model's name: the
+/// `<stem>-fast.safetensors` beside the file where there is one, else the
+/// shipped `<stem>-fast` where the stem names a shipped model (so the
+/// repository's `models/shelf.safetensors` finds `shelf-fast` too).
+pub fn fast_variant_of(model: &Path) -> Option<FastVariant> {
+    let stem = model.file_stem()?.to_str()?;
+    let beside = model.with_file_name(format!("{stem}-fast.safetensors"));
+    if model.is_file() && beside.is_file() {
+        return Some(FastVariant::File(beside));
+    }
+    fast_variant(stem).map(FastVariant::Shipped)
+}
+
 /// The shipped models' names, for help texts and errors.
 pub fn shipped_names() -> Vec<&'static str> {
     SHIPPED_MODELS.iter().map(|(n, _)| *n).collect()
@@ -52,5 +74,16 @@ mod tests {
         assert!(shipped_model("nope").is_none());
         assert_eq!(fast_variant("shelf"), Some("shelf-fast"));
         assert_eq!(fast_variant("nope"), None);
+        let shipped = |name: &str| fast_variant_of(Path::new(name));
+        assert_eq!(shipped("campus"), Some(FastVariant::Shipped("campus-fast")));
+        assert_eq!(shipped("no/such/shelf.safetensors"), Some(FastVariant::Shipped("shelf-fast")));
+        assert_eq!(shipped("mine.safetensors"), None);
+        let dir = tempfile::tempdir().unwrap();
+        let (own, beside) =
+            (dir.path().join("own.safetensors"), dir.path().join("own-fast.safetensors"));
+        std::fs::write(&own, b"x").unwrap();
+        assert_eq!(fast_variant_of(&own), None);
+        std::fs::write(&beside, b"x").unwrap();
+        assert_eq!(fast_variant_of(&own), Some(FastVariant::File(beside)));
     }
 }
