@@ -85,49 +85,50 @@ const CHAINS: [(usize, usize); 8] = [
 /// them) in place; untracked poses are left as they are. See the module doc.
 pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
     let tracks = track_members(frames);
-    // Per joint, every (times, measured coordinate) series of every track.
-    let mut by_joint: Vec<Vec<Series>> = Vec::new();
-    for members in tracks.values() {
-        let times: Vec<f64> =
-            members.iter().map(|&(f, _)| frames[f].number as f64 / config.rate_hz).collect();
-        let joints = joint_count(frames, members);
-        if by_joint.len() < joints {
-            by_joint.resize(joints, Vec::new());
-        }
-        for (j, series) in by_joint.iter_mut().enumerate().take(joints) {
-            for axis in 0..3 {
-                let measured = members
+    // Per track, its series joint by joint, axis by axis (index 3 j + axis).
+    let series: Vec<Vec<Series>> = tracks
+        .values()
+        .map(|members| {
+            let times: Vec<f64> =
+                members.iter().map(|&(f, _)| frames[f].number as f64 / config.rate_hz).collect();
+            let coordinate = |j: usize, axis: usize| Series {
+                times: times.clone(),
+                measured: members
                     .iter()
                     .map(|&(f, p)| {
                         let k = &frames[f].poses[p].keypoints[j];
                         (k.confidence > 0.0).then_some([k.x, k.y, k.z][axis])
                     })
-                    .collect();
-                series.push(Series { times: times.clone(), measured });
-            }
-        }
-    }
-    let noise: Vec<(f64, f64)> =
-        by_joint.iter().map(|s| fit_noise(s, config.accel_mm_s2, config.noise_mm)).collect();
-    // The series were pushed track by track, axis by axis: read them back
-    // in that order.
-    let mut cursor = vec![0; by_joint.len()];
-    for members in tracks.values() {
-        for j in 0..joint_count(frames, members) {
+                    .collect(),
+            };
+            (0..joint_count(frames, members))
+                .flat_map(|j| (0..3).map(move |axis| (j, axis)))
+                .map(|(j, axis)| coordinate(j, axis))
+                .collect()
+        })
+        .collect();
+    // Per joint, the noise levels fitted over every track's series of it.
+    let joints = series.iter().map(|t| t.len() / 3).max().unwrap_or(0);
+    let noise: Vec<(f64, f64)> = (0..joints)
+        .map(|j| {
+            let of_joint: Vec<&Series> =
+                series.iter().flat_map(|t| t.get(3 * j..3 * j + 3).into_iter().flatten()).collect();
+            fit_noise(&of_joint, config.accel_mm_s2, config.noise_mm)
+        })
+        .collect();
+    for (members, track) in tracks.values().zip(&series) {
+        for (i, s) in track.iter().enumerate() {
+            let (j, axis) = (i / 3, i % 3);
             let (accel, noise_mm) = noise[j];
-            for axis in 0..3 {
-                let series = &by_joint[j][cursor[j]];
-                cursor[j] += 1;
-                let smoothed = rts(&series.times, &series.measured, accel, noise_mm);
-                for (&(f, p), s) in members.iter().zip(smoothed) {
-                    let k = &mut frames[f].poses[p].keypoints[j];
-                    if let Some(s) = s {
-                        *[&mut k.x, &mut k.y, &mut k.z][axis] = s;
-                    }
+            let smoothed = rts(&s.times, &s.measured, accel, noise_mm);
+            for (&(f, p), v) in members.iter().zip(smoothed) {
+                let k = &mut frames[f].poses[p].keypoints[j];
+                if let Some(v) = v {
+                    *[&mut k.x, &mut k.y, &mut k.z][axis] = v;
                 }
             }
         }
-        if config.limb_lengths && joint_count(frames, members) >= 17 {
+        if config.limb_lengths && track.len() >= 3 * 17 {
             hold_limb_lengths(frames, members);
         }
     }
@@ -146,7 +147,7 @@ struct Series {
 /// highest likelihood (the innovations' Gaussian densities), with a given
 /// value held rather than searched. Maximum likelihood reads the noise the
 /// rig and detector actually have, where one fixed pair suits one rig.
-fn fit_noise(series: &[Series], accel: Option<f64>, noise: Option<f64>) -> (f64, f64) {
+fn fit_noise(series: &[&Series], accel: Option<f64>, noise: Option<f64>) -> (f64, f64) {
     let accels = accel.map_or(ACCEL_GRID_MM_S2.to_vec(), |a| vec![a]);
     let noises = noise.map_or(NOISE_GRID_MM.to_vec(), |n| vec![n]);
     let mut best = (f64::NEG_INFINITY, accels[0], noises[0]);
@@ -389,15 +390,20 @@ mod tests {
     fn the_fitted_noise_is_the_noise_the_joints_were_measured_with() {
         for (noise, lo, hi) in [(5.0, 5.0, 5.0), (20.0, 15.0, 20.0), (60.0, 60.0, 60.0)] {
             let (frames, _) = walk(300, noise, 7);
-            let (_, fitted) = fit_noise(&x_series(&frames, 30.0), None, None);
+            let (_, fitted) =
+                fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), None, None);
             assert!((lo..=hi).contains(&fitted), "{noise} mm measured, {fitted} fitted");
         }
         // A value given is held, the other one searched.
         let (frames, _) = walk(300, 20.0, 8);
-        let (accel, fitted) = fit_noise(&x_series(&frames, 30.0), Some(777.0), None);
+        let (accel, fitted) =
+            fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), Some(777.0), None);
         assert_eq!(accel, 777.0);
         assert!(NOISE_GRID_MM.contains(&fitted));
-        assert_eq!(fit_noise(&x_series(&frames, 30.0), Some(1.0), Some(2.0)), (1.0, 2.0));
+        assert_eq!(
+            fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), Some(1.0), Some(2.0)),
+            (1.0, 2.0)
+        );
     }
 
     #[test]
