@@ -338,7 +338,7 @@ fn parse_sigmas(s: &str) -> Result<[f64; 2], String> {
 }
 
 /// The engine's kernel: `SWEEPPOSE_KERNEL` (portable, avx2, avx512,
-/// avx512bf16) if set, else the fastest fp32 kernel this CPU has.
+/// avx512bf16, avx2int8) if set, else the fastest fp32 kernel this CPU has.
 pub fn kernel_from_env() -> anyhow::Result<sweeppose_core::nets::Kernel> {
     use sweeppose_core::nets::Kernel;
     let Ok(name) = std::env::var("SWEEPPOSE_KERNEL") else {

@@ -212,8 +212,8 @@ impl Frames {
 ///         target views per person, the best by 2D confidence: less work
 ///         per frame, less accurate (docs/performance.md).
 ///     kernel: the inference engine's kernel ("portable", "avx2",
-///         "avx512", "avx512bf16"; default: SWEEPPOSE_KERNEL if set, else
-///         the fastest fp32 kernel of this CPU).
+///         "avx512", "avx512bf16", "avx2int8"; default: SWEEPPOSE_KERNEL
+///         if set, else the fastest fp32 kernel of this CPU).
 ///     depth_planes, relative_planes, score_function, sigmas: the
 ///         learning-free mode's sweep (a model fixes these).
 ///     track_max_distance, track_birth, track_max_gap: tracking gate (mm),

@@ -37,7 +37,7 @@ fn every_kernel_matches_the_burn_networks() {
         // order than burn (measured ~5e-7); bf16 rounds activations and
         // weights to 8 significant bits (measured ~5e-3). PoseNet is
         // fp32 under every kernel.
-        let (posenet_tol, tol) = (5e-6, if kernel.is_bf16() { 2e-2 } else { 5e-6 });
+        let (posenet_tol, tol) = (5e-6, if kernel.is_reduced() { 2e-2 } else { 5e-6 });
         for (batch, planes) in [(1, 64), (3, 64), (2, 37)] {
             let input = fixed_volumes(batch, 17, planes);
             let shape = [batch, 17, planes];
@@ -118,7 +118,11 @@ fn the_engine_reads_the_same_depths_as_the_model() {
 /// joint the engine places is within 0.01 mm of burn's with the fp32
 /// kernels. bf16 meets the speed issue's mean bound (0.1 mm) but not its
 /// 0.5 mm max (this frame: 0.68 mm; docs/performance.md), so its max
-/// here is a guard against regressions at 1 mm, not that bound.
+/// here is a guard against regressions at 1 mm, not that bound. int8
+/// meets the mean bound over the Shelf test set (0.072 mm;
+/// docs/performance.md) but not on this one frame (measured 0.130 mm
+/// on average, 6.5 mm at most), so its bounds here are regression guards
+/// at 0.2 and 10 mm.
 #[test]
 fn every_kernel_places_joints_where_the_training_graph_does() {
     use rand::SeedableRng;
@@ -140,16 +144,22 @@ fn every_kernel_places_joints_where_the_training_graph_does() {
         let est = Estimator::new(&rig, config.clone(), engine).expect("rig has overlap");
         let got = est.view_poses(&frame, &mut Workspace::default());
         assert_eq!(got.len(), want.len());
-        let (max_mm, mean_mm) = if kernel.is_bf16() { (1.0, 0.1) } else { (0.01, 0.01) };
+        let (max_mm, mean_mm) = match kernel {
+            k if k.is_bf16() => (1.0, 0.1),
+            k if k.is_int8() => (10.0, 0.2),
+            _ => (0.01, 0.01),
+        };
         let mut moves = Vec::new();
         for (g, w) in got.iter().zip(&want) {
             for (a, b) in g.pose.keypoints.iter().zip(&w.pose.keypoints) {
-                let d = ((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt();
-                assert!(d < max_mm, "{}: a joint moved {d} mm", kernel.name());
-                moves.push(d);
+                moves
+                    .push(((a.x - b.x).powi(2) + (a.y - b.y).powi(2) + (a.z - b.z).powi(2)).sqrt());
             }
         }
         let mean = moves.iter().sum::<f64>() / moves.len() as f64;
+        let max = moves.iter().fold(0.0f64, |m, d| m.max(*d));
+        eprintln!("{}: joints moved {mean:.4} mm on average, {max:.3} mm at most", kernel.name());
+        assert!(max < max_mm, "{}: a joint moved {max} mm", kernel.name());
         assert!(mean < mean_mm, "{}: joints moved {mean} mm on average", kernel.name());
     }
 }

@@ -1,6 +1,6 @@
 //! The networks as a list of folded layers over a few channels-last buffers.
 
-use super::kernels::{ConvJob, Kernel, Packed};
+use super::kernels::{ConvJob, Kernel, Lowered, Packed};
 use crate::nets::model::NamedTensors;
 
 /// BatchNorm1d's epsilon in both networks (PyTorch's default).
@@ -65,8 +65,8 @@ pub(super) struct Scratch {
     bufs: [Vec<f32>; BUFS],
     /// The (planes, padding rows) the zero rows were laid out for.
     layout: (usize, usize),
-    /// bf16 copy of a layer's input, for the bf16 kernels.
-    pub bf16: Vec<u16>,
+    /// A layer's input in reduced precision, for the bf16 and int8 kernels.
+    pub lowered: Lowered,
 }
 
 fn round_up(n: usize, to: usize) -> usize {
@@ -93,9 +93,9 @@ impl Net {
         kernel: Kernel,
     ) -> Result<Self, String> {
         // PoseNet's depth is read in a window chosen by argmax, so a bf16
-        // rounding can tip a person onto the next window; it is a tenth of
-        // JointNet's work, so under bf16 all of it stays fp32.
-        let kernel = if kernel.is_bf16() { Kernel::Avx512 } else { kernel };
+        // or int8 rounding can tip a person onto the next window; it is a
+        // tenth of JointNet's work, so all of it stays fp32.
+        let kernel = kernel.fp32();
         let specs = [
             Spec::block("posenet.input", 1, 1, Buf::In, Buf::X, None),
             Spec::block("posenet.res.0", 3, 1, Buf::X, Buf::A, Some(Buf::X)),
@@ -158,11 +158,11 @@ impl Net {
         let mut layers = Vec::with_capacity(specs.len());
         let mut pad = 0;
         for (i, spec) in specs.iter().enumerate() {
-            // Under bf16, the first and last layers stay fp32: they read the
-            // score volumes and write the logits, and are a small part of
-            // the work.
+            // Under bf16 and int8, the first and last layers stay fp32: they
+            // read the score volumes and write the logits, and are a small
+            // part of the work.
             let ends = i == 0 || i + 1 == specs.len();
-            let kernel = if kernel.is_bf16() && ends { Kernel::Avx512 } else { kernel };
+            let kernel = if ends { kernel.fp32() } else { kernel };
             let layer = spec.fold(tensors, channels, kernel)?;
             pad = pad.max(layer.taps.iter().map(|t| t.unsigned_abs()).max().unwrap_or(0));
             layers.push(layer);
@@ -230,7 +230,7 @@ impl Net {
             let residual = layer.residual.map(|r| bufs[r.index()].as_ptr());
             let dst = bufs[layer.dst.index()].as_mut_ptr();
             debug_assert!(layer.src != layer.dst);
-            layer.kernel.conv(&job, src, residual, dst, &mut scratch.bf16);
+            layer.kernel.conv(&job, src, residual, dst, &mut scratch.lowered);
         }
         let cout = self.channels[Buf::Out.index()];
         let logits = &scratch.bufs[Buf::Out.index()];

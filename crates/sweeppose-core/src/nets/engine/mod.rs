@@ -41,7 +41,7 @@ pub const PASS: usize = 16;
 
 /// Both networks of a model, folded and packed for one [`Kernel`].
 pub struct Engine {
-    /// The kernel asked for (under bf16 some layers run fp32: `layer`).
+    /// The kernel asked for (under bf16 and int8 some layers run fp32: `layer`).
     kernel: Kernel,
     posenet: Net,
     jointnet: Net,

@@ -7,9 +7,12 @@
 //! tasks for rayon and each task into row blocks; a kernel only does a block.
 //!
 //! Weights are packed per kernel: `[channel block][tap][cin][NR]` in fp32,
-//! or `[channel block][tap][cin / 2][NR][2]` in bf16 (the layout
-//! `vdpbf16ps` takes pairs of input channels in).
+//! `[channel block][tap][cin / 2][NR][2]` in bf16 (the layout `vdpbf16ps`
+//! takes pairs of input channels in), or `[channel block][tap][cin / 4][NR][4]`
+//! in int8 (the layout `vpmaddubsw` then `vpmaddwd` sum four channels in;
+//! `int8` owns that format).
 
+mod int8;
 mod portable;
 #[cfg(target_arch = "x86_64")]
 mod x86;
@@ -33,6 +36,11 @@ pub enum Kernel {
     /// runs JointNet's hidden layers on it, and PoseNet and JointNet's
     /// first and last layers on `Avx512` (see `Net::posenet`, `Net::build`).
     Avx512Bf16,
+    /// AVX2 integer (`vpmaddubsw`, `vpmaddwd`): activations rounded to u8
+    /// with one scale per item, weights to i8 with one scale per output
+    /// channel, products summed exactly in i32; 6 × 16 register blocks.
+    /// Like bf16, it runs JointNet's hidden layers only, the rest on `Avx2`.
+    Avx2Int8,
 }
 
 /// A layer to run on a batch; buffers are `[item][pad + planes + pad][channels]`.
@@ -47,22 +55,48 @@ pub(in crate::nets::engine) struct ConvJob<'a> {
 
 /// Packed weights, in the layout of the kernel they were packed for.
 pub(in crate::nets::engine) enum Packed {
-    F32 { nr: usize, data: Vec<f32> },
-    Bf16 { data: Vec<u16> },
+    F32 {
+        nr: usize,
+        data: Vec<f32>,
+    },
+    Bf16 {
+        data: Vec<u16>,
+    },
+    /// `scales[o]` turns output channel `o`'s integer weights back into
+    /// fp32 ones.
+    Int8 {
+        data: Vec<i8>,
+        scales: Vec<f32>,
+    },
+}
+
+/// A layer input in the reduced precision a kernel reads, rebuilt for each
+/// layer from its fp32 buffer; kept in a pass's scratch so that the steady
+/// state allocates nothing.
+#[derive(Default)]
+pub(in crate::nets::engine) struct Lowered {
+    pub bf16: Vec<u16>,
+    pub int8: Vec<u8>,
+    /// One scale per item of `int8`.
+    pub item_scales: Vec<f32>,
 }
 
 /// One row block of one task, as a kernel sees it. Pointers are at the
 /// block's first row (tap offset 0) and, for weights, bias and outputs, at
 /// the block's first output channel. Inputs and weights are bytes here:
-/// each kernel knows its element type (f32, or bf16 as u16).
+/// each kernel knows its element type (f32, bf16 as u16, or u8 and i8).
 pub(in crate::nets::engine) struct Block {
     pub src: *const u8,
     pub src_stride: usize,
     /// (row offset, weights of that tap); only taps that reach a plane.
     pub taps: [(isize, *const u8); 3],
     pub ntaps: usize,
-    /// Input channels (fp32) or channel pairs (bf16) to sum over.
+    /// Input channels (fp32), channel pairs (bf16) or quads (int8) to sum over.
     pub steps: usize,
+    /// int8 only: the output channels' weight scales times the item's
+    /// activation scale, which turn integer sums into fp32; else null.
+    pub scales: *const f32,
+    pub item_scale: f32,
     pub bias: *const f32,
     /// Null when the layer has no residual.
     pub residual: *const f32,
@@ -96,8 +130,8 @@ pub(crate) fn bf16_from_f32(x: f32) -> u16 {
 }
 
 impl Kernel {
-    pub const ALL: [Kernel; 4] =
-        [Kernel::Portable, Kernel::Avx2, Kernel::Avx512, Kernel::Avx512Bf16];
+    pub const ALL: [Kernel; 5] =
+        [Kernel::Portable, Kernel::Avx2, Kernel::Avx512, Kernel::Avx512Bf16, Kernel::Avx2Int8];
 
     /// The plane sweep's vector width on the CPU this kernel assumes, so
     /// that forcing a kernel forces the whole pipeline to that CPU.
@@ -105,7 +139,7 @@ impl Kernel {
         use crate::sweep::Simd;
         match self {
             Kernel::Portable => Simd::Portable,
-            Kernel::Avx2 => Simd::Avx2,
+            Kernel::Avx2 | Kernel::Avx2Int8 => Simd::Avx2,
             Kernel::Avx512 | Kernel::Avx512Bf16 => Simd::Avx512,
         }
     }
@@ -117,6 +151,7 @@ impl Kernel {
             Kernel::Avx2 => "avx2",
             Kernel::Avx512 => "avx512",
             Kernel::Avx512Bf16 => "avx512bf16",
+            Kernel::Avx2Int8 => "avx2int8",
         }
     }
 
@@ -130,7 +165,9 @@ impl Kernel {
         {
             match self {
                 Kernel::Portable => true,
-                Kernel::Avx2 => is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma"),
+                Kernel::Avx2 | Kernel::Avx2Int8 => {
+                    is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+                }
                 Kernel::Avx512 => is_x86_feature_detected!("avx512f"),
                 Kernel::Avx512Bf16 => {
                     is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("avx512bf16")
@@ -147,9 +184,9 @@ impl Kernel {
         Kernel::ALL.into_iter().filter(|k| k.is_available()).collect()
     }
 
-    /// The fastest fp32 kernel this CPU has. bf16 is never the default: it
-    /// changes depths (by well under a millimetre; docs/performance.md), so
-    /// it is asked for by name.
+    /// The fastest fp32 kernel this CPU has. bf16 and int8 are never the
+    /// default: they change depths (by well under a millimetre;
+    /// docs/performance.md), so they are asked for by name.
     pub fn best() -> Kernel {
         [Kernel::Avx512, Kernel::Avx2]
             .into_iter()
@@ -161,10 +198,29 @@ impl Kernel {
         self == Kernel::Avx512Bf16
     }
 
+    pub fn is_int8(self) -> bool {
+        self == Kernel::Avx2Int8
+    }
+
+    /// The fp32 kernel of the same instruction set: what a reduced-precision
+    /// kernel runs the layers it leaves in fp32 on.
+    pub fn fp32(self) -> Kernel {
+        match self {
+            Kernel::Avx512Bf16 => Kernel::Avx512,
+            Kernel::Avx2Int8 => Kernel::Avx2,
+            k => k,
+        }
+    }
+
+    /// Whether it rounds weights and activations below fp32.
+    pub fn is_reduced(self) -> bool {
+        self.fp32() != self
+    }
+
     /// Output channels per register block.
     fn nr(self) -> usize {
         match self {
-            Kernel::Avx2 => 16,
+            Kernel::Avx2 | Kernel::Avx2Int8 => 16,
             _ => 32,
         }
     }
@@ -184,7 +240,10 @@ impl Kernel {
         let at = |t: usize, c: usize, o: usize| {
             if c < cin && o < cout { folded[(t * cin + c) * cout + o] } else { 0.0 }
         };
-        if self.is_bf16() {
+        if self.is_int8() {
+            let (data, scales) = int8::pack(at, blocks, taps, cin, cout, nr);
+            Packed::Int8 { data, scales }
+        } else if self.is_bf16() {
             let pairs = cin.div_ceil(2);
             let mut data = vec![0u16; blocks * taps * pairs * nr * 2];
             for nb in 0..blocks {
@@ -218,42 +277,61 @@ impl Kernel {
     /// Runs one layer over the batch: `dst = relu?(conv(src) + bias) (+ residual)`.
     ///
     /// `src`, `residual` and `dst` point at buffers laid out as the job says;
-    /// `bf16` is scratch for the bf16 copy of `src`.
+    /// `lowered` is scratch for `src` in the kernel's reduced precision.
     pub(in crate::nets::engine) fn conv(
         self,
         job: &ConvJob<'_>,
         src: *const f32,
         residual: Option<*const f32>,
         dst: *mut f32,
-        bf16: &mut Vec<u16>,
+        lowered: &mut Lowered,
     ) {
         let layer = job.layer;
         let rows_per_item = job.planes + 2 * job.pad;
+        let len = job.batch * rows_per_item * job.src_channels;
+        // SAFETY: `src` holds `len` values (the engine sized it).
+        let values = unsafe { std::slice::from_raw_parts(src, len) };
         let steps;
         let src_ptr: Shared<u8>;
         let weights: Shared<u8>;
-        let (nr, elem) = match &layer.packed {
+        let mut scales = std::ptr::null();
+        // Values per (input step, output channel) of a weight panel, and
+        // bytes per input value.
+        let (nr, per_step, elem) = match &layer.packed {
             Packed::F32 { nr, data } => {
                 steps = layer.cin;
                 src_ptr = Shared(src as *mut u8);
                 weights = Shared(data.as_ptr() as *mut u8);
-                (*nr, 4)
+                (*nr, 1, 4)
             }
             Packed::Bf16 { data } => {
                 steps = layer.cin.div_ceil(2);
-                let len = job.batch * rows_per_item * job.src_channels;
-                bf16.resize(len, 0);
-                // SAFETY: `src` holds `len` values (the engine sized it).
-                let values = unsafe { std::slice::from_raw_parts(src, len) };
-                self.to_bf16(values, bf16);
-                src_ptr = Shared(bf16.as_mut_ptr() as *mut u8);
+                lowered.bf16.resize(len, 0);
+                self.to_bf16(values, &mut lowered.bf16);
+                src_ptr = Shared(lowered.bf16.as_mut_ptr() as *mut u8);
                 weights = Shared(data.as_ptr() as *mut u8);
-                (self.nr(), 2)
+                (self.nr(), 2, 2)
+            }
+            Packed::Int8 { data, scales: s } => {
+                steps = layer.cin.div_ceil(4);
+                let shape = int8::Shape {
+                    rows: rows_per_item,
+                    pad: job.pad,
+                    planes: job.planes,
+                    channels: job.src_channels,
+                };
+                int8::quantize(values, shape, &mut lowered.int8, &mut lowered.item_scales);
+                src_ptr = Shared(lowered.int8.as_mut_ptr());
+                weights = Shared(data.as_ptr() as *mut u8);
+                scales = s.as_ptr();
+                (self.nr(), 4, 1)
             }
         };
+        let item_scales = &lowered.item_scales;
+        let scales = Shared(scales as *mut f32);
         let blocks = layer.cout.div_ceil(nr);
         // Elements of one (channel block, tap) weight panel.
-        let panel = steps * nr * if self.is_bf16() { 2 } else { 1 };
+        let panel = steps * nr * per_step;
         let residual = Shared(residual.unwrap_or(std::ptr::null()) as *mut f32);
         let dst = Shared(dst);
         let task = |task: usize| {
@@ -272,6 +350,7 @@ impl Kernel {
                     if hi < 0 || lo >= job.planes as isize {
                         continue;
                     }
+                    // A weight is as many bytes as an input value.
                     let w = (nb * layer.taps.len() + t) * panel * elem;
                     // SAFETY: inside the packed weights.
                     taps[ntaps] = (off, unsafe { weights.get().add(w) as *const u8 });
@@ -289,6 +368,12 @@ impl Kernel {
                         taps,
                         ntaps,
                         steps,
+                        scales: if scales.get().is_null() {
+                            std::ptr::null()
+                        } else {
+                            scales.get().add(nb * nr)
+                        },
+                        item_scale: item_scales.get(item).copied().unwrap_or(1.0),
                         bias: layer.bias.as_ptr().add(nb * nr),
                         residual: if residual.get().is_null() {
                             std::ptr::null()
@@ -321,6 +406,7 @@ impl Kernel {
         match self {
             Kernel::Portable => portable::MR,
             Kernel::Avx2 => 6,
+            Kernel::Avx2Int8 => 5,
             Kernel::Avx512 | Kernel::Avx512Bf16 => 8,
         }
     }
@@ -339,6 +425,8 @@ impl Kernel {
             Kernel::Avx512 => unsafe { x86::avx512(block, rows) },
             #[cfg(target_arch = "x86_64")]
             Kernel::Avx512Bf16 => unsafe { x86::avx512bf16(block, rows) },
+            #[cfg(target_arch = "x86_64")]
+            Kernel::Avx2Int8 => unsafe { x86::avx2int8(block, rows) },
             #[cfg(not(target_arch = "x86_64"))]
             _ => unreachable!("only the portable kernel is available off x86-64"),
         }
@@ -385,5 +473,97 @@ mod tests {
         Kernel::Avx512Bf16.to_bf16(&values, &mut vector);
         let scalar: Vec<u16> = values.iter().map(|v| bf16_from_f32(*v)).collect();
         assert_eq!(vector, scalar);
+    }
+
+    /// The AVX2 int8 block against the same integer sums written out: equal
+    /// up to the epilogue's fp32 rounding, for every row count, with inputs
+    /// and weights at the ends of their ranges (where `vpmaddubsw` would
+    /// saturate if the ranges were wider).
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_int8_block_sums_exactly() {
+        if !Kernel::Avx2Int8.is_available() {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        }
+        let (quads, channels, pad, nr) = (9, 40, 2, 16);
+        let (a_max, w_max) = (int8::ACTIVATION_MAX as u8, int8::WEIGHT_MAX as i32);
+        let taps = [-2isize, 0, 2];
+        let rows = 6 + 2 * pad;
+        // Mixed values, then every product at its most negative.
+        for extreme in [false, true] {
+            let src: Vec<u8> = (0..rows * channels)
+                .map(|i| {
+                    if extreme || i % 7 == 0 {
+                        a_max
+                    } else {
+                        (i * 37 % (a_max as usize + 1)) as u8
+                    }
+                })
+                .collect();
+            let weights: Vec<i8> = (0..taps.len() * quads * nr * 4)
+                .map(|i| {
+                    if extreme || i % 5 == 0 {
+                        -w_max
+                    } else {
+                        (i as i32 * 29) % (2 * w_max + 1) - w_max
+                    }
+                })
+                .map(|w| w as i8)
+                .collect();
+            let scales: Vec<f32> = (0..nr).map(|n| 0.01 + n as f32 * 1e-3).collect();
+            let bias: Vec<f32> = (0..nr).map(|n| n as f32 - 8.0).collect();
+            let residual: Vec<f32> = (0..6 * nr).map(|i| i as f32 * 0.1).collect();
+            let item_scale = 0.02;
+            for relu in [false, true] {
+                for mr in 1..=6 {
+                    let mut dst = vec![0.0f32; 6 * nr];
+                    let panel = quads * nr * 4;
+                    let mut block_taps = [(0isize, std::ptr::null::<u8>()); 3];
+                    for (t, &off) in taps.iter().enumerate() {
+                        block_taps[t] = (off, weights[t * panel..].as_ptr().cast());
+                    }
+                    let block = Block {
+                        src: src[pad * channels..].as_ptr(),
+                        src_stride: channels,
+                        taps: block_taps,
+                        ntaps: 3,
+                        steps: quads,
+                        scales: scales.as_ptr(),
+                        item_scale,
+                        bias: bias.as_ptr(),
+                        residual: residual.as_ptr(),
+                        dst: dst.as_mut_ptr(),
+                        dst_stride: nr,
+                        relu,
+                    };
+                    // SAFETY: AVX2 is present; every pointer covers the rows
+                    // and taps the block reads.
+                    unsafe { Kernel::Avx2Int8.block(&block, mr) };
+                    for r in 0..mr {
+                        for n in 0..nr {
+                            let mut sum = 0i32;
+                            for (t, &off) in taps.iter().enumerate() {
+                                let row = (pad as isize + r as isize + off) as usize;
+                                for c in 0..4 * quads {
+                                    let w = weights[t * panel + ((c / 4) * nr + n) * 4 + c % 4];
+                                    sum += src[row * channels + c] as i32 * w as i32;
+                                }
+                            }
+                            let mut want = sum as f32 * scales[n] * item_scale + bias[n];
+                            if relu {
+                                want = want.max(0.0);
+                            }
+                            want += residual[r * nr + n];
+                            let got = dst[r * nr + n];
+                            assert!(
+                                (got - want).abs() <= 1e-5 * want.abs().max(1.0),
+                                "{got} {want}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
     }
 }

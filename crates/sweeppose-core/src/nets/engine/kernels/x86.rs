@@ -1,4 +1,4 @@
-//! x86-64 kernels: AVX2 + FMA and AVX-512 fp32, and AVX512-BF16.
+//! x86-64 kernels: AVX2 + FMA and AVX-512 fp32, AVX512-BF16 and AVX2 int8.
 //!
 //! Each keeps an `MR × NR` block of outputs in registers for the whole sum
 //! over taps and input channels: per input channel, `NR / lanes` weight
@@ -36,6 +36,13 @@ pub(super) unsafe fn avx512(block: &Block, rows: usize) {
 /// bf16 inputs, weights packed bf16 32 wide in channel pairs.
 pub(super) unsafe fn avx512bf16(block: &Block, rows: usize) {
     by_rows!(bf16_rows, block, rows, 1 2 3 4 5 6 7 8)
+}
+
+/// # Safety
+/// AVX2 present; `block` valid for `rows ≤ 6` rows of u8 inputs, weights
+/// packed i8 16 wide in channel quads, with its scales.
+pub(super) unsafe fn avx2int8(block: &Block, rows: usize) {
+    by_rows!(int8_rows, block, rows, 1 2 3 4 5 6)
 }
 
 #[target_feature(enable = "avx2,fma")]
@@ -160,4 +167,124 @@ pub(super) unsafe fn to_bf16(values: &[f32], out: &mut [u16]) {
     for i in 16 * chunks..values.len() {
         out[i] = super::bf16_from_f32(values[i]);
     }
+}
+
+#[target_feature(enable = "avx2,fma")]
+unsafe fn int8_rows<const MR: usize>(b: &Block) {
+    unsafe {
+        let mut acc = [[_mm256_setzero_si256(); 2]; MR];
+        let ones = _mm256_set1_epi16(1);
+        // Strides in bytes; a channel quad is one 32-bit word.
+        let stride = b.src_stride as isize;
+        for &(off, w) in &b.taps[..b.ntaps] {
+            let src = b.src.offset(off * stride);
+            let mut q = 0;
+            while q + 2 <= b.steps {
+                let w0 = _mm256_loadu_si256(w.add(q * 64).cast());
+                let w1 = _mm256_loadu_si256(w.add(q * 64 + 32).cast());
+                let w2 = _mm256_loadu_si256(w.add(q * 64 + 64).cast());
+                let w3 = _mm256_loadu_si256(w.add(q * 64 + 96).cast());
+                for (r, acc) in acc.iter_mut().enumerate() {
+                    let quad = src.offset(r as isize * stride + 4 * q as isize).cast::<i32>();
+                    let x = _mm256_set1_epi32(quad.read_unaligned());
+                    let y = _mm256_set1_epi32(quad.add(1).read_unaligned());
+                    let p0 =
+                        _mm256_add_epi16(_mm256_maddubs_epi16(x, w0), _mm256_maddubs_epi16(y, w2));
+                    let p1 =
+                        _mm256_add_epi16(_mm256_maddubs_epi16(x, w1), _mm256_maddubs_epi16(y, w3));
+                    acc[0] = _mm256_add_epi32(acc[0], _mm256_madd_epi16(p0, ones));
+                    acc[1] = _mm256_add_epi32(acc[1], _mm256_madd_epi16(p1, ones));
+                }
+                q += 2;
+            }
+            for q in q..b.steps {
+                let w0 = _mm256_loadu_si256(w.add(q * 64).cast());
+                let w1 = _mm256_loadu_si256(w.add(q * 64 + 32).cast());
+                for (r, acc) in acc.iter_mut().enumerate() {
+                    let quad = src.offset(r as isize * stride + 4 * q as isize).cast::<i32>();
+                    let x = _mm256_set1_epi32(quad.read_unaligned());
+                    // u8 × i8 pair sums (exact in i16: `int8`), then pairs
+                    // of those in i32: each lane sums its channel's quad.
+                    let p0 = _mm256_madd_epi16(_mm256_maddubs_epi16(x, w0), ones);
+                    let p1 = _mm256_madd_epi16(_mm256_maddubs_epi16(x, w1), ones);
+                    acc[0] = _mm256_add_epi32(acc[0], p0);
+                    acc[1] = _mm256_add_epi32(acc[1], p1);
+                }
+            }
+        }
+        let zero = _mm256_setzero_ps();
+        let item = _mm256_set1_ps(b.item_scale);
+        for (r, acc) in acc.iter().enumerate() {
+            for (v, a) in acc.iter().enumerate() {
+                let scale = _mm256_mul_ps(_mm256_loadu_ps(b.scales.add(8 * v)), item);
+                let bias = _mm256_loadu_ps(b.bias.add(8 * v));
+                let mut y = _mm256_fmadd_ps(_mm256_cvtepi32_ps(*a), scale, bias);
+                if b.relu {
+                    y = _mm256_max_ps(y, zero);
+                }
+                let at = r * b.dst_stride + 8 * v;
+                if !b.residual.is_null() {
+                    y = _mm256_add_ps(y, _mm256_loadu_ps(b.residual.add(at)));
+                }
+                _mm256_storeu_ps(b.dst.add(at), y);
+            }
+        }
+    }
+}
+
+/// `out = clamp(round_ties_even(value × inverse), 0, max)`, 32 values a
+/// step; returns how many it wrote (the rest is the caller's).
+///
+/// # Safety
+/// AVX2 present; `out` at least as long as `values`.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn round_to_u8(values: &[f32], inverse: f32, max: u8, out: &mut [u8]) -> usize {
+    let chunks = values.len() / 32;
+    unsafe {
+        let inverse = _mm256_set1_ps(inverse);
+        // packs interleave 128-bit lanes; this puts the four 8-value groups
+        // back in order.
+        let order = _mm256_setr_epi32(0, 4, 1, 5, 2, 6, 3, 7);
+        let max = _mm256_set1_epi8(max as i8);
+        for i in 0..chunks {
+            let at = values.as_ptr().add(32 * i);
+            // Rounds to nearest even (the default MXCSR mode).
+            let q = |k: usize| {
+                _mm256_cvtps_epi32(_mm256_mul_ps(_mm256_loadu_ps(at.add(8 * k)), inverse))
+            };
+            let words = _mm256_packs_epi32(q(0), q(1));
+            let words_hi = _mm256_packs_epi32(q(2), q(3));
+            let bytes = _mm256_packus_epi16(words, words_hi);
+            let bytes = _mm256_min_epu8(_mm256_permutevar8x32_epi32(bytes, order), max);
+            _mm256_storeu_si256(out.as_mut_ptr().add(32 * i).cast(), bytes);
+        }
+    }
+    32 * chunks
+}
+
+/// The largest of `values` and 0, 32 values a step.
+///
+/// # Safety
+/// AVX2 present.
+#[target_feature(enable = "avx2")]
+pub(super) unsafe fn largest(values: &[f32]) -> f32 {
+    let chunks = values.len() / 32;
+    let mut max = 0.0f32;
+    unsafe {
+        // Four independent maxima, so that each step waits on none.
+        let mut m = [_mm256_setzero_ps(); 4];
+        for i in 0..chunks {
+            let at = values.as_ptr().add(32 * i);
+            for (k, m) in m.iter_mut().enumerate() {
+                *m = _mm256_max_ps(*m, _mm256_loadu_ps(at.add(8 * k)));
+            }
+        }
+        let m = _mm256_max_ps(_mm256_max_ps(m[0], m[1]), _mm256_max_ps(m[2], m[3]));
+        let mut lanes = [0.0f32; 8];
+        _mm256_storeu_ps(lanes.as_mut_ptr(), m);
+        for v in lanes.iter().chain(&values[32 * chunks..]) {
+            max = max.max(*v);
+        }
+    }
+    max
 }
