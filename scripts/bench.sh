@@ -33,6 +33,12 @@ for net in ["jointnet", "posenet"]:
         cells = [f"{k[key][b]:.0f} ({k[key][b] / ort[key][b]:.1f}x)" for b in batches]
         print(f"| sweeppose {name} | " + " | ".join(cells) + " |")
     print()
+# A reduced-precision kernel against the fp32 kernel of its instruction set.
+for reduced, fp32 in [("avx2int8", "avx2"), ("avx512bf16", "avx512")]:
+    if reduced in sp["kernels"] and fp32 in sp["kernels"]:
+        r, f = sp["kernels"][reduced], sp["kernels"][fp32]
+        cells = ", ".join(f"{r['jointnet_poses_per_s'][b] / f['jointnet_poses_per_s'][b]:.2f}x at batch {b}" for b in batches)
+        print(f"JointNet {reduced} against {fp32}: {cells}\n")
 print("| kernel | frames | stream fps | batched fps | score volumes | PoseNet | JointNet | fusion |")
 print("|---|---|---:|---:|---:|---:|---:|---:|")
 for name, k in sp["kernels"].items():
