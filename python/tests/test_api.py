@@ -228,6 +228,20 @@ def test_options_reach_the_pipeline(shelf_rig):
     assert pipe.rig.cameras == shelf_rig.cameras and pipe.cameras == shelf_rig.cameras
 
 
+def test_the_int8_kernel_places_joints_near_fp32(shelf_rig, shelf_detections):
+    if "avx2int8" not in sp.kernels():
+        pytest.skip("this CPU has no AVX2, so no avx2int8 kernel")
+    views = shelf_detections[1].views
+    fp32 = sp.Pipeline(shelf_rig, model="shelf", kernel="avx2").estimate(views)
+    int8 = sp.Pipeline(shelf_rig, model="shelf", kernel="avx2int8").estimate(views)
+    assert len(int8) == len(fp32) > 0
+    # Per-view joints move 0.07 mm on average over the Shelf test set
+    # (docs/performance.md); this frame's fused joints measured 0.15 mm on
+    # average and 2.0 mm at most.
+    moves = np.linalg.norm(int8.poses[..., :3] - fp32.poses[..., :3], axis=-1)
+    assert moves.mean() < 0.3 and moves.max() < 5.0, (moves.mean(), moves.max())
+
+
 def test_write_by_extension_and_read_back(tmp_path, shelf_pipeline, shelf_detections):
     results = shelf_pipeline.run(shelf_detections)
     (jsonl,) = sp.write(tmp_path / "p.jsonl", results)
