@@ -66,7 +66,7 @@ pub(super) fn pack(
 
 /// How a layer input is laid out: items of `rows` rows (`pad` zero rows,
 /// `planes` rows of values, `pad` zero rows) of `channels` values each.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) struct Shape {
     pub rows: usize,
     pub pad: usize,
@@ -74,25 +74,42 @@ pub(super) struct Shape {
     pub channels: usize,
 }
 
-/// Rounds `values` to u8 into `out`, item by item, each with its own scale
-/// (its largest value over [`ACTIVATION_MAX`]; 0 for an all-zero item), so
-/// that `value ≈ out × scale`. Padding rows are written as zeros.
-pub(super) fn quantize(values: &[f32], shape: Shape, out: &mut Vec<u8>, scales: &mut Vec<f32>) {
-    let item_len = shape.rows * shape.channels;
-    assert!(values.len().is_multiple_of(item_len), "a layer input of whole items");
-    out.resize(values.len(), 0);
-    scales.clear();
-    let first = shape.pad * shape.channels;
-    let body = shape.planes * shape.channels;
-    for (item, q) in values.chunks_exact(item_len).zip(out.chunks_exact_mut(item_len)) {
-        let (rows, q_rows) = (&item[first..first + body], &mut q[first..first + body]);
-        let max = largest(rows);
-        let (scale, inverse) =
-            if max > 0.0 { (max / ACTIVATION_MAX, ACTIVATION_MAX / max) } else { (0.0, 0.0) };
-        scales.push(scale);
-        round_into(rows, inverse, q_rows);
-        q[..first].fill(0);
-        q[first + body..].fill(0);
+/// A layer input in u8, with one scale per item; kept in a pass's scratch.
+#[derive(Default)]
+pub(in crate::nets::engine) struct Input {
+    pub values: Vec<u8>,
+    pub item_scales: Vec<f32>,
+    /// The layout whose padding rows `values` holds zeros in: they are
+    /// never written but by [`Input::quantize`], so a layer of the same
+    /// layout as the last leaves them as they are.
+    zeroed: Option<(Shape, usize)>,
+}
+
+impl Input {
+    /// Rounds `values` to u8, item by item, each with its own scale (its
+    /// largest value over [`ACTIVATION_MAX`]; 0 for an all-zero item), so
+    /// that `value ≈ u8 × scale`. Padding rows are zeros.
+    pub(super) fn quantize(&mut self, values: &[f32], shape: Shape) {
+        let item_len = shape.rows * shape.channels;
+        assert!(values.len().is_multiple_of(item_len), "a layer input of whole items");
+        let first = shape.pad * shape.channels;
+        let body = shape.planes * shape.channels;
+        let zeroed = self.zeroed == Some((shape, values.len()));
+        self.values.resize(values.len(), 0);
+        self.item_scales.clear();
+        for (item, q) in values.chunks_exact(item_len).zip(self.values.chunks_exact_mut(item_len)) {
+            let (rows, q_rows) = (&item[first..first + body], &mut q[first..first + body]);
+            let max = largest(rows);
+            let (scale, inverse) =
+                if max > 0.0 { (max / ACTIVATION_MAX, ACTIVATION_MAX / max) } else { (0.0, 0.0) };
+            self.item_scales.push(scale);
+            round_into(rows, inverse, q_rows);
+            if !zeroed {
+                q[..first].fill(0);
+                q[first + body..].fill(0);
+            }
+        }
+        self.zeroed = Some((shape, values.len()));
     }
 }
 
@@ -131,15 +148,24 @@ mod tests {
         for (i, v) in values[32..96].iter_mut().enumerate() {
             *v = i as f32 * 0.5;
         }
-        let (mut out, mut scales) = (vec![7u8; 3], Vec::new());
-        quantize(&values, shape, &mut out, &mut scales);
-        assert_eq!(scales, vec![31.5 / ACTIVATION_MAX, 0.0]);
+        let mut input = Input { values: vec![7u8; 3], ..Input::default() };
+        input.quantize(&values, shape);
+        let (out, scales) = (&input.values, &input.item_scales);
+        assert_eq!(*scales, vec![31.5 / ACTIVATION_MAX, 0.0]);
         assert_eq!(out.len(), values.len());
         assert_eq!(out[32 + 63], ACTIVATION_MAX as u8);
         assert!(out[..32].iter().chain(&out[96..]).all(|q| *q == 0));
         for (q, v) in out[32..96].iter().zip(&values[32..96]) {
             assert!((*q as f32 * scales[0] - v).abs() <= scales[0] / 2.0 + 1e-6);
         }
+        // Padding left dirty by another layout is zeroed; in the same
+        // layout it is left alone, and stays zero.
+        input.values.iter_mut().for_each(|q| *q = 9);
+        input.quantize(&values[..128], Shape { rows: 2, pad: 0, planes: 2, channels: 32 });
+        input.quantize(&values, shape);
+        assert!(input.values[..32].iter().chain(&input.values[96..]).all(|q| *q == 0));
+        input.quantize(&values, shape);
+        assert!(input.values[..32].iter().all(|q| *q == 0));
     }
 
     #[test]

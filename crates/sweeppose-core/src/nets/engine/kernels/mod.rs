@@ -76,9 +76,7 @@ pub(in crate::nets::engine) enum Packed {
 #[derive(Default)]
 pub(in crate::nets::engine) struct Lowered {
     pub bf16: Vec<u16>,
-    pub int8: Vec<u8>,
-    /// One scale per item of `int8`.
-    pub item_scales: Vec<f32>,
+    pub int8: int8::Input,
 }
 
 /// One row block of one task, as a kernel sees it. Pointers are at the
@@ -320,14 +318,14 @@ impl Kernel {
                     planes: job.planes,
                     channels: job.src_channels,
                 };
-                int8::quantize(values, shape, &mut lowered.int8, &mut lowered.item_scales);
-                src_ptr = Shared(lowered.int8.as_mut_ptr());
+                lowered.int8.quantize(values, shape);
+                src_ptr = Shared(lowered.int8.values.as_mut_ptr());
                 weights = Shared(data.as_ptr() as *mut u8);
                 scales = s.as_ptr();
                 (self.nr(), 4, 1)
             }
         };
-        let item_scales = &lowered.item_scales;
+        let item_scales = &lowered.int8.item_scales;
         let scales = Shared(scales as *mut f32);
         let blocks = layer.cout.div_ceil(nr);
         // Elements of one (channel block, tap) weight panel.
