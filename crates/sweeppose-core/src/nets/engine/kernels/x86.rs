@@ -19,6 +19,29 @@ macro_rules! by_rows {
     };
 }
 
+/// ReLU, residual and store of an AVX2 `MR × 16` block, each output vector
+/// `v` of accumulator `a` first turned into biased fp32 by `$pre`. A macro
+/// for the reason `store512` is one.
+macro_rules! store256 {
+    ($b:expr, $acc:expr, |$a:ident, $v:ident| $pre:expr) => {{
+        let b = $b;
+        let zero = _mm256_setzero_ps();
+        for (r, acc) in $acc.iter().enumerate() {
+            for ($v, $a) in acc.iter().enumerate() {
+                let mut y = $pre;
+                if b.relu {
+                    y = _mm256_max_ps(y, zero);
+                }
+                let at = r * b.dst_stride + 8 * $v;
+                if !b.residual.is_null() {
+                    y = _mm256_add_ps(y, _mm256_loadu_ps(b.residual.add(at)));
+                }
+                _mm256_storeu_ps(b.dst.add(at), y);
+            }
+        }
+    }};
+}
+
 /// # Safety
 /// AVX2 and FMA present; `block` valid for `rows ≤ 6` rows, weights packed 16 wide.
 pub(super) unsafe fn avx2(block: &Block, rows: usize) {
@@ -63,20 +86,7 @@ unsafe fn avx2_rows<const MR: usize>(b: &Block) {
                 }
             }
         }
-        let zero = _mm256_setzero_ps();
-        for (r, acc) in acc.iter().enumerate() {
-            for (v, a) in acc.iter().enumerate() {
-                let mut y = _mm256_add_ps(*a, _mm256_loadu_ps(b.bias.add(8 * v)));
-                if b.relu {
-                    y = _mm256_max_ps(y, zero);
-                }
-                let at = r * b.dst_stride + 8 * v;
-                if !b.residual.is_null() {
-                    y = _mm256_add_ps(y, _mm256_loadu_ps(b.residual.add(at)));
-                }
-                _mm256_storeu_ps(b.dst.add(at), y);
-            }
-        }
+        store256!(b, acc, |a, v| _mm256_add_ps(*a, _mm256_loadu_ps(b.bias.add(8 * v))));
     }
 }
 
@@ -212,23 +222,12 @@ unsafe fn int8_rows<const MR: usize>(b: &Block) {
                 }
             }
         }
-        let zero = _mm256_setzero_ps();
         let item = _mm256_set1_ps(b.item_scale);
-        for (r, acc) in acc.iter().enumerate() {
-            for (v, a) in acc.iter().enumerate() {
-                let scale = _mm256_mul_ps(_mm256_loadu_ps(b.scales.add(8 * v)), item);
-                let bias = _mm256_loadu_ps(b.bias.add(8 * v));
-                let mut y = _mm256_fmadd_ps(_mm256_cvtepi32_ps(*a), scale, bias);
-                if b.relu {
-                    y = _mm256_max_ps(y, zero);
-                }
-                let at = r * b.dst_stride + 8 * v;
-                if !b.residual.is_null() {
-                    y = _mm256_add_ps(y, _mm256_loadu_ps(b.residual.add(at)));
-                }
-                _mm256_storeu_ps(b.dst.add(at), y);
-            }
-        }
+        store256!(b, acc, |a, v| {
+            let scale = _mm256_mul_ps(_mm256_loadu_ps(b.scales.add(8 * v)), item);
+            let bias = _mm256_loadu_ps(b.bias.add(8 * v));
+            _mm256_fmadd_ps(_mm256_cvtepi32_ps(*a), scale, bias)
+        });
     }
 }
 
