@@ -11,13 +11,17 @@
 //! of them, so no zero point is needed; a negative value would be clamped
 //! to 0, and the tests against fp32 would show it.
 //!
-//! The ranges keep `vpmaddubsw`'s pair sums exact: two products of a u8 up
-//! to [`ACTIVATION_MAX`] and an i8 up to [`WEIGHT_MAX`] in magnitude stay
-//! within i16, so it never saturates, and sums over channels are exact i32.
+//! The ranges keep the kernel's i16 sums exact: it adds two `vpmaddubsw`
+//! results (four products of a u8 up to [`ACTIVATION_MAX`] and an i8 up to
+//! [`WEIGHT_MAX`] in magnitude) before widening to i32, and that sum stays
+//! within i16, so nothing saturates and sums over channels are exact. The
+//! price is a 7-bit input range: inputs up to 255 with one widening per
+//! `vpmaddubsw` moved joints less but ran 1.82x fp32 instead of 2.0-2.2x
+//! (docs/performance.md, "int8 JointNet").
 
 /// The largest u8 an activation is rounded to.
 pub(super) const ACTIVATION_MAX: f32 = 127.0;
-/// The largest |i8| a weight is rounded to: `2 × 255 × 64 = 32640 ≤ 32767`.
+/// The largest |i8| a weight is rounded to: `4 × 127 × 64 = 32512 ≤ 32767`.
 pub(super) const WEIGHT_MAX: f32 = 64.0;
 const _: () = assert!(4.0 * ACTIVATION_MAX * WEIGHT_MAX <= i16::MAX as f32);
 

@@ -38,7 +38,7 @@ pub enum Kernel {
     Avx512Bf16,
     /// AVX2 integer (`vpmaddubsw`, `vpmaddwd`): activations rounded to u8
     /// with one scale per item, weights to i8 with one scale per output
-    /// channel, products summed exactly in i32; 6 × 16 register blocks.
+    /// channel, products summed exactly in i32; 5 × 16 register blocks.
     /// Like bf16, it runs JointNet's hidden layers only, the rest on `Avx2`.
     Avx2Int8,
 }
@@ -91,8 +91,9 @@ pub(in crate::nets::engine) struct Block {
     pub ntaps: usize,
     /// Input channels (fp32), channel pairs (bf16) or quads (int8) to sum over.
     pub steps: usize,
-    /// int8 only: the output channels' weight scales times the item's
-    /// activation scale, which turn integer sums into fp32; else null.
+    /// int8 only (else null and unused): the output channels' weight
+    /// scales, which with the item's activation scale `item_scale` turn
+    /// integer sums into fp32.
     pub scales: *const f32,
     pub item_scale: f32,
     pub bias: *const f32,
@@ -325,7 +326,7 @@ impl Kernel {
                 (self.nr(), 4, 1)
             }
         };
-        let item_scales = &lowered.int8.item_scales;
+        let item_scales: &[f32] = if scales.is_null() { &[] } else { &lowered.int8.item_scales };
         let scales = Shared(scales as *mut f32);
         let blocks = layer.cout.div_ceil(nr);
         // Elements of one (channel block, tap) weight panel.

@@ -189,6 +189,9 @@ unsafe fn int8_rows<const MR: usize>(b: &Block) {
         for &(off, w) in &b.taps[..b.ntaps] {
             let src = b.src.offset(off * stride);
             let mut q = 0;
+            // Two quads at a time: their u8 × i8 pair sums are added in i16
+            // (exact within `int8`'s ranges) and widened to i32 once, one
+            // `vpmaddwd` per eight input channels instead of per four.
             while q + 2 <= b.steps {
                 let w0 = _mm256_loadu_si256(w.add(q * 64).cast());
                 let w1 = _mm256_loadu_si256(w.add(q * 64 + 32).cast());
@@ -213,8 +216,8 @@ unsafe fn int8_rows<const MR: usize>(b: &Block) {
                 for (r, acc) in acc.iter_mut().enumerate() {
                     let quad = src.offset(r as isize * stride + 4 * q as isize).cast::<i32>();
                     let x = _mm256_set1_epi32(quad.read_unaligned());
-                    // u8 × i8 pair sums (exact in i16: `int8`), then pairs
-                    // of those in i32: each lane sums its channel's quad.
+                    // An odd last quad: u8 × i8 pair sums, then pairs of
+                    // those in i32; each lane sums its channel's quad.
                     let p0 = _mm256_madd_epi16(_mm256_maddubs_epi16(x, w0), ones);
                     let p1 = _mm256_madd_epi16(_mm256_maddubs_epi16(x, w1), ones);
                     acc[0] = _mm256_add_epi32(acc[0], p0);
