@@ -130,13 +130,17 @@ def test_run_is_estimate_frame_by_frame(shelf_pipeline, shelf_detections):
     assert [d.number for d in as_dicts] == [0, 1, 2]
 
 
-def test_tracking_gives_ids_after_birth(shelf_rig, shelf_detections):
+def test_tracking_gives_ids_from_the_first_frame_in_a_run(shelf_rig, shelf_detections):
     pipe = sp.Pipeline(shelf_rig, model="shelf", track=True, smooth=True)
     assert pipe.tracking
     results = pipe.run(shelf_detections)
-    assert all(t is None for t in results[0].track_ids), "a track is born after 2 frames"
+    # A track is born after 2 frames; a run then labels its first frame too.
+    assert results[0].track_ids and all(isinstance(t, int) for t in results[0].track_ids)
     later = [t for r in results[1:] for t in r.track_ids if t is not None]
     assert later and all(isinstance(t, int) for t in later)
+    assert set(results[0].track_ids) <= set(later)
+    first = pipe.stream().push(shelf_detections[0].views)
+    assert all(t is None for t in first.track_ids), "a stream cannot go back"
 
 
 def test_offline_smoothing_moves_tracked_joints_only_and_is_refused_by_a_stream(

@@ -24,13 +24,20 @@ def views(shelf_detections):
     return [f.views for f in shelf_detections] * 3
 
 
-def assert_same_frames(got, want):
+def assert_same_frames(got, want, before_birth=0):
+    """`got` (a stream's) is `want` (a run's), but for the track ids of the first
+    `before_birth` frames: the stream cannot label a track's sightings before its birth,
+    the run can."""
     assert len(got) == len(want)
-    for g, w in zip(got, want):
+    for i, (g, w) in enumerate(zip(got, want)):
         assert g.number == w.number
         np.testing.assert_array_equal(g.poses, w.poses)
         np.testing.assert_array_equal(g.scores, w.scores)
-        assert g.track_ids == w.track_ids, f"frame {w.number}"
+        if i < before_birth:
+            assert all(t is None for t in g.track_ids), f"frame {w.number} is tentative"
+            assert all(t is not None for t in w.track_ids), f"frame {w.number} is labelled"
+        else:
+            assert g.track_ids == w.track_ids, f"frame {w.number}"
 
 
 @pytest.mark.parametrize(
@@ -48,7 +55,8 @@ def test_pushing_frames_one_by_one_gives_what_run_gives(shelf_rig, views, option
     want = pipe.run(views)
     stream = pipe.stream()
     got = [stream.push(v) for v in views]
-    assert_same_frames(got, want)
+    birth = options.get("track_birth", 2) if options.get("track") else 1
+    assert_same_frames(got, want, before_birth=birth - 1)
     assert stream.frames_pushed == len(views) and stream.next_frame == len(views)
     ids = {t for r in got for t in r.track_ids if t is not None}
     if options.get("track"):

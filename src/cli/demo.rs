@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use sweeppose_core::Pipeline;
 use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
-use sweeppose_core::track::{Tracker, TrackerConfig};
+use sweeppose_core::track::{TrackerConfig, track_run};
 use sweeppose_eval::demo::{DemoReport, DemoRow, DemoScene, FPS, clip_poses};
 use sweeppose_io::calibration::{CalibrationOptions, voxelpose};
 use sweeppose_io::output::PoseWriter;
@@ -101,10 +101,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
 
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let mut tracker = Tracker::new(TrackerConfig::default());
-    for f in &mut poses {
-        tracker.update(f);
-    }
+    track_run(&mut poses, TrackerConfig::default());
     let poses_path = args.out.join("poses.jsonl");
     let mut w = JsonlWriter::new(create(&poses_path)?);
     for f in &poses {

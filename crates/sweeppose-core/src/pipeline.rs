@@ -34,7 +34,7 @@ use crate::rig::Rig;
 use crate::skeleton::{ALL_SKELETONS, Skeleton};
 use crate::sweep::Planes;
 use crate::temporal::{OfflineSmoothing, smooth_tracks};
-use crate::track::{Tracker, TrackerConfig};
+use crate::track::{Tracker, TrackerConfig, track_run};
 use crate::triangulate::{TriangulationConfig, triangulate_frame};
 
 /// The joint set the sweep works in: every pose of a [`Frame`] has its joints.
@@ -433,10 +433,7 @@ impl Pipeline {
             .collect();
         // Tracking is sequential by nature; it is cheap next to the sweep.
         if let Some(config) = self.tracking {
-            let mut tracker = Tracker::new(config);
-            for f in &mut out {
-                tracker.update(f);
-            }
+            track_run(&mut out, config);
             if let Some(offline) = &self.offline {
                 smooth_tracks(&mut out, offline);
             }
@@ -640,8 +637,9 @@ mod tests {
     }
 
     #[test]
-    fn the_stream_tracks_as_run_does() {
+    fn the_stream_tracks_as_run_does_but_cannot_label_frames_gone_by() {
         let config = TrackerConfig::default();
+        assert_eq!(config.birth_frames, 2);
         let pipe = Pipeline::builder(shelf_rig())
             .model(shipped("shelf.safetensors"))
             .tracking(config)
@@ -649,11 +647,19 @@ mod tests {
             .unwrap();
         let frames = frames(4);
         let all = pipe.run(&frames).unwrap();
+        // A run labels every frame, the one before each track's birth too.
+        assert!(all.iter().all(|f| f.poses.iter().all(|p| p.track_id.is_some())));
         let mut stream = pipe.stream();
-        for (f, want) in frames.iter().zip(&all) {
-            assert_eq!(&stream.estimate(f).unwrap(), want);
+        for (i, (f, want)) in frames.iter().zip(&all).enumerate() {
+            let mut got = stream.estimate(f).unwrap();
+            if i == 0 {
+                assert!(got.poses.iter().all(|p| p.track_id.is_none()), "tentative");
+                for (g, w) in got.poses.iter_mut().zip(&want.poses) {
+                    g.track_id = w.track_id;
+                }
+            }
+            assert_eq!(&got, want);
         }
-        assert!(all[3].poses.iter().all(|p| p.track_id.is_some()));
     }
 
     #[test]

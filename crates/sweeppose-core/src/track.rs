@@ -38,7 +38,10 @@
 //!
 //! Poses of tentative tracks stay in the frame with `track_id: None`; the
 //! tracker never removes a pose. Earlier frames of a track that has just been
-//! confirmed are not relabelled (the tracker works on a stream).
+//! confirmed are not relabelled (the tracker works on a stream), but it says
+//! which poses they were ([`Tracker::take_earlier_sightings`]): a run over a
+//! whole file labels them, so that a track's first frames are not lost from
+//! its output.
 //!
 //! Defaults ([`TrackerConfig::default`]): `max_distance_mm` 500,
 //! `gate_growth_mm` 50 per missed frame, `birth_frames` 2, `max_gap` 10 frames
@@ -250,6 +253,8 @@ struct Track {
     velocity: Option<[f64; 3]>,
     /// Consecutive matched frames (for birth).
     hits: u32,
+    /// While tentative: frame number and pose index of each sighting.
+    sightings: Vec<(u64, usize)>,
     /// One filter per joint and axis.
     filters: Vec<[OneEuro; 3]>,
 }
@@ -282,11 +287,32 @@ pub struct Tracker {
     config: TrackerConfig,
     tracks: Vec<Track>,
     next_id: u64,
+    /// Sightings of tracks confirmed since the last
+    /// [`Tracker::take_earlier_sightings`], in frames before the confirmation.
+    earlier: Vec<EarlierSighting>,
+}
+
+/// A pose of an earlier frame that belongs to a track confirmed since: it was
+/// labelled `None` then.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EarlierSighting {
+    /// The frame's number.
+    pub frame: u64,
+    /// The pose's index in that frame.
+    pub pose: usize,
+    pub track_id: u64,
 }
 
 impl Tracker {
     pub fn new(config: TrackerConfig) -> Self {
-        Tracker { config, tracks: Vec::new(), next_id: 1 }
+        Tracker { config, tracks: Vec::new(), next_id: 1, earlier: Vec::new() }
+    }
+
+    /// The poses of earlier frames that belong to the tracks confirmed since
+    /// the last call (a track's first `birth_frames - 1` sightings), for a
+    /// caller that holds those frames to label.
+    pub fn take_earlier_sightings(&mut self) -> Vec<EarlierSighting> {
+        std::mem::take(&mut self.earlier)
     }
 
     pub fn config(&self) -> &TrackerConfig {
@@ -343,9 +369,17 @@ impl Tracker {
             let track = &mut self.tracks[t];
             let pose = &mut frame.poses[p];
             track.observe(&pose.keypoints, now, gaps[t] as f64);
-            if track.id.is_none() && track.hits >= birth {
-                track.id = Some(self.next_id);
-                self.next_id += 1;
+            if track.id.is_none() {
+                if track.hits >= birth {
+                    let id = self.next_id;
+                    track.id = Some(id);
+                    self.next_id += 1;
+                    self.earlier.extend(track.sightings.drain(..).map(|(frame, pose)| {
+                        EarlierSighting { frame, pose, track_id: id }
+                    }));
+                } else {
+                    track.sightings.push((now, p));
+                }
             }
             pose.track_id = track.id;
             if let Some(c) = &self.config.smoothing {
@@ -359,13 +393,16 @@ impl Tracker {
             t.last_frame == now || (t.id.is_some() && now.saturating_sub(t.last_frame) <= max_gap)
         });
         // Births: unmatched poses start tentative tracks.
-        for (pose, _) in frame.poses.iter_mut().zip(&taken).filter(|(_, taken)| !**taken) {
+        for (p, (pose, _)) in
+            frame.poses.iter_mut().zip(&taken).enumerate().filter(|(_, (_, taken))| !**taken)
+        {
             let mut track = Track {
                 id: None,
                 last: pose.keypoints.clone(),
                 last_frame: now,
                 velocity: None,
                 hits: 1,
+                sightings: if birth > 1 { vec![(now, p)] } else { Vec::new() },
                 filters: vec![[OneEuro::default(); 3]; pose.keypoints.len()],
             };
             if birth <= 1 {
@@ -377,6 +414,23 @@ impl Tracker {
                 track.smooth(pose, now, c);
             }
             self.tracks.push(track);
+        }
+    }
+}
+
+/// Labels the frames of a whole run (in increasing frame-number order), a
+/// track's sightings before its confirmation included: what a file's run
+/// does, where a stream cannot go back.
+pub fn track_run(frames: &mut [Frame3d], config: TrackerConfig) {
+    let mut tracker = Tracker::new(config);
+    let mut at = std::collections::HashMap::with_capacity(frames.len());
+    for i in 0..frames.len() {
+        at.insert(frames[i].number, i);
+        tracker.update(&mut frames[i]);
+        for e in tracker.take_earlier_sightings() {
+            if let Some(pose) = at.get(&e.frame).and_then(|&f| frames[f].poses.get_mut(e.pose)) {
+                pose.track_id = Some(e.track_id);
+            }
         }
     }
 }
@@ -711,6 +765,30 @@ mod tests {
                     assert_eq!(ids, [Some(1), Some(2)], "birth {birth}, frame {f}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn a_whole_run_labels_a_track_from_its_first_sighting() {
+        let people = |_: u64| vec![walker(0.0, 0.0, 0.0), walker(2000.0, 0.0, 0.0)];
+        let exact = Noise { joint_mm: 0.0, drop_pose: 0.0, drop_joint: 0.0, ghost: 0.0 };
+        for birth in [1, 2, 3] {
+            let seq = sequence(5, &people, &exact, &|_, _| false, 3);
+            let (mut frames, who): (Vec<Frame3d>, Vec<_>) = seq.frames.into_iter().unzip();
+            let config = TrackerConfig { birth_frames: birth, ..TrackerConfig::default() };
+            track_run(&mut frames, config);
+            // Person i's id in every frame, the first ones included.
+            let mut id_of = [None, None];
+            for (frame, who) in frames.iter().zip(&who) {
+                for (pose, w) in frame.poses.iter().zip(who) {
+                    let i = w.expect("no ghosts here");
+                    assert!(pose.track_id.is_some(), "birth {birth}, frame {}", frame.number);
+                    assert_eq!(*id_of[i].get_or_insert(pose.track_id), pose.track_id);
+                }
+            }
+            let mut ids = id_of.to_vec();
+            ids.sort_unstable();
+            assert_eq!(ids, [Some(Some(1)), Some(Some(2))], "birth {birth}");
         }
     }
 
