@@ -5,7 +5,7 @@ right and left, one run against the other.
 Needs matplotlib (Pose2Sim brings it). Used for docs/pose2sim_angles.png:
 
     python examples/python/plot_angles.py \\
-        --mot ours/kinematics/S00_P01_T02_Participants1-2_P0_1-99_filt_butterworth.mot --label sweeppose \\
+        --mot ours/kinematics/S00_P01_T02_Participants1-2_P0_0-99_filt_butterworth.mot --label sweeppose \\
         --mot theirs/kinematics/S00_P01_T02_Participants1-2_P1_1-100_filt_butterworth.mot --label "Pose2Sim" \\
         --title "Pose2Sim demo S00_P01_T02, participant 1" --out docs/pose2sim_angles.png
 """

@@ -51,15 +51,16 @@ def test_python_writes_what_the_command_writes(tmp_path, run_cli):
     cli_files = sorted((theirs / "pose-3d").glob("*.trc"))
     assert [f.name for f in py_files] == [f.name for f in cli_files]
     assert py_files, "no person written"
-    # The first track is confirmed from frame 1 on: its file starts there.
-    assert py_files[0].name == "T02_Two_P0_1-2.trc"
+    # The first track is confirmed in frame 1; its file starts at its first
+    # sighting, frame 0.
+    assert py_files[0].name == "T02_Two_P0_0-2.trc"
     for a, b in zip(py_files, cli_files):
         assert a.read_bytes() == b.read_bytes(), a.name
     assert out["frames"] == 3 and out["fps"] == 60.0
     assert [Path(p["file"]).name for p in out["persons"]] == [f.name for f in py_files]
     header = py_files[0].read_text().splitlines()
     rate, _, rows, markers, units, _, first, _ = header[2].split("\t")
-    assert (rate, rows, units, first) == ("60", "2", "m", "1")
+    assert (rate, rows, units, first) == ("60", "3", "m", "0")
     assert 13 <= int(markers) <= 21, markers  # BODY_25B's 21, less any never seen
     assert header[3].split("\t")[2] == "RHip"
 
