@@ -374,9 +374,13 @@ impl Tracker {
                     let id = self.next_id;
                     track.id = Some(id);
                     self.next_id += 1;
-                    self.earlier.extend(track.sightings.drain(..).map(|(frame, pose)| {
-                        EarlierSighting { frame, pose, track_id: id }
-                    }));
+                    self.earlier.extend(
+                        track.sightings.drain(..).map(|(frame, pose)| EarlierSighting {
+                            frame,
+                            pose,
+                            track_id: id,
+                        }),
+                    );
                 } else {
                     track.sightings.push((now, p));
                 }
