@@ -112,7 +112,8 @@ class Frame3d:
         """(P,) float64: each pose's score in [0, 1]."""
     @property
     def track_ids(self) -> List[Optional[int]]:
-        """Each pose's track id when tracked and confirmed, else None."""
+        """Each pose's track id when tracked and confirmed, else None (run labels a
+        track from its first sighting, a stream from its confirmation on)."""
     def __len__(self) -> int: ...
 
 class Pipeline:

@@ -180,7 +180,8 @@ impl PyFrame3d {
     }
 
     /// Each pose's track id (an int) when the pipeline tracks and the track
-    /// is confirmed, else None; one per pose.
+    /// is confirmed, else None; one per pose. `run` labels a track from its
+    /// first sighting; a stream only from its confirmation on.
     #[getter]
     fn track_ids(&self) -> Vec<Option<u64>> {
         self.frame.poses.iter().map(|p| p.track_id).collect()
