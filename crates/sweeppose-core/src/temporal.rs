@@ -16,6 +16,11 @@
 //!   (acceleration, measurement error) pair under which the run's tracks
 //!   are most likely (the Kalman filter's innovations, maximum likelihood
 //!   over a grid), so a far, noisy rig is smoothed more than a close one.
+//!   The measurement error is the rig's and the detector's, the same for
+//!   everyone; the acceleration is how a person moves. So a track of at
+//!   least [`OWN_ACCEL_MIN_FRAMES`] frames then gets its own acceleration,
+//!   fitted on it alone with the run's error held: a person standing still
+//!   beside one who dances is smoothed more, and the dancer less.
 //! - **Limb lengths held constant** (optional, after smoothing): per track,
 //!   each limb's length is the median over the frames where both its ends
 //!   are placed; each frame's limbs are then set to it, outwards along the
@@ -68,6 +73,11 @@ const ACCEL_GRID_MM_S2: [f64; 12] = [
 ];
 const NOISE_GRID_MM: [f64; 11] = [2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0, 200.0];
 
+/// Frames a track needs for an acceleration of its own (a second at 30 fps:
+/// enough motion to read); shorter tracks take the run's. Measured (docs/
+/// results.md, session 11) the same from 10 to 100 frames.
+pub const OWN_ACCEL_MIN_FRAMES: usize = 30;
+
 /// The limbs whose lengths are held, in chain order (parent first), so that
 /// a child is placed after its parent has moved.
 const CHAINS: [(usize, usize); 8] = [
@@ -107,19 +117,11 @@ pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
                 .collect()
         })
         .collect();
-    // Per joint, the noise levels fitted over every track's series of it.
-    let joints = series.iter().map(|t| t.len() / 3).max().unwrap_or(0);
-    let noise: Vec<(f64, f64)> = (0..joints)
-        .map(|j| {
-            let of_joint: Vec<&Series> =
-                series.iter().flat_map(|t| t.get(3 * j..3 * j + 3).into_iter().flatten()).collect();
-            fit_noise(&of_joint, config.accel_mm_s2, config.noise_mm)
-        })
-        .collect();
-    for (members, track) in tracks.values().zip(&series) {
+    let levels = noise_levels(&series, config);
+    for ((members, track), levels) in tracks.values().zip(&series).zip(&levels) {
         for (i, s) in track.iter().enumerate() {
             let (j, axis) = (i / 3, i % 3);
-            let (accel, noise_mm) = noise[j];
+            let (accel, noise_mm) = levels[j];
             let smoothed = rts(&s.times, &s.measured, accel, noise_mm);
             for (&(f, p), v) in members.iter().zip(smoothed) {
                 let k = &mut frames[f].poses[p].keypoints[j];
@@ -132,6 +134,36 @@ pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
             hold_limb_lengths(frames, members);
         }
     }
+}
+
+/// Per track (as `series`), per joint, the (acceleration mm/s², noise mm)
+/// its series are smoothed with: what `config` gives, else fitted (see the
+/// module doc): the noise per joint over every track, the acceleration too,
+/// and then, for a track of at least [`OWN_ACCEL_MIN_FRAMES`] frames, its
+/// own acceleration with that noise held.
+fn noise_levels(series: &[Vec<Series>], config: &OfflineSmoothing) -> Vec<Vec<(f64, f64)>> {
+    fn of_joint(track: &[Series], j: usize) -> Vec<&Series> {
+        track.get(3 * j..3 * j + 3).into_iter().flatten().collect()
+    }
+    let joints = series.iter().map(|t| t.len() / 3).max().unwrap_or(0);
+    let run: Vec<(f64, f64)> = (0..joints)
+        .map(|j| {
+            let all: Vec<&Series> = series.iter().flat_map(|t| of_joint(t, j)).collect();
+            fit_noise(&all, config.accel_mm_s2, config.noise_mm)
+        })
+        .collect();
+    series
+        .iter()
+        .map(|track| {
+            let own = config.accel_mm_s2.is_none()
+                && track.first().is_some_and(|s| s.times.len() >= OWN_ACCEL_MIN_FRAMES);
+            (0..track.len() / 3)
+                .map(|j| {
+                    if own { fit_noise(&of_joint(track, j), None, Some(run[j].1)) } else { run[j] }
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// One coordinate of one joint of one track: its times (s) and values
@@ -404,6 +436,57 @@ mod tests {
             fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), Some(1.0), Some(2.0)),
             (1.0, 2.0)
         );
+    }
+
+    /// Per track, its 51 coordinate series over `frames` frames at 30 fps:
+    /// a Shelf person swaying along x by `amplitude` mm at 1 Hz, measured
+    /// with 10 mm of error.
+    fn swaying(amplitudes: &[f64], frames: usize, seed: u64) -> Vec<Vec<Series>> {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+        let n = Normal::new(0.0, 10.0).unwrap();
+        let base = shelf_people()[0];
+        let times: Vec<f64> = (0..frames).map(|f| f as f64 / 30.0).collect();
+        amplitudes
+            .iter()
+            .map(|&amplitude| {
+                (0..17 * 3)
+                    .map(|i| {
+                        let sway = |t: f64| {
+                            if i % 3 == 0 {
+                                amplitude * (std::f64::consts::TAU * t).sin()
+                            } else {
+                                0.0
+                            }
+                        };
+                        let measured = times
+                            .iter()
+                            .map(|&t| Some(base[i / 3][i % 3] + sway(t) + n.sample(&mut rng)));
+                        Series { times: times.clone(), measured: measured.collect() }
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_long_track_gets_its_own_acceleration_with_the_runs_noise() {
+        let config = OfflineSmoothing::default();
+        let levels = noise_levels(&swaying(&[0.0, 300.0], 120, 11), &config);
+        for j in 0..17 {
+            let (still, sway) = (levels[0][j], levels[1][j]);
+            assert!(sway.0 > still.0, "joint {j}: {still:?} against {sway:?}");
+            assert_eq!(still.1, sway.1, "joint {j}: one noise, the rig's");
+        }
+        // Too short for its own: the run's pair, as one fit over both.
+        let short = swaying(&[0.0, 300.0], OWN_ACCEL_MIN_FRAMES - 1, 12);
+        let levels = noise_levels(&short, &config);
+        let both: Vec<&Series> = short.iter().flat_map(|t| &t[0..3]).collect();
+        assert_eq!(levels[0][0], fit_noise(&both, None, None));
+        assert_eq!(levels[0][0], levels[1][0]);
+        // A given acceleration is held for every track.
+        let held = OfflineSmoothing { accel_mm_s2: Some(777.0), ..config };
+        let levels = noise_levels(&swaying(&[0.0, 300.0], 120, 13), &held);
+        assert!(levels.iter().flatten().all(|l| l.0 == 777.0));
     }
 
     #[test]
