@@ -586,7 +586,8 @@ pub struct TrackArgs {
     #[arg(long)]
     pub smooth_offline: bool,
     /// With --smooth-offline: joint acceleration the smoother allows, mm/s^2
-    /// (lower is smoother; default: fitted per joint to the run's tracks).
+    /// (lower is smoother; default: fitted per joint to the run's tracks, and
+    /// to each track of 30 frames or more on its own).
     #[arg(long, value_parser = parse_positive)]
     pub smooth_accel: Option<f64>,
     /// With --smooth-offline: error of a measured joint, mm (default: fitted
