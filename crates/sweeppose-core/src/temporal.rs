@@ -472,8 +472,8 @@ mod tests {
     fn a_long_track_gets_its_own_acceleration_with_the_runs_noise() {
         let config = OfflineSmoothing::default();
         let levels = noise_levels(&swaying(&[0.0, 300.0], 120, 11), &config);
-        for j in 0..17 {
-            let (still, sway) = (levels[0][j], levels[1][j]);
+        assert_eq!((levels.len(), levels[0].len()), (2, 17));
+        for (j, (&still, &sway)) in levels[0].iter().zip(&levels[1]).enumerate() {
             assert!(sway.0 > still.0, "joint {j}: {still:?} against {sway:?}");
             assert_eq!(still.1, sway.1, "joint {j}: one noise, the rig's");
         }
