@@ -187,13 +187,21 @@ pub(crate) fn robust_point(
     Some((point, confidence))
 }
 
+/// Fewest views whose point may replace a joint in [`refine`] (fewer on a
+/// rig of fewer cameras). Two views always agree up to their epipolar error,
+/// so a pair cannot show that one of them is wrong, and the network's
+/// estimate is then the better guess: on the synthetic Campus rig with
+/// detector failures, two views read 45.0 mm MPJPE and three 39.2, with the
+/// fitted detector noise 89.8 and 82.6 (docs/results.md, session 11).
+pub const REFINE_MIN_VIEWS: usize = 3;
+
 /// `pose` with each joint re-triangulated from the detections that support
 /// it: in every camera, the detection onto which the pose reprojects with the
 /// smallest median joint error, if that is at most `support_px`. A joint
 /// keeps its position (and, when re-triangulated, its confidence) unless at
-/// least two of those detections agree on it (`robust_point`) at most
-/// `max_move_mm` from it: farther is a wrong detection, not a better
-/// estimate.
+/// least [`REFINE_MIN_VIEWS`] of those detections (every camera, on a
+/// smaller rig) agree on it (`robust_point`) at most `max_move_mm` from it:
+/// farther is a wrong detection, not a better estimate.
 pub fn refine(
     rig: &Rig,
     frame: &Frame,
@@ -222,7 +230,8 @@ pub fn refine(
         }
     }
     let mut out = pose.clone();
-    if chosen.len() < 2 {
+    let min_views = REFINE_MIN_VIEWS.min(rig.len()).max(2);
+    if chosen.len() < min_views {
         return out;
     }
     for (j, k) in out.keypoints.iter_mut().enumerate() {
@@ -235,6 +244,9 @@ pub fn refine(
                 Sight::new(rig, v, frame.views[v][i].keypoints.get(j)?, size, agreement)
             })
             .collect();
+        if sights.len() < min_views {
+            continue;
+        }
         if let Some((x, _)) = robust_point(rig, sights, agreement)
             && (x - Point3::new(k.x, k.y, k.z)).norm() <= max_move_mm
         {
@@ -342,5 +354,31 @@ mod tests {
             k.x += 3000.0;
         }
         assert_eq!(refine(&rig, &frame, &ghost, 30.0, 200.0, &Default::default()), ghost);
+    }
+
+    #[test]
+    fn a_joint_that_only_two_views_see_keeps_the_networks_position() {
+        let (rig, people) = (shelf_rig(), shelf_people());
+        assert!(rig.len() > REFINE_MIN_VIEWS);
+        let mut frame = clean_frame(&rig, &people);
+        let mut estimate = pose_of(&people[0]);
+        estimate.keypoints[13].x += 40.0;
+        estimate.keypoints[14].x += 40.0;
+        // The left knee below the confidence taken in all but two views; the
+        // right knee in all but three.
+        for v in 2..rig.len() {
+            frame.views[v][0].keypoints[13].confidence = 0.2;
+        }
+        for v in 3..rig.len() {
+            frame.views[v][0].keypoints[14].confidence = 0.2;
+        }
+        let out = refine(&rig, &frame, &estimate, 30.0, 200.0, &ViewAgreement::default());
+        assert_eq!(out.keypoints[13], estimate.keypoints[13], "two views: kept");
+        assert!((at(&out.keypoints[14]) - people[0][14]).norm() < 1e-6, "three views: moved");
+        // On a rig of two cameras, two is all there can be.
+        let two = Rig { cameras: rig.cameras[..2].to_vec() };
+        let pair = Frame { number: 0, views: frame.views[..2].to_vec() };
+        let out = refine(&two, &pair, &estimate, 30.0, 200.0, &ViewAgreement::default());
+        assert!((at(&out.keypoints[13]) - people[0][13]).norm() < 1e-6, "a rig of two: moved");
     }
 }
