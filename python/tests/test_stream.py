@@ -145,7 +145,8 @@ def test_a_stream_can_be_pushed_from_another_thread(shelf_rig, views):
     worker = threading.Thread(target=lambda: got.extend(stream.push(v) for v in views))
     worker.start()
     worker.join()
-    assert_same_frames(got, pipe.run(views))
+    # Born after 2 frames: the run labels frame 0, the stream cannot.
+    assert_same_frames(got, pipe.run(views), before_birth=1)
 
 
 def test_push_releases_the_gil(shelf_pipeline, views):
