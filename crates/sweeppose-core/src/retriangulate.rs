@@ -13,7 +13,9 @@
 //!   and one far from it. While the views disagree (mean residual above
 //!   [`ViewAgreement::outlier_residual`]), the view whose leaving makes the
 //!   others agree best is wrong, and dropped, if it lies farther than
-//!   [`ViewAgreement::outlier_gap`] from their point and at least
+//!   [`ViewAgreement::outlier_gap`] from their point, or farther than
+//!   [`ViewAgreement::outlier_ratio`] times their own residual (a biased
+//!   view among views that agree closely), and at least
 //!   [`ViewAgreement::min_views_left`] others remain. Views that still disagree
 //!   (mean residual above [`ViewAgreement::max_residual`]) give no point.
 //! - **Refinement** ([`refine`]): a fused pose's joints re-triangulated that
@@ -39,6 +41,13 @@ pub struct ViewAgreement {
     /// dropped, when the point they agree on reprojects farther than this
     /// from its detection (in units of the person's size).
     pub outlier_gap: f64,
+    /// The view is also wrong when that point reprojects farther than this
+    /// many times the others' own mean residual from its detection (the
+    /// others' residual taken as at least [`ViewAgreement::scatter_floor`]).
+    pub outlier_ratio: f64,
+    /// The least residual (in units of the person's size) that
+    /// [`ViewAgreement::outlier_ratio`] measures from.
+    pub scatter_floor: f64,
     /// A view is dropped only while at least this many others remain.
     pub min_views_left: usize,
     /// Views (the wrong ones dropped) with a larger mean residual give no
@@ -64,6 +73,20 @@ impl Default for ViewAgreement {
             // demo lost good views (participant 1's IK marker RMS 12.6 ->
             // 16.2 mm).
             outlier_gap: 0.1,
+            // A view four times farther from the others' point than they
+            // are from it is biased (an occluded joint, a limb's wrong
+            // edge), not scattered, even within `outlier_gap`. On Pose2Sim's
+            // demo camera 2 puts participant 2's hips 7 % of the person from
+            // where the other three agree within 1.2 % (Pose2Sim's own
+            // triangulation leaves it out too): with it kept, participant 2 read 27.3 mm
+            // from Pose2Sim's triangulation, at 4 25.6, at 5 26.0; at 3
+            // participant 1 lost good views (a view 8 % off where the
+            // others agree within 2.4 %) and read 18.2 mm for 2.9.
+            outlier_ratio: 4.0,
+            // 1 % of the person (4 px for a person of 400 px): views never
+            // agree more closely than the detector's scatter, so a smaller
+            // residual of the others is no evidence against a view.
+            scatter_floor: 0.01,
             // Two views always agree up to their epipolar error, so leaving
             // one of three out proves nothing: on Campus (3 cameras) it cost
             // 1.5 to 2.5 PCP.
@@ -171,8 +194,9 @@ pub(crate) fn robust_point(
                     Some((i, rest, left_out.residual(rig, &y)))
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1));
-            if let Some((i, _, gap)) = suspect
-                && gap > agreement.outlier_gap
+            if let Some((i, rest, gap)) = suspect
+                && (gap > agreement.outlier_gap
+                    || gap > agreement.outlier_ratio * rest.max(agreement.scatter_floor))
             {
                 sights.swap_remove(i);
                 continue;
@@ -316,6 +340,39 @@ mod tests {
         let three = sights(&rig, &frame, 0, 9, &[0, 1, 2]);
         let moved = robust_point(&rig, three, &agreement).map(|(x, _)| (x - people[0][9]).norm());
         assert!(moved.is_none_or(|d| d > 1.0), "{moved:?}");
+    }
+
+    #[test]
+    fn a_view_far_from_where_the_others_closely_agree_is_dropped_within_the_gap() {
+        let (rig, people) = (shelf_rig(), shelf_people());
+        let agreement = ViewAgreement::default();
+        let pose = pose_of(&people[0]);
+        let size = |v: usize| person_size(&rig.cameras[v], &pose.keypoints).unwrap();
+        let views = [0, 1, 2, 3];
+        let all_rays = |frame: &Frame| -> Vec<Ray> {
+            sights(&rig, frame, 0, 9, &views).iter().map(|s| s.ray).collect()
+        };
+        // Camera 2 puts the left wrist 6 % of the person off: inside the
+        // absolute gap, so only the others' close agreement can show it.
+        let off = 0.6 * agreement.outlier_gap;
+        let mut frame = clean_frame(&rig, &people);
+        frame.views[2][0].keypoints[9].x += off * size(2);
+        let x = nearest_point(&all_rays(&frame)).unwrap();
+        let four = sights(&rig, &frame, 0, 9, &views);
+        assert!(mean_residual(&rig, four.iter(), &x) > agreement.outlier_residual);
+        let (x, _) = robust_point(&rig, four, &agreement).unwrap();
+        assert!((x - people[0][9]).norm() < 1e-6, "{} mm", (x - people[0][9]).norm());
+        // Where the others scatter by 4 % each, the same offset is scatter too:
+        // all four views are kept.
+        for (v, (dx, dy)) in [(0, (-1.0, 0.0)), (1, (0.0, 1.0)), (3, (1.0, 1.0))] {
+            let k = &mut frame.views[v][0].keypoints[9];
+            k.x += 0.04 * dx * size(v);
+            k.y += 0.04 * dy * size(v);
+        }
+        let four = sights(&rig, &frame, 0, 9, &views);
+        let (x, _) = robust_point(&rig, four, &agreement).unwrap();
+        let kept = nearest_point(&all_rays(&frame)).unwrap();
+        assert!((x - kept).norm() < 1e-9, "{} mm from the four views' point", (x - kept).norm());
     }
 
     #[test]
