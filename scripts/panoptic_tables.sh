@@ -5,8 +5,8 @@
 # standing in for detections; every method on the same inputs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet --features train
-bin=./target/release/sweeppose
+if [ -z "${BIN:-}" ]; then cargo build --release --quiet --features train; fi
+bin=${BIN:-./target/release/sweeppose}
 data=${PANOPTIC:-../shared/data/panoptic}
 for variant in "--noise 1" "--noise 1 --detector-failures" "--noise 3 --detector-failures" \
                "--noise fitted:models/detector-noise.json"; do

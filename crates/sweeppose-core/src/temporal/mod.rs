@@ -3,10 +3,11 @@
 //! and add no lag (the tracker's One-Euro smoothing, for streams, cannot).
 //!
 //! Owns, per track id over a run's frames ([`smooth_tracks`]):
-//! - **Zero-lag smoothing**: a Rauch-Tung-Striebel smoother (a Kalman filter
-//!   forward, its correction backward) per joint and axis, constant-velocity
-//!   model: white acceleration of [`OfflineSmoothing::accel_mm_s2`], joint
-//!   positions measured with [`OfflineSmoothing::noise_mm`] of error. Time
+//! - **Zero-lag smoothing** (in `kalman`): a Rauch-Tung-Striebel smoother
+//!   (a Kalman filter forward, its correction backward) per joint and axis,
+//!   constant-velocity model: white acceleration of
+//!   [`OfflineSmoothing::accel_mm_s2`], joint positions measured with
+//!   [`OfflineSmoothing::noise_mm`] of error. Time
 //!   steps follow the frame numbers at [`OfflineSmoothing::rate_hz`], so a
 //!   gap in the numbering, or frames where the track or the joint is
 //!   missing, widen the prediction's uncertainty rather than break the
@@ -21,8 +22,8 @@
 //!   least [`OWN_ACCEL_MIN_FRAMES`] frames then gets its own acceleration,
 //!   fitted on it alone with the run's error held: a person standing still
 //!   beside one who dances is smoothed more, and the dancer less.
-//! - **Limb lengths held constant** (optional, after smoothing): per track,
-//!   each limb's length is the median over the frames where both its ends
+//! - **Limb lengths held constant** (optional, after smoothing; in `limbs`):
+//!   per track, each limb's length is the median over the frames where both its ends
 //!   are placed; each frame's limbs are then set to it, outwards along the
 //!   chains hip -> knee -> ankle and shoulder -> elbow -> wrist, keeping each
 //!   limb's direction. A person's bones do not change length; triangulated
@@ -30,11 +31,15 @@
 //!
 //! Works on COCO-17 poses (the networks' joints), as tracking does.
 
-use nalgebra::{Matrix2, Point3, Vector2};
 use std::collections::BTreeMap;
 
 use crate::pose::Frame3d;
-use crate::skeleton::coco;
+
+mod kalman;
+mod limbs;
+
+use kalman::{Series, fit_noise, rts};
+use limbs::hold_limb_lengths;
 
 /// Settings of [`smooth_tracks`]; see the module doc.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,32 +69,10 @@ impl Default for OfflineSmoothing {
     }
 }
 
-/// The grids `fit_noise` searches: joint accelerations from a slow walk's
-/// to a swung wrist's, mm/s², and errors from a close rig's to a far
-/// one's, mm.
-const ACCEL_GRID_MM_S2: [f64; 12] = [
-    300.0, 500.0, 1000.0, 2000.0, 3000.0, 5000.0, 10000.0, 20000.0, 30000.0, 50000.0, 100000.0,
-    200000.0,
-];
-const NOISE_GRID_MM: [f64; 11] = [2.0, 5.0, 10.0, 15.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0, 200.0];
-
 /// Frames a track needs for an acceleration of its own (a second at 30 fps:
 /// enough motion to read); shorter tracks take the run's. Measured (docs/
 /// results.md, session 11) the same from 10 to 100 frames.
 pub const OWN_ACCEL_MIN_FRAMES: usize = 30;
-
-/// The limbs whose lengths are held, in chain order (parent first), so that
-/// a child is placed after its parent has moved.
-const CHAINS: [(usize, usize); 8] = [
-    (coco::LEFT_HIP, coco::LEFT_KNEE),
-    (coco::LEFT_KNEE, coco::LEFT_ANKLE),
-    (coco::RIGHT_HIP, coco::RIGHT_KNEE),
-    (coco::RIGHT_KNEE, coco::RIGHT_ANKLE),
-    (coco::LEFT_SHOULDER, coco::LEFT_ELBOW),
-    (coco::LEFT_ELBOW, coco::LEFT_WRIST),
-    (coco::RIGHT_SHOULDER, coco::RIGHT_ELBOW),
-    (coco::RIGHT_ELBOW, coco::RIGHT_WRIST),
-];
 
 /// Filters every track of `frames` (frame order, as the pipeline gives
 /// them) in place; untracked poses are left as they are. See the module doc.
@@ -166,38 +149,6 @@ fn noise_levels(series: &[Vec<Series>], config: &OfflineSmoothing) -> Vec<Vec<(f
         .collect()
 }
 
-/// One coordinate of one joint of one track: its times (s) and values
-/// (`None` where the joint was not placed).
-#[derive(Debug, Clone)]
-struct Series {
-    times: Vec<f64>,
-    measured: Vec<Option<f64>>,
-}
-
-/// The (acceleration mm/s², noise mm) under which `series` are most likely:
-/// the pair of the grids whose Kalman filter gives the measurements the
-/// highest likelihood (the innovations' Gaussian densities), with a given
-/// value held rather than searched. Maximum likelihood reads the noise the
-/// rig and detector actually have, where one fixed pair suits one rig.
-fn fit_noise(series: &[&Series], accel: Option<f64>, noise: Option<f64>) -> (f64, f64) {
-    let accels = accel.map_or(ACCEL_GRID_MM_S2.to_vec(), |a| vec![a]);
-    let noises = noise.map_or(NOISE_GRID_MM.to_vec(), |n| vec![n]);
-    let mut best = (f64::NEG_INFINITY, accels[0], noises[0]);
-    for &a in &accels {
-        for &n in &noises {
-            let ll: f64 = series
-                .iter()
-                .filter_map(|s| forward(&s.times, &s.measured, a, n, false))
-                .map(|f| f.log_likelihood)
-                .sum();
-            if ll > best.0 {
-                best = (ll, a, n);
-            }
-        }
-    }
-    (best.1, best.2)
-}
-
 /// Per track id, its `(frame index, pose index)` members in frame order.
 fn track_members(frames: &[Frame3d]) -> BTreeMap<u64, Vec<(usize, usize)>> {
     let mut tracks: BTreeMap<u64, Vec<(usize, usize)>> = BTreeMap::new();
@@ -216,138 +167,12 @@ fn joint_count(frames: &[Frame3d], members: &[(usize, usize)]) -> usize {
     members.iter().map(|&(f, p)| frames[f].poses[p].keypoints.len()).min().unwrap_or(0)
 }
 
-/// The Kalman filter's forward pass over one coordinate: per step the
-/// filtered (x, P) and the predicted (x, P, F), and the log-likelihood of the
-/// measurements after the first (the sum of the innovations' log densities,
-/// less the constant), which `fit_noise` maximises. With `keep` false the
-/// steps are not kept (the search needs only the likelihood).
-struct Forward {
-    first: usize,
-    filtered: Vec<(Vector2<f64>, Matrix2<f64>)>,
-    predicted: Vec<(Vector2<f64>, Matrix2<f64>, Matrix2<f64>)>,
-    log_likelihood: f64,
-}
-
-fn forward(
-    times: &[f64],
-    measured: &[Option<f64>],
-    accel_mm_s2: f64,
-    noise_mm: f64,
-    keep: bool,
-) -> Option<Forward> {
-    let first = measured.iter().position(Option::is_some)?;
-    let r = noise_mm * noise_mm;
-    let q = accel_mm_s2 * accel_mm_s2;
-    let h = Vector2::new(1.0, 0.0);
-    let n = measured.len();
-    let mut filtered = Vec::with_capacity(if keep { n } else { 0 });
-    let mut predicted = Vec::with_capacity(if keep { n } else { 0 });
-    let mut log_likelihood = 0.0;
-    // Start at the first measurement, speed unknown (1 m/s spread).
-    let mut x = Vector2::new(measured[first].unwrap_or(0.0), 0.0);
-    let mut p = Matrix2::new(r, 0.0, 0.0, 1.0e6);
-    for k in 0..n {
-        let (f, xp, pp) = if k <= first {
-            (Matrix2::identity(), x, p)
-        } else {
-            let dt = (times[k] - times[k - 1]).max(0.0);
-            let f = Matrix2::new(1.0, dt, 0.0, 1.0);
-            // Discrete white acceleration over dt.
-            let (dt2, dt3, dt4) = (dt * dt, dt * dt * dt, dt * dt * dt * dt);
-            let qm = q * Matrix2::new(dt4 / 4.0, dt3 / 2.0, dt3 / 2.0, dt2);
-            (f, f * x, f * p * f.transpose() + qm)
-        };
-        if keep {
-            predicted.push((xp, pp, f));
-        }
-        (x, p) = match measured[k] {
-            Some(z) if k > first => {
-                let s = (h.transpose() * pp * h)[0] + r;
-                let nu = z - (h.transpose() * xp)[0];
-                log_likelihood -= 0.5 * (s.ln() + nu * nu / s);
-                let gain = pp * h / s;
-                let x = xp + gain * nu;
-                (x, (Matrix2::identity() - gain * h.transpose()) * pp)
-            }
-            _ => (xp, pp),
-        };
-        if keep {
-            filtered.push((x, p));
-        }
-    }
-    Some(Forward { first, filtered, predicted, log_likelihood })
-}
-
-/// The smoothed values of one coordinate measured at `times` (s, increasing;
-/// `None` where not measured), `None` where it was not measured.
-fn rts(
-    times: &[f64],
-    measured: &[Option<f64>],
-    accel_mm_s2: f64,
-    noise_mm: f64,
-) -> Vec<Option<f64>> {
-    let Some(Forward { first, filtered, predicted, .. }) =
-        forward(times, measured, accel_mm_s2, noise_mm, true)
-    else {
-        return vec![None; measured.len()];
-    };
-    let n = measured.len();
-    let mut smoothed = filtered.clone();
-    for k in (first..n.saturating_sub(1)).rev() {
-        let (xf, pf) = filtered[k];
-        let (xp, pp, f) = predicted[k + 1];
-        let Some(inv) = pp.try_inverse() else { continue };
-        let c = pf * f.transpose() * inv;
-        smoothed[k].0 = xf + c * (smoothed[k + 1].0 - xp);
-    }
-    measured.iter().zip(&smoothed).map(|(m, (x, _))| m.map(|_| x[0])).collect()
-}
-
-/// Sets each frame's limbs of one track (its `(frame, pose)` members) to the
-/// track's median lengths; see the module doc.
-fn hold_limb_lengths(frames: &mut [Frame3d], members: &[(usize, usize)]) {
-    let at = |k: &crate::pose::Keypoint3d| (k.confidence > 0.0).then(|| Point3::new(k.x, k.y, k.z));
-    let lengths: Vec<Option<f64>> = CHAINS
-        .iter()
-        .map(|&(a, b)| {
-            let mut l: Vec<f64> = members
-                .iter()
-                .filter_map(|&(f, p)| {
-                    let k = &frames[f].poses[p].keypoints;
-                    Some((at(&k[b])? - at(&k[a])?).norm())
-                })
-                .collect();
-            if l.is_empty() {
-                return None;
-            }
-            let mid = l.len() / 2;
-            Some(*l.select_nth_unstable_by(mid, f64::total_cmp).1)
-        })
-        .collect();
-    for &(f, p) in members {
-        let k = &mut frames[f].poses[p].keypoints;
-        // Where each joint was before this frame's limbs moved: a child
-        // keeps its own direction from its parent's old place.
-        let before: Vec<Option<Point3<f64>>> = k.iter().map(at).collect();
-        for (&(a, b), len) in CHAINS.iter().zip(&lengths) {
-            let (Some(len), Some(pa), Some(pb), Some(na)) = (len, before[a], before[b], at(&k[a]))
-            else {
-                continue;
-            };
-            let dir = pb - pa;
-            if dir.norm() > 1e-9 {
-                let nb = na + dir.normalize() * *len;
-                (k[b].x, k[b].y, k[b].z) = (nb.x, nb.y, nb.z);
-            }
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::pose::{Keypoint3d, Pose3d};
     use crate::test_support::shelf_people;
+    use nalgebra::Point3;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
 
@@ -405,37 +230,6 @@ mod tests {
             frames.iter().zip(&truth).map(|(f, t)| f.poses[0].keypoints[0].x - t[0].x).sum::<f64>()
                 / frames.len() as f64;
         assert!(bias.abs() < 3.0, "bias {bias:.1} mm");
-    }
-
-    /// Every (times, x) series of a run's one track, joint by joint.
-    fn x_series(frames: &[Frame3d], rate_hz: f64) -> Vec<Series> {
-        let times: Vec<f64> = frames.iter().map(|f| f.number as f64 / rate_hz).collect();
-        (0..17)
-            .map(|j| Series {
-                times: times.clone(),
-                measured: frames.iter().map(|f| Some(f.poses[0].keypoints[j].x)).collect(),
-            })
-            .collect()
-    }
-
-    #[test]
-    fn the_fitted_noise_is_the_noise_the_joints_were_measured_with() {
-        for (noise, lo, hi) in [(5.0, 5.0, 5.0), (20.0, 15.0, 20.0), (60.0, 60.0, 60.0)] {
-            let (frames, _) = walk(300, noise, 7);
-            let (_, fitted) =
-                fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), None, None);
-            assert!((lo..=hi).contains(&fitted), "{noise} mm measured, {fitted} fitted");
-        }
-        // A value given is held, the other one searched.
-        let (frames, _) = walk(300, 20.0, 8);
-        let (accel, fitted) =
-            fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), Some(777.0), None);
-        assert_eq!(accel, 777.0);
-        assert!(NOISE_GRID_MM.contains(&fitted));
-        assert_eq!(
-            fit_noise(&x_series(&frames, 30.0).iter().collect::<Vec<_>>(), Some(1.0), Some(2.0)),
-            (1.0, 2.0)
-        );
     }
 
     /// Per track, its 51 coordinate series over `frames` frames at 30 fps:
@@ -517,22 +311,5 @@ mod tests {
         let before = frames.clone();
         smooth_tracks(&mut frames, &OfflineSmoothing { limb_lengths: true, ..Default::default() });
         assert_eq!(frames, before);
-    }
-
-    #[test]
-    fn limb_lengths_are_held_at_the_tracks_median() {
-        let (mut frames, truth) = walk(31, 0.0, 6);
-        // Frame 7's left shin is 80 mm too long, along its own direction.
-        let k = &mut frames[7].poses[0].keypoints;
-        let (knee, ankle) = (truth[7][coco::LEFT_KNEE], truth[7][coco::LEFT_ANKLE]);
-        let long = ankle + (ankle - knee).normalize() * 80.0;
-        (k[coco::LEFT_ANKLE].x, k[coco::LEFT_ANKLE].y, k[coco::LEFT_ANKLE].z) =
-            (long.x, long.y, long.z);
-        let config =
-            OfflineSmoothing { accel_mm_s2: Some(1e9), limb_lengths: true, ..Default::default() };
-        smooth_tracks(&mut frames, &config);
-        let a = &frames[7].poses[0].keypoints[coco::LEFT_ANKLE];
-        let moved_back = (Point3::new(a.x, a.y, a.z) - ankle).norm();
-        assert!(moved_back < 5.0, "ankle {moved_back:.1} mm from the truth");
     }
 }
