@@ -18,7 +18,7 @@
 //! 3. **Gating.** A pair is allowed when its cost is at most
 //!    `max_distance_mm + gate_growth_mm × (frames since seen − 1)`: the
 //!    prediction gets less certain the longer a track was not seen.
-//! 4. **Assignment.** One optimal assignment (Hungarian algorithm, [`assign`])
+//! 4. **Assignment.** One optimal assignment (Hungarian algorithm, [`assign()`])
 //!    over all live tracks and the frame's poses, minimising the sum of
 //!    (cost − gate) over the pairs inside their gates: leaving a track
 //!    unmatched costs its gate, so one close pair is never traded for two
@@ -59,6 +59,13 @@
 
 use crate::pose::{Frame3d, Keypoint3d, Pose3d, mean_shared_joint_distance_mm};
 
+mod assign;
+mod one_euro;
+
+pub use assign::assign;
+use one_euro::OneEuro;
+pub use one_euro::OneEuroConfig;
+
 /// Tracker settings; see the module doc for their meaning and defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackerConfig {
@@ -86,58 +93,6 @@ impl Default for TrackerConfig {
     }
 }
 
-/// One-Euro filter settings; see the module doc.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct OneEuroConfig {
-    pub min_cutoff_hz: f64,
-    /// Seconds per mm: cutoff = min_cutoff + beta × |speed in mm/s|.
-    pub beta: f64,
-    pub d_cutoff_hz: f64,
-    /// Frame rate of the input, Hz.
-    pub rate_hz: f64,
-}
-
-impl Default for OneEuroConfig {
-    fn default() -> Self {
-        OneEuroConfig { min_cutoff_hz: 1.0, beta: 0.005, d_cutoff_hz: 1.0, rate_hz: 30.0 }
-    }
-}
-
-/// The smoothing factor of a first-order low pass with cutoff `cutoff_hz`
-/// for a time step `dt_s`.
-fn alpha(cutoff_hz: f64, dt_s: f64) -> f64 {
-    let tau = 1.0 / (2.0 * std::f64::consts::PI * cutoff_hz.max(1e-9));
-    1.0 / (1.0 + tau / dt_s)
-}
-
-/// One scalar One-Euro filter.
-#[derive(Debug, Clone, Copy, Default)]
-struct OneEuro {
-    /// Time (s), filtered value and filtered speed of the last sample;
-    /// `None` before the first.
-    state: Option<(f64, f64, f64)>,
-}
-
-impl OneEuro {
-    /// Filters the sample `x` taken at time `t_s`. Its own last time gives
-    /// the step, so a joint missing for a while restarts with a long step.
-    fn filter(&mut self, x: f64, t_s: f64, c: &OneEuroConfig) -> f64 {
-        let value = match self.state {
-            Some((t0, prev, prev_speed)) if t_s > t0 => {
-                let dt = t_s - t0;
-                let speed = prev_speed + alpha(c.d_cutoff_hz, dt) * ((x - prev) / dt - prev_speed);
-                let cutoff = c.min_cutoff_hz + c.beta * speed.abs();
-                let value = prev + alpha(cutoff, dt) * (x - prev);
-                self.state = Some((t_s, value, speed));
-                return value;
-            }
-            _ => x,
-        };
-        self.state = Some((t_s, value, 0.0));
-        value
-    }
-}
-
 /// Mean of the joints present in both poses, for `a` and for `b`: the body
 /// displacement measured on the same joints.
 fn common_centroids(a: &[Keypoint3d], b: &[Keypoint3d]) -> Option<([f64; 3], [f64; 3])> {
@@ -154,92 +109,6 @@ fn common_centroids(a: &[Keypoint3d], b: &[Keypoint3d]) -> Option<([f64; 3], [f6
         }
     }
     (n > 0).then(|| (ca.map(|s| s / n as f64), cb.map(|s| s / n as f64)))
-}
-
-/// Optimal assignment: for a cost matrix (`costs[r][c]`, rows of equal
-/// length, finite or `f64::INFINITY` for a forbidden pair), the column of each
-/// row (`None` for rows left out) that minimises the total cost over the
-/// allowed pairs, with as many pairs as possible. Hungarian algorithm with
-/// potentials, O(n² m).
-pub fn assign(costs: &[Vec<f64>]) -> Vec<Option<usize>> {
-    let rows = costs.len();
-    let cols = costs.first().map_or(0, Vec::len);
-    if rows == 0 || cols == 0 {
-        return vec![None; rows];
-    }
-    // Forbidden pairs get a cost above any sum of allowed ones, so the optimum
-    // takes one only where nothing else is possible; such pairs are dropped.
-    let finite_max =
-        costs.iter().flatten().filter(|c| c.is_finite()).fold(0.0f64, |m, &c| m.max(c));
-    let big = (finite_max + 1.0) * (rows.max(cols) as f64 + 1.0);
-    let cost = |r: usize, c: usize| if costs[r][c].is_finite() { costs[r][c] } else { big };
-    // The algorithm below wants rows <= columns; transpose otherwise.
-    let transposed = rows > cols;
-    let (n, m) = if transposed { (cols, rows) } else { (rows, cols) };
-    let at = |i: usize, j: usize| if transposed { cost(j, i) } else { cost(i, j) };
-    // 1-based with a virtual column 0, as the potentials method is usually set.
-    let mut u = vec![0.0; n + 1];
-    let mut v = vec![0.0; m + 1];
-    let mut row_of = vec![0usize; m + 1]; // row matched to column j (0 = none)
-    let mut way = vec![0usize; m + 1];
-    for i in 1..=n {
-        row_of[0] = i;
-        let mut j0 = 0;
-        let mut min_to = vec![f64::INFINITY; m + 1];
-        let mut used = vec![false; m + 1];
-        loop {
-            used[j0] = true;
-            let i0 = row_of[j0];
-            let mut delta = f64::INFINITY;
-            let mut j1 = 0;
-            for j in 1..=m {
-                if used[j] {
-                    continue;
-                }
-                let reduced = at(i0 - 1, j - 1) - u[i0] - v[j];
-                if reduced < min_to[j] {
-                    min_to[j] = reduced;
-                    way[j] = j0;
-                }
-                if min_to[j] < delta {
-                    delta = min_to[j];
-                    j1 = j;
-                }
-            }
-            for j in 0..=m {
-                if used[j] {
-                    u[row_of[j]] += delta;
-                    v[j] -= delta;
-                } else {
-                    min_to[j] -= delta;
-                }
-            }
-            j0 = j1;
-            if row_of[j0] == 0 {
-                break;
-            }
-        }
-        // Flip the augmenting path.
-        loop {
-            let j1 = way[j0];
-            row_of[j0] = row_of[j1];
-            j0 = j1;
-            if j0 == 0 {
-                break;
-            }
-        }
-    }
-    let mut out = vec![None; rows];
-    for (j, &i) in row_of.iter().enumerate().skip(1) {
-        if i == 0 {
-            continue;
-        }
-        let (r, c) = if transposed { (j - 1, i - 1) } else { (i - 1, j - 1) };
-        if costs[r][c].is_finite() {
-            out[r] = Some(c);
-        }
-    }
-    out
 }
 
 #[derive(Debug, Clone)]
@@ -495,74 +364,6 @@ mod tests {
     use crate::synth::figure::Figure;
     use rand::{Rng, SeedableRng};
     use rand_distr::{Distribution, Normal};
-
-    fn brute_force(costs: &[Vec<f64>]) -> f64 {
-        // Best total over assignments with the most allowed pairs.
-        fn go(
-            costs: &[Vec<f64>],
-            r: usize,
-            used: &mut Vec<bool>,
-            pairs: usize,
-            sum: f64,
-            best: &mut (usize, f64),
-        ) {
-            if r == costs.len() {
-                if pairs > best.0 || (pairs == best.0 && sum < best.1) {
-                    *best = (pairs, sum);
-                }
-                return;
-            }
-            go(costs, r + 1, used, pairs, sum, best);
-            for c in 0..costs[r].len() {
-                if !used[c] && costs[r][c].is_finite() {
-                    used[c] = true;
-                    go(costs, r + 1, used, pairs + 1, sum + costs[r][c], best);
-                    used[c] = false;
-                }
-            }
-        }
-        let mut best = (0, 0.0);
-        let cols = costs.first().map_or(0, Vec::len);
-        go(costs, 0, &mut vec![false; cols], 0, 0.0, &mut best);
-        best.1
-    }
-
-    #[test]
-    fn assignment_is_optimal_on_random_matrices() {
-        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
-        for _ in 0..300 {
-            let rows = rng.random_range(0..5);
-            let cols = rng.random_range(1..5);
-            let costs: Vec<Vec<f64>> = (0..rows)
-                .map(|_| {
-                    (0..cols)
-                        .map(|_| {
-                            if rng.random_bool(0.25) {
-                                f64::INFINITY
-                            } else {
-                                rng.random_range(0.0..100.0)
-                            }
-                        })
-                        .collect()
-                })
-                .collect();
-            let a = assign(&costs);
-            assert_eq!(a.len(), rows);
-            let mut seen = vec![false; cols];
-            let mut total = 0.0;
-            for (r, c) in a.iter().enumerate() {
-                if let Some(c) = *c {
-                    assert!(!seen[c], "column {c} used twice");
-                    seen[c] = true;
-                    assert!(costs[r][c].is_finite(), "a forbidden pair was kept");
-                    total += costs[r][c];
-                }
-            }
-            assert!((total - brute_force(&costs)).abs() < 1e-9, "{costs:?} -> {a:?}");
-        }
-        assert_eq!(assign(&[]), Vec::<Option<usize>>::new());
-        assert_eq!(assign(&[vec![], vec![]]), vec![None, None]);
-    }
 
     fn pose_of(figure: &Figure) -> Pose3d {
         let keypoints = figure
