@@ -2,7 +2,7 @@
 //! piece of maths they need that the standard library cannot vectorise.
 //!
 //! The loops themselves are written once, as plain Rust over slices in
-//! [`super::volume`]; each level compiles that same code with wider vectors
+//! `super::volume`; each level compiles that same code with wider vectors
 //! (`#[target_feature]`). No level fuses a multiply and an add, so every
 //! level gives the same bits.
 

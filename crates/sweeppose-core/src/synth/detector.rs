@@ -297,7 +297,7 @@ fn mirrored(keypoints: &[Keypoint2d]) -> Vec<Keypoint2d> {
 }
 
 /// Pairs every view's detections with its people (cheapest first, one to
-/// one, within [`MATCH_GATE`]), undoes left/right swaps, and collects the
+/// one, within `MATCH_GATE`), undoes left/right swaps, and collects the
 /// per-joint errors and the failure counts.
 pub fn match_views(views: &[FitView]) -> Matched {
     let mut m = Matched::default();
