@@ -76,12 +76,13 @@ impl Default for ViewAgreement {
             // A view four times farther from the others' point than they
             // are from it is biased (an occluded joint, a limb's wrong
             // edge), not scattered, even within `outlier_gap`. On Pose2Sim's
-            // demo camera 2 puts participant 2's hips 7 % of the person from
-            // where the other three agree within 1.2 % (Pose2Sim's own
-            // triangulation leaves it out too): with it kept, participant 2 read 27.3 mm
-            // from Pose2Sim's triangulation, at 4 25.6, at 5 26.0; at 3
-            // participant 1 lost good views (a view 8 % off where the
-            // others agree within 2.4 %) and read 18.2 mm for 2.9.
+            // demo camera 2 puts participant 2's hips 7 % of the person
+            // from where the other three agree within 1.2 % (Pose2Sim's own
+            // triangulation leaves it out too). With it kept, participant 2
+            // read 27.3 mm from Pose2Sim's triangulation; at a ratio of 4,
+            // 25.6; at 5, 26.0. At 3 participant 1 lost good views (a view
+            // 8 % off where the others agree within 2.4 %) and read 18.2 mm
+            // for 2.9.
             outlier_ratio: 4.0,
             // 1 % of the person (4 px for a person of 400 px): views never
             // agree more closely than the detector's scatter, so a smaller
