@@ -2,7 +2,7 @@
 //! lands within a threshold of the truth, per method, on synthetic scenes:
 //! a table and the paper's person-level depth recall curve as a PNG.
 
-use super::eval::{SceneArgs, scene_set};
+use super::scene_args::{SceneArgs, scene_set};
 use super::{Output, print_report};
 use std::path::PathBuf;
 use sweeppose_core::Pipeline;

@@ -13,6 +13,7 @@ mod infer;
 mod plot;
 mod pose2sim;
 mod render;
+mod scene_args;
 mod stream;
 #[cfg(feature = "train")]
 mod train;

@@ -14,19 +14,14 @@ use crate::pose::{Frame, Frame3d, Keypoint3d, Pose3d};
 use crate::retriangulate::ViewAgreement;
 use crate::rig::Rig;
 use crate::softargmax::argmax_refined;
+// Defined where they arise (reading a distribution, making the planes);
+// named here, with the estimator they serve.
+pub use crate::softargmax::DepthReading;
+pub use crate::sweep::planes::EstimateError;
 use crate::sweep::planes::person_planes;
 use crate::sweep::{Planes, ReferenceView, Simd, SweepParams, Sweeper};
 use nalgebra::Point2;
 use std::sync::Arc;
-
-/// A depth read off one distribution: fractional plane index and confidence.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct DepthReading {
-    pub index: f64,
-    /// The peak of the distribution (networks: softmax peak; learning-free:
-    /// the score at the argmax), in [0, 1].
-    pub peak: f64,
-}
 
 /// Turns batches of score volumes into depths.
 pub trait DepthReader {
@@ -111,17 +106,6 @@ impl DepthReader for LearningFree {
             DepthReading { index, peak }
         }));
     }
-}
-
-/// Why an estimator cannot be built for a rig.
-#[derive(Debug, thiserror::Error)]
-pub enum EstimateError {
-    #[error("the rig has {0} camera(s); the plane sweep needs at least 2")]
-    TooFewCameras(usize),
-    #[error("camera \"{0}\" shares no field of view with any other camera; give a depth range")]
-    NoOverlap(String),
-    #[error("invalid depth range [{0}, {1}] mm: need 0 < dmin < dmax")]
-    BadRange(f64, f64),
 }
 
 /// How far refinement may move a joint, mm: beyond it, the triangulation

@@ -7,10 +7,10 @@
 use nalgebra::{Point2, Point3, Vector2, Vector3};
 
 use crate::camera::Undistortion;
-use crate::estimate::DepthReading;
 use crate::pose::Frame;
 use crate::rig::Rig;
 use crate::skeleton::coco;
+use crate::softargmax::DepthReading;
 use crate::union_find::one_per_camera;
 
 /// Targets whose person depths put them within this distance (mm, between

@@ -8,6 +8,15 @@ use std::ops::Range;
 
 use crate::config::SoftArgmax;
 
+/// A depth read off one distribution: fractional plane index and confidence.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DepthReading {
+    pub index: f64,
+    /// The peak of the distribution (networks: softmax peak; learning-free:
+    /// the score at the argmax), in [0, 1].
+    pub peak: f64,
+}
+
 /// Keeps an all-zero window from dividing by zero, as the release does.
 const EPS: f64 = 1e-8;
 

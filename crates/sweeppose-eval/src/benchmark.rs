@@ -12,6 +12,7 @@
 
 use std::ops::RangeInclusive;
 use std::path::{Path, PathBuf};
+use sweeppose_core::skeleton::HeadRule;
 use sweeppose_io::ReadError;
 use sweeppose_io::mat::{MatArray, read_mat};
 
@@ -22,6 +23,48 @@ pub const SHELF_TEST_FRAMES: [(u64, u64); 1] = [(300, 600)];
 pub const CAMPUS_TEST_FRAMES: [(u64, u64); 2] = [(350, 470), (650, 750)];
 /// Both protocols evaluate the first three actors.
 pub const EVALUATED_ACTORS: usize = 3;
+
+/// Which benchmark: decides the head rule and the test frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dataset {
+    Shelf,
+    Campus,
+}
+
+impl Dataset {
+    pub fn head_rule(&self) -> HeadRule {
+        match self {
+            Dataset::Shelf => HeadRule::Shelf,
+            Dataset::Campus => HeadRule::Campus,
+        }
+    }
+
+    /// The protocol's test frames (0-based, inclusive ranges).
+    pub fn test_frames(&self) -> &'static [(u64, u64)] {
+        match self {
+            Dataset::Shelf => &SHELF_TEST_FRAMES,
+            Dataset::Campus => &CAMPUS_TEST_FRAMES,
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Dataset::Shelf => "Shelf",
+            Dataset::Campus => "Campus",
+        }
+    }
+}
+
+impl std::str::FromStr for Dataset {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "shelf" => Ok(Dataset::Shelf),
+            "campus" => Ok(Dataset::Campus),
+            _ => Err(format!("unknown dataset '{s}' (shelf or campus)")),
+        }
+    }
+}
 
 /// The files of a Shelf or Campus folder.
 #[derive(Debug, Clone, PartialEq)]
@@ -43,7 +86,7 @@ pub enum FolderError {
 impl BenchmarkFolder {
     /// The files of `dataset` in `dir`; `detections` replaces the folder's.
     pub fn locate(
-        dataset: crate::pcp::Dataset,
+        dataset: Dataset,
         dir: &Path,
         detections: Option<&Path>,
     ) -> Result<Self, FolderError> {
@@ -73,10 +116,7 @@ impl BenchmarkFolder {
 
 /// The evaluated frames: `frames` if given, else the protocol's test frames
 /// (0-based, inclusive ranges).
-pub fn evaluated_frames(
-    dataset: crate::pcp::Dataset,
-    frames: Option<&RangeInclusive<u64>>,
-) -> Vec<(u64, u64)> {
+pub fn evaluated_frames(dataset: Dataset, frames: Option<&RangeInclusive<u64>>) -> Vec<(u64, u64)> {
     match frames {
         Some(r) => vec![(*r.start(), *r.end())],
         None => dataset.test_frames().to_vec(),
@@ -154,7 +194,6 @@ pub fn read_actors_gt(path: &Path) -> Result<ActorsGroundTruth, ReadError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::pcp::Dataset;
 
     #[test]
     fn a_folder_is_located_by_the_release_names() {

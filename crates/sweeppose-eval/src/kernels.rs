@@ -5,36 +5,13 @@
 use sweeppose_core::Pipeline;
 use sweeppose_core::estimate::Workspace;
 
+// The comparison's rows are part of a synthetic result; named here too.
+pub use crate::synthetic::{KernelComparison, KernelScore};
 use crate::synthetic::{SyntheticFrame, SyntheticScore};
 
 /// A move larger than this (mm) is counted apart in
 /// [`KernelComparison::over_half_mm`].
 pub const NOTABLE_MOVE_MM: f64 = 0.5;
-
-/// One kernel's scores after fusion.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct KernelScore {
-    pub kernel: String,
-    pub mpjpe_mm: f64,
-    pub pcp_percent: f64,
-}
-
-/// The per-view joint moves from the base kernel to the other, and both
-/// kernels' scores.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct KernelComparison {
-    pub base: KernelScore,
-    pub other: KernelScore,
-    /// Per-view joints compared (those the base kernel found).
-    pub joints: usize,
-    pub mean_move_mm: f64,
-    pub p99_move_mm: f64,
-    pub p999_move_mm: f64,
-    pub max_move_mm: f64,
-    /// Joints that moved more than [`NOTABLE_MOVE_MM`], and their share in percent.
-    pub over_half_mm: usize,
-    pub over_half_mm_percent: f64,
-}
 
 /// Why two pipelines cannot be compared.
 #[derive(Debug, thiserror::Error, PartialEq)]

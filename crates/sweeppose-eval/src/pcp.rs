@@ -11,6 +11,9 @@
 use sweeppose_core::pose::Pose3d;
 use sweeppose_core::skeleton::{HeadRule, TUM14_PCP_PARTS, coco17_to_tum14};
 
+// The benchmark's own, named here where PCP is scored by it.
+pub use crate::benchmark::Dataset;
+
 type P3 = [f64; 3];
 
 /// Names of the 10 parts, in [`TUM14_PCP_PARTS`] order.
@@ -185,48 +188,6 @@ mod tests {
         assert_eq!(s.recalled_500, 1);
         assert!((s.pcp() - 0.5).abs() < 1e-12);
         assert!((s.group_pcp(&[8]) - 0.5).abs() < 1e-12);
-    }
-}
-
-/// Which benchmark: decides the head rule and the test frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Dataset {
-    Shelf,
-    Campus,
-}
-
-impl Dataset {
-    pub fn head_rule(&self) -> HeadRule {
-        match self {
-            Dataset::Shelf => HeadRule::Shelf,
-            Dataset::Campus => HeadRule::Campus,
-        }
-    }
-
-    /// The protocol's test frames (0-based, inclusive ranges).
-    pub fn test_frames(&self) -> &'static [(u64, u64)] {
-        match self {
-            Dataset::Shelf => &super::benchmark::SHELF_TEST_FRAMES,
-            Dataset::Campus => &super::benchmark::CAMPUS_TEST_FRAMES,
-        }
-    }
-
-    pub fn name(&self) -> &'static str {
-        match self {
-            Dataset::Shelf => "Shelf",
-            Dataset::Campus => "Campus",
-        }
-    }
-}
-
-impl std::str::FromStr for Dataset {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s.to_ascii_lowercase().as_str() {
-            "shelf" => Ok(Dataset::Shelf),
-            "campus" => Ok(Dataset::Campus),
-            _ => Err(format!("unknown dataset '{s}' (shelf or campus)")),
-        }
     }
 }
 

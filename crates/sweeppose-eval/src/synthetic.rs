@@ -178,6 +178,32 @@ impl SyntheticScore {
     }
 }
 
+/// One kernel's scores after fusion.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct KernelScore {
+    pub kernel: String,
+    pub mpjpe_mm: f64,
+    pub pcp_percent: f64,
+}
+
+/// The per-view joint moves from the base kernel to the other, and both
+/// kernels' scores.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct KernelComparison {
+    pub base: KernelScore,
+    pub other: KernelScore,
+    /// Per-view joints compared (those the base kernel found).
+    pub joints: usize,
+    pub mean_move_mm: f64,
+    pub p99_move_mm: f64,
+    pub p999_move_mm: f64,
+    pub max_move_mm: f64,
+    /// Joints that moved more than `kernels::NOTABLE_MOVE_MM`, and their
+    /// share in percent.
+    pub over_half_mm: usize,
+    pub over_half_mm_percent: f64,
+}
+
 /// The result of `eval synthetic`: one method's scores on one rig's test
 /// set, and optionally how far another engine kernel moves its joints.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -197,7 +223,7 @@ pub struct SyntheticResult {
     pub frames_per_second: f64,
     /// `--compare-kernel`: the other kernel against this run's.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub kernels: Option<crate::kernels::KernelComparison>,
+    pub kernels: Option<KernelComparison>,
 }
 
 impl SyntheticResult {

@@ -15,9 +15,19 @@
 
 use crate::camera::{Camera, Undistortion};
 use crate::config::SweepConfig;
-use crate::estimate::EstimateError;
 use crate::rig::Rig;
 use nalgebra::Point2;
+
+/// Why depth planes, and so an estimator, cannot be made for a rig.
+#[derive(Debug, thiserror::Error)]
+pub enum EstimateError {
+    #[error("the rig has {0} camera(s); the plane sweep needs at least 2")]
+    TooFewCameras(usize),
+    #[error("camera \"{0}\" shares no field of view with any other camera; give a depth range")]
+    NoOverlap(String),
+    #[error("invalid depth range [{0}, {1}] mm: need 0 < dmin < dmax")]
+    BadRange(f64, f64),
+}
 
 /// Evenly spaced depths, both ends included.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,6 @@
 //! The networks as a list of folded layers over a few channels-last buffers.
 
-use super::kernels::{ConvJob, Kernel, Lowered, Packed};
+use super::kernels::{ConvJob, Kernel, Lowered, Weights};
 use crate::nets::model::NamedTensors;
 
 /// BatchNorm1d's epsilon in both networks (PyTorch's default).
@@ -33,16 +33,7 @@ impl Buf {
 /// One convolution with BatchNorm folded in: `dst = relu?(conv(src) + bias)
 /// (+ residual)`.
 pub(super) struct Layer {
-    /// The kernel its weights are packed for.
-    pub kernel: Kernel,
-    pub cin: usize,
-    pub cout: usize,
-    /// Row offset of each tap: `dilation × (t − (k−1)/2)`.
-    pub taps: Vec<isize>,
-    pub packed: Packed,
-    /// `[cout padded]`, zero beyond `cout`.
-    pub bias: Vec<f32>,
-    pub relu: bool,
+    pub weights: Weights,
     pub src: Buf,
     pub dst: Buf,
     pub residual: Option<Buf>,
@@ -164,7 +155,7 @@ impl Net {
             let ends = i == 0 || i + 1 == specs.len();
             let kernel = if ends { kernel.fp32() } else { kernel };
             let layer = spec.fold(tensors, channels, kernel)?;
-            pad = pad.max(layer.taps.iter().map(|t| t.unsigned_abs()).max().unwrap_or(0));
+            pad = pad.max(layer.weights.taps.iter().map(|t| t.unsigned_abs()).max().unwrap_or(0));
             layers.push(layer);
         }
         Ok(Net { layers, channels, pad, inputs, outputs })
@@ -172,7 +163,11 @@ impl Net {
 
     /// Multiply-adds ×2 per item at `planes` planes.
     pub fn flops(&self, planes: usize) -> f64 {
-        self.layers.iter().map(|l| 2.0 * (l.taps.len() * l.cin * l.cout * planes) as f64).sum()
+        self.layers
+            .iter()
+            .map(|l| &l.weights)
+            .map(|w| 2.0 * (w.taps.len() * w.cin * w.cout * planes) as f64)
+            .sum()
     }
 
     /// Logits per item: the channels of its output.
@@ -215,7 +210,7 @@ impl Net {
         }
         for layer in &self.layers {
             let job = ConvJob {
-                layer,
+                weights: &layer.weights,
                 batch,
                 planes,
                 pad: self.pad,
@@ -230,7 +225,7 @@ impl Net {
             let residual = layer.residual.map(|r| bufs[r.index()].as_ptr());
             let dst = bufs[layer.dst.index()].as_mut_ptr();
             debug_assert!(layer.src != layer.dst);
-            layer.kernel.conv(&job, src, residual, dst, &mut scratch.lowered);
+            layer.weights.kernel.conv(&job, src, residual, dst, &mut scratch.lowered);
         }
         let cout = self.channels[Buf::Out.index()];
         let logits = &scratch.bufs[Buf::Out.index()];
@@ -327,13 +322,15 @@ impl<'a> Spec<'a> {
         let half = (k as isize - 1) / 2;
         let taps = (0..k as isize).map(|t| (t - half) * self.dilation as isize).collect();
         Ok(Layer {
-            kernel,
-            cin,
-            cout,
-            taps,
-            packed: kernel.pack(&folded, k, cin, cout, cout_pad),
-            bias,
-            relu: self.batch_norm,
+            weights: Weights {
+                kernel,
+                cin,
+                cout,
+                taps,
+                packed: kernel.pack(&folded, k, cin, cout, cout_pad),
+                bias,
+                relu: self.batch_norm,
+            },
             src: self.src,
             dst: self.dst,
             residual: self.residual,

@@ -19,8 +19,6 @@ mod x86;
 
 use rayon::prelude::*;
 
-use super::layer::Layer;
-
 /// An instruction set the engine can run on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Kernel {
@@ -43,9 +41,24 @@ pub enum Kernel {
     Avx2Int8,
 }
 
+/// A layer's folded weights, packed for one kernel: what a kernel reads of
+/// it (the buffers it runs between are the network's, `layer::Layer`).
+pub(in crate::nets::engine) struct Weights {
+    /// The kernel its weights are packed for.
+    pub kernel: Kernel,
+    pub cin: usize,
+    pub cout: usize,
+    /// Row offset of each tap: `dilation × (t − (k−1)/2)`.
+    pub taps: Vec<isize>,
+    pub packed: Packed,
+    /// `[cout padded]`, zero beyond `cout`.
+    pub bias: Vec<f32>,
+    pub relu: bool,
+}
+
 /// A layer to run on a batch; buffers are `[item][pad + planes + pad][channels]`.
 pub(in crate::nets::engine) struct ConvJob<'a> {
-    pub layer: &'a Layer,
+    pub weights: &'a Weights,
     pub batch: usize,
     pub planes: usize,
     pub pad: usize,
@@ -285,7 +298,7 @@ impl Kernel {
         dst: *mut f32,
         lowered: &mut Lowered,
     ) {
-        let layer = job.layer;
+        let layer = job.weights;
         let rows_per_item = job.planes + 2 * job.pad;
         let len = job.batch * rows_per_item * job.src_channels;
         // SAFETY: `src` holds `len` values (the engine sized it).
