@@ -479,17 +479,20 @@ mod tests {
         Figure::standing(x, y, heading - std::f64::consts::FRAC_PI_2)
     }
 
+    /// At frame `f`: A walking along +x, B along +y, 40 mm per frame.
+    fn crossing_walkers(f: u64) -> Vec<Figure> {
+        let t = f as f64;
+        vec![
+            walker(-2000.0 + 40.0 * t, 0.0, 0.0),
+            walker(250.0, -2000.0 + 40.0 * t, std::f64::consts::FRAC_PI_2),
+        ]
+    }
+
     #[test]
     fn two_walkers_crossing_paths_keep_their_ids() {
         // A walks along +x, B along +y; they pass within ~180 mm of each other
         // at frame 53, at 1.2 m/s (40 mm per frame at 30 fps).
-        let people = |f: u64| {
-            let t = f as f64;
-            vec![
-                walker(-2000.0 + 40.0 * t, 0.0, 0.0),
-                walker(250.0, -2000.0 + 40.0 * t, std::f64::consts::FRAC_PI_2),
-            ]
-        };
+        let people = crossing_walkers;
         for seed in 0..10 {
             let mut seq = sequence(100, &people, &STANDARD, &|_, _| false, seed);
             let s = run(&mut seq, TrackerConfig::default());
@@ -537,13 +540,7 @@ mod tests {
 
     #[test]
     fn ghosts_of_one_frame_are_never_confirmed() {
-        let people = |f: u64| {
-            let t = f as f64;
-            vec![
-                walker(-2000.0 + 40.0 * t, 0.0, 0.0),
-                walker(250.0, -2000.0 + 40.0 * t, std::f64::consts::FRAC_PI_2),
-            ]
-        };
+        let people = crossing_walkers;
         let noisy = Noise { ghost: 0.3, ..STANDARD };
         let mut seq = sequence(100, &people, &noisy, &|_, _| false, 7);
         let ghosts = seq.frames.iter().flat_map(|(_, w)| w).filter(|w| w.is_none()).count();
