@@ -3,7 +3,10 @@
 //! each figure measures); printed as tables or, with `--json`, as the
 //! serialised `speed::SpeedReport`.
 
-use super::Output;
+use super::args::load_model;
+use super::output::Output;
+use sweeppose_core::Options;
+use sweeppose_eval::demo::DEMO_MODEL;
 use std::path::PathBuf;
 use sweeppose_core::nets::{Engine, Kernel};
 use sweeppose_eval::speed::{
@@ -76,11 +79,11 @@ fn kernels(args: &Args) -> anyhow::Result<Vec<Kernel>> {
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     anyhow::ensure!(args.seconds > 0.0 && args.seconds.is_finite(), "--seconds must be positive");
     let model = match &args.model {
-        Some(p) => super::load_model(p)?,
-        None => super::shipped(super::demo::MODEL)?,
+        Some(p) => load_model(p)?,
+        None => load_model(DEMO_MODEL.as_ref())?,
     };
     check_model(&model)?;
-    let default = super::kernel_from_env()?;
+    let default = Options::default().resolve_kernel()?;
     if let Some((cameras, persons)) = args.frame {
         let before = peak_rss_mib();
         let ms = frame_ms(&Engine::new(&model, default)?, &model, cameras, persons, args.seconds)?;
@@ -103,10 +106,10 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // The fast preset: the model's `-fast` variant (the built-in Shelf
     // model's when none is given), with the default kernel.
     let fast_model = {
-        let given = args.model.clone().unwrap_or_else(|| super::demo::MODEL.into());
-        let method = super::MethodArgs { model: Some(given), fast: true, ..Default::default() };
+        let given = args.model.clone().unwrap_or_else(|| DEMO_MODEL.into());
+        let method = Options { model: Some(given), fast: true, ..Options::default() };
         match method.model_path() {
-            Ok(Some(path)) => Some((path.display().to_string(), super::load_model(&path)?)),
+            Ok(Some(path)) => Some((path.display().to_string(), load_model(&path)?)),
             _ => {
                 out.note("bench: no fast variant of this model, so no fast preset figures");
                 None

@@ -1,6 +1,7 @@
 //! `sweeppose cameras FILE`: prints the rig as JSON (mm) so a user can check it.
 
-use super::{CalibrationArgs, Output};
+use super::args::CalibrationArgs;
+use super::output::Output;
 use anyhow::Context;
 use std::path::PathBuf;
 use sweeppose_io::calibration::read_calibration;

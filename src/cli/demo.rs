@@ -4,7 +4,8 @@
 //! (and, for comparison, the learning-free mode) reconstructs them, and the
 //! demo prints accuracy and speed and writes poses, detections and a picture.
 
-use super::{Output, print_report};
+use super::args::load_model;
+use super::output::{Output, print_report};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 use sweeppose_core::Pipeline;
@@ -23,8 +24,7 @@ const CLIPS: [(&str, &str); 2] = [
     ("13_11.bvh", include_str!("../../assets/demo/13_11.bvh")),
     ("13_39.bvh", include_str!("../../assets/demo/13_39.bvh")),
 ];
-/// The shipped model the demo and the bench run by default.
-pub(super) const MODEL: &str = "shelf";
+use sweeppose_eval::demo::DEMO_MODEL as MODEL;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -71,8 +71,8 @@ fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let rig = voxelpose::parse(Path::new(RIG_NAME), RIG, &CalibrationOptions::default())?.rig;
     let (model, model_name) = match &args.model {
-        Some(p) => (super::load_model(p)?, p.display().to_string()),
-        None => (super::shipped(MODEL)?, format!("models/{MODEL}.safetensors (built in)")),
+        Some(p) => (load_model(p)?, p.display().to_string()),
+        None => (load_model(MODEL.as_ref())?, format!("models/{MODEL}.safetensors (built in)")),
     };
     let frames = args.frames as usize;
     let mut clips = Vec::with_capacity(CLIPS.len());
@@ -86,7 +86,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         args.persons,
         rig.len()
     ));
-    let kernel = super::kernel_from_env()?;
+    let kernel = sweeppose_core::Options::default().resolve_kernel()?;
     let networks = Pipeline::builder(rig.clone()).model(model).kernel(kernel).build()?;
     let learning_free = Pipeline::builder(rig.clone()).kernel(kernel).build()?;
     let (row, mut poses) = run_method(model_name, &networks, &scene, out)?;

@@ -3,7 +3,7 @@
 //! fitted:FILE`), prints its parameters and how it compares with the
 //! held-out frames, and draws that comparison (PNG).
 
-use super::Output;
+use super::output::Output;
 use anyhow::{Context, bail};
 use std::ops::RangeInclusive;
 use std::path::PathBuf;
@@ -35,7 +35,7 @@ pub struct Args {
     skeleton: Vec<Option<Skeleton>>,
     /// Per set, in order: the frames A..B fitted on; the rest are held out
     /// (default: the first half of the set's frames with truth).
-    #[arg(long, value_parser = super::detections::parse_range)]
+    #[arg(long, value_parser = super::args::parse::parse_range)]
     fit_frames: Vec<RangeInclusive<u64>>,
     /// TRC truths are in Pose2Sim's Y-up axes.
     #[arg(long)]

@@ -2,13 +2,14 @@
 //! as JSON Lines, CSV or TRC by the extension of `--out`, optionally tracked.
 //! The poses are in the input's joint set by default (`--output-skeleton
 //! input`: the method's COCO-17 poses completed by the core's
-//! `full_skeleton` stage), or in COCO-17 as the method makes them.
+//! `full_skeleton` stage), or in COCO-17 as the method makes them. Every
+//! flag of the method maps onto the core's `Options`, whose defaults these are.
 
-use super::detections::DetectionArgs;
-use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
+use super::args::{CalibrationArgs, DetectionArgs, MethodArgs, TrackArgs};
+use super::output::{Output, run_detections};
 use anyhow::Context;
 use std::path::PathBuf;
-use sweeppose_core::FullSkeletonConfig;
+use sweeppose_core::options::{Options, OutputSkeleton};
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::read_detections;
@@ -31,13 +32,6 @@ pub struct Args {
     method: MethodArgs,
     #[command(flatten)]
     tracking: TrackArgs,
-    /// Each frame on its own: no tracking and no temporal smoothing (by
-    /// default people are tracked and each track smoothed over the run).
-    #[arg(long, conflicts_with_all = ["track", "smooth", "smooth_offline", "limb_lengths"])]
-    per_frame: bool,
-    /// Track people but leave their joints as each frame gives them.
-    #[arg(long, conflicts_with_all = ["smooth_offline", "per_frame"])]
-    no_smooth_offline: bool,
     /// TRC length unit: mm or m.
     #[arg(long, default_value = "mm")]
     trc_units: TrcUnits,
@@ -55,29 +49,21 @@ pub struct Args {
     /// Joint set of the output: `input`, the detections' own (BODY_25B's feet,
     /// neck and head triangulated beside the method's 17 joints), or
     /// `coco17`, the method's joints alone.
-    #[arg(long, value_enum, default_value = "input")]
+    #[arg(long, default_value_t = Options::default().output_skeleton, value_parser = clap::builder::ValueParser::new(str::parse::<OutputSkeleton>))]
     output_skeleton: OutputSkeleton,
 }
 
-/// The joint set `infer` writes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum OutputSkeleton {
-    /// The detections' joint set.
-    Input,
-    /// COCO-17, the joint set the method works in.
-    Coco17,
+impl Args {
+    /// The method's options these flags ask for.
+    pub fn options(&self) -> Options {
+        let options = self.tracking.apply(self.method.apply(Options::default()));
+        Options { output_skeleton: self.output_skeleton, ..options }
+    }
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // Before any work: an output nobody can write is known from its name.
     let format = OutputFormat::from_path(&args.out).map_err(anyhow::Error::msg)?;
-    if args.method.model.is_none()
-        && !args.method.fast
-        && !args.method.no_model
-        && !args.method.triangulate
-    {
-        anyhow::bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
-    }
     let cal = read_calibration(&args.calibration, &args.calib.options())?;
     for n in &cal.notes {
         out.note(&format!("note: {n}"));
@@ -88,24 +74,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             out.note(&format!("camera map: {from} -> {to}"));
         }
     }
-    // Tracked and smoothed unless asked not to: measured better on every
-    // real set with a ground truth (docs/results.md, "Defaults").
-    let tracking = (!args.per_frame).then(|| args.tracking.tracker());
-    let offline =
-        (!args.per_frame && !args.no_smooth_offline).then(|| args.tracking.offline_settings());
-    let pipeline = args.method.smoothed_pipeline(&cal.rig, tracking, offline)?;
-    let (mut frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
-    let skeleton = match args.output_skeleton {
-        OutputSkeleton::Input if det.source_skeleton != Skeleton::Coco17 => {
-            let config = FullSkeletonConfig::default();
-            frames =
-                pipeline.full_skeleton(det.source_skeleton, &det.source_frames, frames, &config)?;
-            det.source_skeleton
-        }
-        OutputSkeleton::Input | OutputSkeleton::Coco17 => Skeleton::Coco17,
-    };
+    let options = args.options();
+    let pipeline = super::args::pipeline(&options, &cal.rig)?;
+    let (frames, skeleton, elapsed) = run_detections(&pipeline, &det, out)?;
+    let tracking = pipeline.tracking();
     let trc = TrcOptions {
-        rate_hz: args.tracking.fps,
+        rate_hz: options.fps,
         units: args.trc_units,
         y_up: args.trc_y_up,
         per_track: tracking.is_some(),

@@ -1,6 +1,6 @@
 //! `sweeppose plot`: pictures of logs and measurements.
 
-use super::Output;
+use super::output::Output;
 use std::path::PathBuf;
 use sweeppose_render::curves::{
     read_speed_accuracy, read_training_log, speed_accuracy_png, training_curves_png,

@@ -3,12 +3,11 @@
 //! folder, `pose/`) and writes `pose-3d/*.trc` as Pose2Sim names them, so that
 //! Pose2Sim's filtering, marker augmentation and kinematics run on them.
 
-use super::{MethodArgs, Output};
+use super::args::MethodArgs;
+use super::output::{Output, run_detections};
 use anyhow::Context;
 use std::path::PathBuf;
-use sweeppose_core::FullSkeletonConfig;
-use sweeppose_core::skeleton::Skeleton;
-use sweeppose_core::track::TrackerConfig;
+use sweeppose_core::Options;
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 use sweeppose_io::detections::{DetectionOptions, read_detections};
 use sweeppose_io::pose2sim::{Trial, default_min_track_frames, write_trcs};
@@ -22,7 +21,7 @@ pub struct Args {
     method: MethodArgs,
     /// Frame rate, Hz, instead of the settings' `frame_rate` (needed where
     /// that is 'auto': sweeppose does not read the videos).
-    #[arg(long, value_parser = super::parse_positive)]
+    #[arg(long, value_parser = super::args::parse::parse_positive)]
     fps: Option<f64>,
     /// Poses a track needs to be written as a person (default: half the
     /// trial's frames); shorter tracks are listed, not written.
@@ -33,7 +32,15 @@ pub struct Args {
     out_dir: Option<PathBuf>,
 }
 
-pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
+impl Args {
+    /// The method's options these flags ask for: a Pose2Sim trial is a
+    /// whole recording (tracked and smoothed by default, people from tracks).
+    pub fn options(&self) -> Options {
+        self.method.apply(Options::default())
+    }
+}
+
+pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let trial = Trial::open(&args.trial)?;
     for n in &trial.notes {
         out.note(&format!("note: {n}"));
@@ -52,20 +59,6 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
              assumed, as Pose2Sim does without videos; give --fps"
         ));
     }
-    // The generic model unless the user chose a method: a Pose2Sim rig is
-    // nobody's training rig.
-    if args.method.model.is_none()
-        && !args.method.fast
-        && !args.method.no_model
-        && !args.method.triangulate
-    {
-        args.method.model = Some(PathBuf::from("generic"));
-    }
-    // Re-triangulated unless the user says otherwise, whatever a model file
-    // says: Pose2Sim's kinematics fit it far better (docs/python.md).
-    if args.method.refine_choice().is_none() {
-        args.method.refine = true;
-    }
     let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
     let options = DetectionOptions {
         skeleton: Some(trial.pose_model),
@@ -78,22 +71,9 @@ pub fn run(mut args: Args, out: Output) -> anyhow::Result<()> {
         "{}: no frames to triangulate",
         trial.pose_dir.display()
     );
-    let tracking = TrackerConfig::default();
-    let pipeline = args.method.pipeline(&cal.rig, Some(tracking))?;
-    let (frames, elapsed) = super::run_pipeline(&pipeline, &det.frames, out)?;
-    // Pose2Sim's markers need the input's own joints (heels, toes, neck,
-    // head), which the network's COCO-17 poses lack.
-    let skeleton = det.source_skeleton;
-    let frames = if skeleton == Skeleton::Coco17 {
-        frames
-    } else {
-        pipeline.full_skeleton(
-            skeleton,
-            &det.source_frames,
-            frames,
-            &FullSkeletonConfig::default(),
-        )?
-    };
+    let options = Options { fps: rate_hz, ..args.options() };
+    let pipeline = super::args::pipeline(&options, &cal.rig)?;
+    let (frames, skeleton, elapsed) = run_detections(&pipeline, &det, out)?;
     let min_frames = args.min_track_frames.unwrap_or(default_min_track_frames(frames.len()));
     let out_dir = args.out_dir.clone().unwrap_or_else(|| trial.output_dir());
     let written = write_trcs(&trial, &frames, skeleton, rate_hz, min_frames, &out_dir)

@@ -12,7 +12,9 @@
 //! read to its output flushed; p50 and p99, ms) and the frames per second of
 //! processing (waiting for input not counted).
 
-use super::{CalibrationArgs, MethodArgs, Output, TrackArgs};
+use super::args::{CalibrationArgs, MethodArgs, TrackArgs};
+use super::output::{Output, note_planes};
+use sweeppose_core::Options;
 use anyhow::Context;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
@@ -57,6 +59,14 @@ pub struct Args {
     format: StreamFormat,
 }
 
+impl Args {
+    /// The method's options these flags ask for (a stream leaves the
+    /// offline smoothing of a whole run out).
+    pub fn options(&self) -> Options {
+        self.tracking.apply(self.method.apply(Options::default()))
+    }
+}
+
 fn parse_pair(s: &str) -> Result<(String, String), String> {
     let (a, b) = s.split_once('=').ok_or_else(|| format!("'{s}' is not name=rig_name"))?;
     Ok((a.trim().to_string(), b.trim().to_string()))
@@ -77,16 +87,10 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("note: {n}"));
     }
     let rig = &cal.rig;
-    if args.tracking.smooth && !args.tracking.track {
-        anyhow::bail!("--smooth smooths tracks: give --track too");
-    }
-    if args.tracking.smooth_offline || args.tracking.limb_lengths {
-        anyhow::bail!(
-            "--smooth-offline and --limb-lengths look ahead over the whole run, which a stream cannot; use --smooth (One-Euro, causal)"
-        );
-    }
-    let pipeline = args.method.pipeline(rig, args.tracking.config())?;
-    super::note_planes(&pipeline, out);
+    let options = args.options();
+    options.check_stream()?;
+    let pipeline = super::args::pipeline(&options, rig)?;
+    note_planes(&pipeline, out);
     let options = DetectionOptions {
         skeleton: args.skeleton,
         camera_map: args.camera_map.clone(),

@@ -1,7 +1,8 @@
 //! `sweeppose train`: trains PoseNet and JointNet on synthetic scenes for one
 //! rig (`--calibration`) or for random rigs (`--random-rigs`, a generic model).
 
-use super::{CalibrationArgs, Output};
+use super::args::CalibrationArgs;
+use super::output::Output;
 use std::path::PathBuf;
 use sweeppose_core::config::{SigmaUnit, SoftArgmax, SweepConfig};
 use sweeppose_core::nets::DEFAULT_HIDDEN;
@@ -45,14 +46,14 @@ pub struct Args {
     #[arg(long, default_value_t = 200)]
     checkpoint_every: u64,
     /// People per scene, MIN..MAX.
-    #[arg(long, default_value = "1..5", value_parser = super::detections::parse_range)]
+    #[arg(long, default_value = "1..5", value_parser = super::args::parse::parse_range)]
     persons: std::ops::RangeInclusive<u64>,
     /// Floor rectangle people stand in, X0..X1,Y0..Y1 in world mm (default:
     /// the area the rig sees with two cameras).
-    #[arg(long, value_parser = super::parse_region)]
+    #[arg(long, value_parser = super::args::parse::parse_region)]
     region: Option<sweeppose_core::synth::scene::GroundRegion>,
     /// Person depth range A..B in mm (default: derived from each rig).
-    #[arg(long, value_parser = super::parse_range_mm)]
+    #[arg(long, value_parser = super::args::parse::parse_range_mm)]
     depth_range: Option<[f64; 2]>,
     /// Person-level sigma (in --sigma-unit).
     #[arg(long, default_value_t = 10.0)]
@@ -73,7 +74,7 @@ pub struct Args {
     #[arg(long, default_value_t = 64, value_parser = clap::value_parser!(u64).range(2..=1024))]
     relative_planes: u64,
     /// Score function: release-gaussian, paper-gaussian, laplacian.
-    #[arg(long, default_value = "release-gaussian", value_parser = super::parse_score_function)]
+    #[arg(long, default_value = "release-gaussian", value_parser = clap::builder::ValueParser::new(str::parse::<sweeppose_core::config::ScoreFunction>))]
     score_function: sweeppose_core::config::ScoreFunction,
     #[arg(long, default_value_t = DEFAULT_HIDDEN)]
     hidden: usize,
@@ -89,8 +90,8 @@ pub struct Args {
     pose_rate: f64,
     /// 2D noise of the training scenes: pixels per axis (with the default
     /// detector failures), or fitted:FILE (a `fit-noise` model).
-    #[arg(long, default_value = "1", value_parser = super::parse_noise)]
-    noise: super::Noise,
+    #[arg(long, default_value = "1", value_parser = super::args::parse::parse_noise)]
+    noise: super::args::parse::Noise,
 }
 
 fn parse_sigma_unit(s: &str) -> Result<SigmaUnit, String> {

@@ -1,8 +1,11 @@
 //! The one way to run the method: a [`Pipeline`] lifts frames of 2D
 //! detections to fused (and optionally tracked and smoothed) 3D poses.
 //!
-//! A pipeline is built for one rig ([`Pipeline::builder`]) from one of three
-//! depth sources:
+//! Most callers make one from [`Options`] ([`Options::pipeline`]: the
+//! defaults, checked, in one step); the builder is the door beneath it, for a
+//! sweep of one's own ([`SweepConfig`]) or a model already in memory, and
+//! turns nothing on that it is not asked for. It builds for one rig
+//! ([`Pipeline::builder`]) from one of three depth sources:
 //! - a trained [`Model`]: its file fixes J, D, D_rel, the sigmas, the score
 //!   function and the soft-argmax, so nothing is passed beside it;
 //! - [`PipelineBuilder::learning_free`]: depths at the argmax of the score
@@ -11,7 +14,8 @@
 //!   matching and triangulation, no sweep).
 //!
 //! Settings that do not change the score volumes (fusion threshold, views
-//! per person, refinement, depth range) can be set on top of any of them.
+//! per person, refinement, depth range) can be set on top of either sweep;
+//! the triangulation baseline refuses them, as it has no sweep and no fusion.
 //! [`Pipeline::estimate`] runs one frame; [`Pipeline::run`] runs many in
 //! parallel, in order, then the tracking stage and, if asked for, the
 //! offline zero-lag smoothing of each track ([`crate::temporal`]);
@@ -29,7 +33,8 @@ use crate::estimate::{
 };
 use crate::full_skeleton::{FullSkeletonConfig, FullSkeletonError, complete_frame};
 use crate::nets::{Engine, EngineError, Kernel, Model};
-use crate::pose::{Frame, Frame3d, Pose2d};
+use crate::options::{Options, OutputSkeleton};
+use crate::pose::{Detections, Frame, Frame3d, Pose2d};
 use crate::rig::Rig;
 use crate::skeleton::{ALL_SKELETONS, Skeleton};
 use crate::sweep::Planes;
@@ -62,6 +67,8 @@ pub enum PipelineError {
     FullSkeleton { frame: u64, source: FullSkeletonError },
     #[error("frame {frame} has 3D poses but no frame of source detections to complete them from")]
     NoSourceFrame { frame: u64 },
+    #[error("{setting}: the triangulation baseline has no sweep and no fusion to apply it to")]
+    NotForTriangulation { setting: &'static str },
 }
 
 /// The depth source of a sweep: the networks on the inference engine, or the
@@ -127,6 +134,8 @@ pub struct PipelineBuilder {
     kernel: Option<Kernel>,
     tracking: Option<TrackerConfig>,
     offline: Option<OfflineSmoothing>,
+    output_skeleton: OutputSkeleton,
+    options: Option<Options>,
 }
 
 impl PipelineBuilder {
@@ -200,12 +209,26 @@ impl PipelineBuilder {
         self
     }
 
+    /// The joint set [`Pipeline::run_source`] gives (default: the input's).
+    pub fn output_skeleton(mut self, skeleton: OutputSkeleton) -> Self {
+        self.output_skeleton = skeleton;
+        self
+    }
+
+    /// The options this pipeline is built from, kept to be shown
+    /// ([`Pipeline::options`]); [`Options::pipeline`] sets them.
+    pub(crate) fn options(mut self, options: Options) -> Self {
+        self.options = Some(options);
+        self
+    }
+
     /// The pipeline, or why it cannot run on this rig.
     ///
     /// # Errors
     /// A model of another joint set, a kernel this CPU lacks, fewer than two
     /// cameras, a camera that shares no view with another and no depth range
-    /// given, or a bad depth range.
+    /// given, a bad depth range, or a sweep setting given to the
+    /// triangulation baseline.
     pub fn build(self) -> Result<Pipeline, PipelineError> {
         let kernel = self.kernel.unwrap_or_else(Kernel::best);
         let o = self.overrides;
@@ -228,7 +251,19 @@ impl PipelineBuilder {
             config
         };
         let method = match self.source {
-            Source::Triangulation(config) => Method::Triangulation(config),
+            Source::Triangulation(config) => {
+                let set: [(&'static str, bool); 5] = [
+                    ("depth_range_mm", o.depth_range_mm.is_some()),
+                    ("fusion_threshold_mm", o.fusion_threshold_mm.is_some()),
+                    ("min_views", o.min_views.is_some()),
+                    ("refine", o.refine.is_some()),
+                    ("joint_views", o.joint_views.is_some()),
+                ];
+                if let Some((setting, _)) = set.iter().find(|(_, on)| *on) {
+                    return Err(PipelineError::NotForTriangulation { setting });
+                }
+                Method::Triangulation(config)
+            }
             Source::LearningFree(config) => {
                 let estimator =
                     Estimator::shared(self.rig.clone(), apply(config), Reader::LearningFree)?;
@@ -251,6 +286,8 @@ impl PipelineBuilder {
             kernel,
             tracking: self.tracking,
             offline: self.offline,
+            output_skeleton: self.output_skeleton,
+            options: self.options,
         })
     }
 }
@@ -267,9 +304,22 @@ pub struct Pipeline {
     kernel: Kernel,
     tracking: Option<TrackerConfig>,
     offline: Option<OfflineSmoothing>,
+    output_skeleton: OutputSkeleton,
+    options: Option<Options>,
 }
 
 impl Pipeline {
+    /// The pipeline `options` ask for on `rig` ([`Options::pipeline`]).
+    ///
+    /// # Errors
+    /// As [`Options::pipeline`].
+    pub fn new(
+        rig: impl Into<Arc<Rig>>,
+        options: &Options,
+    ) -> Result<Pipeline, crate::options::OptionsError> {
+        options.pipeline(rig)
+    }
+
     /// A builder for `rig`, learning-free with the default [`SweepConfig`]
     /// until a depth source is chosen.
     pub fn builder(rig: impl Into<Arc<Rig>>) -> PipelineBuilder {
@@ -280,7 +330,20 @@ impl Pipeline {
             kernel: None,
             tracking: None,
             offline: None,
+            output_skeleton: OutputSkeleton::default(),
+            options: None,
         }
+    }
+
+    /// The options the pipeline was made from (`None` where it was built
+    /// with [`Pipeline::builder`] alone).
+    pub fn options(&self) -> Option<&Options> {
+        self.options.as_ref()
+    }
+
+    /// The joint set [`Pipeline::run_source`] gives.
+    pub fn output_skeleton(&self) -> OutputSkeleton {
+        self.output_skeleton
     }
 
     pub fn rig(&self) -> &Arc<Rig> {
@@ -473,6 +536,45 @@ impl Pipeline {
                 Ok(Frame3d { number: frame, poses })
             })
             .collect()
+    }
+
+    /// A whole recording as a file gets it: [`Pipeline::run_with_progress`]
+    /// over `frames` (COCO-17), then, where [`Pipeline::output_skeleton`] is
+    /// the input's and `source_skeleton` is another, each frame completed
+    /// from `source_frames` ([`Pipeline::full_skeleton`]). Returns the poses
+    /// and the joint set they are in.
+    ///
+    /// # Errors
+    /// As [`Pipeline::run`] and [`Pipeline::full_skeleton`].
+    pub fn run_source(
+        &self,
+        frames: &[Frame],
+        source_skeleton: Skeleton,
+        source_frames: &[Frame],
+        done: &(dyn Fn() + Sync),
+    ) -> Result<(Vec<Frame3d>, Skeleton), PipelineError> {
+        let out = self.run_with_progress(frames, done)?;
+        match self.output_skeleton {
+            OutputSkeleton::Input if source_skeleton != Skeleton::Coco17 => {
+                let config = FullSkeletonConfig::default();
+                let out = self.full_skeleton(source_skeleton, source_frames, out, &config)?;
+                Ok((out, source_skeleton))
+            }
+            OutputSkeleton::Input | OutputSkeleton::Coco17 => Ok((out, Skeleton::Coco17)),
+        }
+    }
+
+    /// [`Pipeline::run_source`] of detections as a reader gives them.
+    ///
+    /// # Errors
+    /// As [`Pipeline::run_source`].
+    pub fn run_detections(
+        &self,
+        detections: &Detections,
+        done: &(dyn Fn() + Sync),
+    ) -> Result<(Vec<Frame3d>, Skeleton), PipelineError> {
+        let d = detections;
+        self.run_source(&d.frames, d.source_skeleton, &d.source_frames, done)
     }
 
     /// A live stream through this pipeline: frames one at a time, in order,

@@ -5,6 +5,10 @@
 //! The clips come in as BVH text (the binary builds two CMU subject 13 clips
 //! in); everything here is seeded, so a seed gives the same scene.
 
+/// The shipped model `sweeppose demo` and `sweeppose bench` run by default:
+/// the demo's scenes are on the Shelf rig.
+pub const DEMO_MODEL: &str = "shelf";
+
 use std::path::Path;
 
 use rand::rngs::StdRng;

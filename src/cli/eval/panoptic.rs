@@ -4,7 +4,8 @@
 //! for detections (there are no shipped Panoptic detections); prints AP at
 //! 25/50/100/150 mm, MPJPE and recall as the release computes them.
 
-use super::{CalibrationArgs, MethodArgs, Output, print_report};
+use crate::cli::args::{CalibrationArgs, MethodArgs};
+use crate::cli::output::{Output, print_report, run_pipeline};
 use std::path::PathBuf;
 use sweeppose_core::synth::scene::SceneConfig;
 use sweeppose_eval::panoptic::{PanopticResult, read_sequence_folder, score_sequence, test_frames};
@@ -16,12 +17,12 @@ pub struct PanopticArgs {
     #[arg(long)]
     data: PathBuf,
     /// Frames A..B (frame numbers of the body3DScene files).
-    #[arg(long, value_parser = super::detections::parse_range)]
+    #[arg(long, value_parser = crate::cli::args::parse::parse_range)]
     frames: Option<std::ops::RangeInclusive<u64>>,
     /// 2D noise of the projected ground truth: pixels per axis, or
     /// fitted:FILE (a `fit-noise` model, which brings its own failures).
-    #[arg(long, default_value = "1", value_parser = super::parse_noise)]
-    noise: super::Noise,
+    #[arg(long, default_value = "1", value_parser = crate::cli::args::parse::parse_noise)]
+    noise: crate::cli::args::parse::Noise,
     /// Add the training's detector failures to the noise.
     #[arg(long)]
     detector_failures: bool,
@@ -40,9 +41,10 @@ pub fn run(a: PanopticArgs, json: bool, out: Output) -> anyhow::Result<()> {
         ..observation(a.noise.pixels(), a.detector_failures)
     };
     let frames = test_frames(&sequence.rig, &sequence.frames, &scene, a.seed);
-    let pipeline = a.method.pipeline(&sequence.rig, None)?;
-    let (estimates, seconds) = super::run_pipeline(&pipeline, &frames, out)?;
+    let options = super::per_frame(&a.method);
+    let pipeline = crate::cli::args::pipeline(&options, &sequence.rig)?;
+    let (estimates, seconds) = run_pipeline(&pipeline, &frames, out)?;
     let report = score_sequence(&estimates, &sequence.frames);
-    let result = PanopticResult::new(&sequence, super::method_name(&a.method), &report, seconds);
+    let result = PanopticResult::new(&sequence, options.method_name(), &report, seconds);
     print_report(&result, json)
 }

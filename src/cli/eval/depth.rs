@@ -2,8 +2,8 @@
 //! lands within a threshold of the truth, per method, on synthetic scenes:
 //! a table and the paper's person-level depth recall curve as a PNG.
 
-use super::scene_args::{SceneArgs, scene_set};
-use super::{Output, print_report};
+use crate::cli::args::{SceneArgs, scene_set};
+use crate::cli::output::{Output, print_report};
 use std::path::PathBuf;
 use sweeppose_core::Pipeline;
 use sweeppose_eval::depth_recall::DepthRecallTable;
@@ -42,7 +42,7 @@ pub fn run(a: DepthRecallArgs, json: bool, out: Output) -> anyhow::Result<()> {
         anyhow::bail!("--max-mm must be a positive number");
     }
     let scenes = scene_set(&a.scene, out)?;
-    let kernel = super::kernel_from_env()?;
+    let kernel = sweeppose_core::Options::default().resolve_kernel()?;
     let mut series: Vec<(String, Vec<f64>)> = Vec::new();
     for (i, path) in a.models.iter().enumerate() {
         let name = a.names.get(i).cloned().unwrap_or_else(|| {
@@ -50,7 +50,7 @@ pub fn run(a: DepthRecallArgs, json: bool, out: Output) -> anyhow::Result<()> {
                 .map_or_else(|| path.display().to_string(), |n| n.to_string_lossy().into())
         });
         let pipeline = Pipeline::builder(scenes.rig.clone())
-            .model(super::load_model(path)?)
+            .model(crate::cli::args::load_model(path)?)
             .kernel(kernel)
             .build()?;
         series.push((name, depth_errors(&pipeline, &scenes.frames)?));

@@ -1,14 +1,16 @@
 //! The synthetic scenes of held-out MoCap people in a rig, as the commands
 //! that score on them (`eval synthetic`, `eval depth-recall`) take them.
 
-use super::{CalibrationArgs, Output};
+use super::CalibrationArgs;
+use super::parse::{Noise, parse_noise, parse_range, parse_region};
+use crate::cli::output::Output;
 use std::path::PathBuf;
 use sweeppose_eval::scenes::{SceneError, SceneOptions, SceneSet};
 
 /// Synthetic scenes of held-out MoCap people in a rig (shared by the
 /// commands that score on them).
 #[derive(clap::Args)]
-pub(super) struct SceneArgs {
+pub struct SceneArgs {
     /// The rig to place people in.
     #[arg(long)]
     calibration: PathBuf,
@@ -26,16 +28,16 @@ pub(super) struct SceneArgs {
     #[arg(long, default_value_t = SceneOptions::default().seed)]
     seed: u64,
     /// People per scene, MIN..MAX.
-    #[arg(long, default_value = "1..5", value_parser = super::detections::parse_range)]
+    #[arg(long, default_value = "1..5", value_parser = parse_range)]
     persons: std::ops::RangeInclusive<u64>,
     /// Floor rectangle people stand in, X0..X1,Y0..Y1 in world mm (default:
     /// the area the rig sees with two cameras).
-    #[arg(long, value_parser = super::parse_region)]
+    #[arg(long, value_parser = parse_region)]
     region: Option<sweeppose_core::synth::scene::GroundRegion>,
     /// 2D noise: pixels per axis, or fitted:FILE (a `fit-noise` model,
     /// which brings its own failures).
-    #[arg(long, default_value = "1", value_parser = super::parse_noise)]
-    noise: super::Noise,
+    #[arg(long, default_value = "1", value_parser = parse_noise)]
+    noise: Noise,
     /// Add the training's detector failures (missed joints and people, swaps,
     /// false positives) to the noise.
     #[arg(long)]
@@ -50,7 +52,7 @@ pub(super) struct SceneArgs {
 
 impl SceneArgs {
     /// The library's options for these arguments.
-    pub(super) fn options(&self) -> SceneOptions {
+    pub fn options(&self) -> SceneOptions {
         SceneOptions {
             calibration: self.calibration.clone(),
             calibration_options: self.calib.options(),
@@ -71,7 +73,7 @@ impl SceneArgs {
 
 /// The rig (cut to `--cameras`) and the seeded test set the scene
 /// arguments describe; errors name the flags.
-pub(super) fn scene_set(a: &SceneArgs, out: Output) -> anyhow::Result<SceneSet> {
+pub fn scene_set(a: &SceneArgs, out: Output) -> anyhow::Result<SceneSet> {
     let set = sweeppose_eval::scenes::scene_set(&a.options()).map_err(|e| match e {
         SceneError::NoFrames => anyhow::anyhow!("--frames must be positive"),
         SceneError::BadNoise(_) => {

@@ -1,10 +1,12 @@
 //! `sweeppose eval`: the benchmark tables.
 
-use super::scene_args::{SceneArgs, scene_set};
-use super::{MethodArgs, Output, print_report};
-use anyhow::bail;
+mod depth;
+mod panoptic;
+
+use crate::cli::args::{MethodArgs, SceneArgs, pipeline, scene_set};
+use crate::cli::output::{Output, print_report, run_pipeline};
 use std::path::PathBuf;
-use sweeppose_core::Pipeline;
+use sweeppose_core::Options;
 use sweeppose_eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
 use sweeppose_eval::kernels::compare_kernels;
 use sweeppose_eval::pcp::{BenchmarkResult, Dataset, PcpTable, evaluate};
@@ -36,10 +38,10 @@ enum What {
     Shelf(Box<BenchmarkArgs>),
     /// Run a method on a CMU Panoptic sequence (projected ground truth plus
     /// noise as detections) and print AP, MPJPE and recall.
-    Panoptic(Box<super::eval_panoptic::PanopticArgs>),
+    Panoptic(Box<panoptic::PanopticArgs>),
     /// How often the person depth (the first stage) lands within a threshold
     /// of the truth, per model, on synthetic scenes; a table and a PNG curve.
-    DepthRecall(Box<super::eval_depth::DepthRecallArgs>),
+    DepthRecall(Box<depth::DepthRecallArgs>),
 }
 
 #[derive(clap::Args)]
@@ -70,7 +72,7 @@ struct BenchmarkArgs {
     #[command(flatten)]
     method: MethodArgs,
     /// Frames A..B instead of the protocol's test frames.
-    #[arg(long, value_parser = super::detections::parse_range)]
+    #[arg(long, value_parser = crate::cli::args::parse::parse_range)]
     frames: Option<std::ops::RangeInclusive<u64>>,
     /// Also write the poses (JSON Lines).
     #[arg(long)]
@@ -83,10 +85,11 @@ struct SyntheticArgs {
     scene: SceneArgs,
     #[command(flatten)]
     method: MethodArgs,
-    /// Also run the model on this engine kernel (e.g. avx512bf16) and report
-    /// how far its per-view joints move from the default kernel's.
-    #[arg(long)]
-    compare_kernel: Option<String>,
+    /// Also run the model on this engine kernel (e.g. avx512bf16), every
+    /// other option the same, and report how far its per-view joints move
+    /// from the first run's.
+    #[arg(long, value_parser = crate::cli::args::parse::parse_kernel)]
+    compare_kernel: Option<sweeppose_core::Kernel>,
 }
 
 #[derive(clap::Args)]
@@ -101,59 +104,44 @@ struct PcpArgs {
     #[arg(long)]
     pred: PathBuf,
     /// Frames A..B instead of the protocol's test frames.
-    #[arg(long, value_parser = super::detections::parse_range)]
+    #[arg(long, value_parser = crate::cli::args::parse::parse_range)]
     frames: Option<std::ops::RangeInclusive<u64>>,
 }
 
+/// The options `method` asks for, each frame on its own: the protocols
+/// score frames, and synthetic scenes are independent frames with nothing
+/// to track between them.
+fn per_frame(method: &MethodArgs) -> Options {
+    method.apply(Options::default().per_frame())
+}
+
+/// `options` on `kernel`: every other option carried.
+fn on_kernel(options: &Options, kernel: sweeppose_core::Kernel) -> Options {
+    Options { kernel: Some(kernel), ..options.clone() }
+}
+
 fn run_synthetic(a: SyntheticArgs, json: bool, out: Output) -> anyhow::Result<()> {
-    if a.method.model.is_none() && !a.method.fast && !a.method.no_model && !a.method.triangulate {
-        bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
-    }
-    let method = super::method_name(&a.method);
+    let options = per_frame(&a.method);
     let scenes = scene_set(&a.scene, out)?;
-    let pipeline = a.method.pipeline(&scenes.rig, None)?;
+    let pipeline = pipeline(&options, &scenes.rig)?;
     let frames: Vec<_> = scenes.frames.iter().map(|f| f.frame.clone()).collect();
-    let (estimates, elapsed) = super::run_pipeline(&pipeline, &frames, out)?;
+    let (estimates, elapsed) = run_pipeline(&pipeline, &frames, out)?;
     let mut score = SyntheticScore::default();
     for (f, e) in scenes.frames.iter().zip(&estimates) {
         score.add_frame(&f.people, &e.poses);
     }
-    let mut result = SyntheticResult::new(a.scene.options().rig_name(), method, &score, elapsed);
-    if let Some(name) = &a.compare_kernel {
-        let other = other_kernel_pipeline(&a.method, name, &scenes.rig)?;
+    let rig_name = a.scene.options().rig_name();
+    let mut result = SyntheticResult::new(rig_name, options.method_name(), &score, elapsed);
+    if let Some(kernel) = a.compare_kernel {
+        // The same options on the other kernel: only the kernel differs.
+        anyhow::ensure!(
+            options.method == sweeppose_core::Method::Sweep,
+            "--compare-kernel compares a model's engine kernels; not for --no-model or --triangulate"
+        );
+        let other = crate::cli::args::pipeline(&on_kernel(&options, kernel), &scenes.rig)?;
         result.kernels = Some(compare_kernels(&pipeline, &other, &scenes.frames)?);
     }
     print_report(&result, json)
-}
-
-/// The `--model` pipeline of `method` on engine kernel `name` instead of
-/// the default one (the method's other settings kept).
-fn other_kernel_pipeline(
-    method: &MethodArgs,
-    name: &str,
-    rig: &sweeppose_core::rig::Rig,
-) -> anyhow::Result<Pipeline> {
-    use sweeppose_core::nets::Kernel;
-    let Some(path) = &method.model_path()? else {
-        bail!("--compare-kernel compares a model's engine kernels; give --model");
-    };
-    let kernel = Kernel::from_name(name)
-        .filter(|k| k.is_available())
-        .ok_or_else(|| anyhow::anyhow!("--compare-kernel {name}: not a kernel this CPU has"))?;
-    let mut builder = Pipeline::builder(rig.clone()).model(super::load_model(path)?).kernel(kernel);
-    if let Some(range) = method.depth_range {
-        builder = builder.depth_range_mm(range);
-    }
-    if let Some(t) = method.fusion_threshold {
-        builder = builder.fusion_threshold_mm(t);
-    }
-    if let Some(m) = method.min_views {
-        builder = builder.min_views(m);
-    }
-    if let Some(on) = method.refine_choice() {
-        builder = builder.refine(on);
-    }
-    Ok(builder.build()?)
 }
 
 fn run_benchmark(
@@ -170,9 +158,6 @@ fn run_benchmark(
             e => e.into(),
         },
     )?;
-    if a.method.model.is_none() && !a.method.fast && !a.method.no_model && !a.method.triangulate {
-        bail!("give --model FILE, --no-model (learning-free) or --triangulate (baseline)");
-    }
     let cal = read_calibration(&folder.calibration, &Default::default())?;
     let gt = read_actors_gt(&folder.ground_truth)?;
     let ranges = evaluated_frames(dataset, a.frames.as_ref());
@@ -184,7 +169,8 @@ fn run_benchmark(
         frames.len(),
         folder.detections.display()
     ));
-    let (poses, elapsed) = super::run_method(&a.method, &cal.rig, &frames, out)?;
+    let options = per_frame(&a.method);
+    let (poses, elapsed) = run_pipeline(&pipeline(&options, &cal.rig)?, &frames, out)?;
     if let Some(path) = &a.out {
         let file = std::fs::File::create(path)
             .map_err(|e| anyhow::anyhow!("creating {}: {e}", path.display()))?;
@@ -200,7 +186,7 @@ fn run_benchmark(
     }
     let report = evaluate(dataset, &gt, &poses, &ranges, EVALUATED_ACTORS);
     let result = BenchmarkResult {
-        method: super::method_name(&a.method),
+        method: options.method_name(),
         frames_run: frames.len(),
         frames_per_second: frames.len() as f64 / elapsed.max(1e-9),
         pcp: PcpTable::from(&report),
@@ -234,8 +220,8 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::Campus(a) => run_benchmark(Dataset::Campus, *a, json, out),
         What::Shelf(a) => run_benchmark(Dataset::Shelf, *a, json, out),
         What::Synthetic(a) => run_synthetic(*a, json, out),
-        What::Panoptic(a) => super::eval_panoptic::run(*a, json, out),
-        What::DepthRecall(a) => super::eval_depth::run(*a, json, out),
+        What::Panoptic(a) => panoptic::run(*a, json, out),
+        What::DepthRecall(a) => depth::run(*a, json, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;
@@ -251,5 +237,36 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             }
             print_report(&PcpTable::from(&report), json)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Flags {
+        #[command(flatten)]
+        method: MethodArgs,
+    }
+
+    /// `--compare-kernel` runs the same set-up on another kernel: every
+    /// option the first run was given, `--joint-views` among them.
+    #[test]
+    fn the_compared_kernel_carries_every_other_option() {
+        let flags = [
+            "x", "--model", "shelf", "--joint-views", "2", "--fusion-threshold", "80",
+            "--no-refine", "--min-views", "1", "--depth-range", "1000..9000", "--kernel", "avx2",
+        ];
+        let options = per_frame(&Flags::try_parse_from(flags).unwrap().method);
+        let other = on_kernel(&options, sweeppose_core::Kernel::Portable);
+        assert_eq!(other.kernel, Some(sweeppose_core::Kernel::Portable));
+        assert_eq!(Options { kernel: options.kernel, ..other.clone() }, options);
+        assert_eq!(other.joint_views, Some(2));
+        let rig = sweeppose_core::test_support::shelf_rig();
+        let a = pipeline(&Options { kernel: None, ..options }, &rig).unwrap();
+        let b = pipeline(&other, &rig).unwrap();
+        assert_eq!(a.config(), b.config(), "the same sweep on both kernels");
     }
 }
