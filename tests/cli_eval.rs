@@ -309,5 +309,5 @@ fn kernel_comparison_is_part_of_the_synthetic_result() {
 
     let o = eval_on_shelf("synthetic", &["--no-model", "--compare-kernel", "portable"]);
     assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("give --model"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("compares a model's engine kernels"));
 }

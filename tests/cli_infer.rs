@@ -97,16 +97,17 @@ fn infer_errors_are_clean() {
     assert!(!out.status.success());
     assert!(stderr.contains("bad.jsonl") && stderr.contains("line 1"), "{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
-    // Neither a model nor --no-model: a clear request, not a guess.
+    // An option where it would be ignored: refused by its flag's name.
     let out = Command::new(env!("CARGO_BIN_EXE_sweeppose"))
-        .args(["infer", "--calibration"])
+        .args(["infer", "--triangulate", "--fusion-threshold", "100", "--calibration"])
         .arg(data("calibration_shelf.json"))
         .arg("--detections")
-        .arg(&bad)
+        .arg(data("shelf_pred.pkl"))
         .args(["--out"])
         .arg(dir.path().join("out.jsonl"))
         .output()
         .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--no-model"));
+    assert!(stderr.contains("error: --fusion-threshold: the triangulation method"), "{stderr}");
 }

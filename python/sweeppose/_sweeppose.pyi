@@ -116,12 +116,56 @@ class Frame3d:
         track from its first sighting, a stream from its confirmation on)."""
     def __len__(self) -> int: ...
 
+class Options:
+    """The method's options, the library's own (`sweeppose_core::Options`): each a keyword
+    of the same name as the command line's flag (with _ for -). Defaults are the
+    library's, not restated here (`...`): Options().to_dict() lists them."""
+
+    def __init__(
+        self,
+        *,
+        method: str = ...,
+        model: Optional[_Path] = ...,
+        fast: bool = ...,
+        depth_planes: Optional[int] = ...,
+        relative_planes: Optional[int] = ...,
+        score_function: Optional[str] = ...,
+        sigmas: Optional[Tuple[float, float]] = ...,
+        depth_range: Optional[Tuple[float, float]] = ...,
+        fusion_threshold: Optional[float] = ...,
+        min_views: Optional[int] = ...,
+        refine: Optional[bool] = ...,
+        joint_views: Optional[int] = ...,
+        kernel: Optional[str] = ...,
+        track: bool = ...,
+        track_max_distance: float = ...,
+        track_birth: int = ...,
+        track_max_gap: int = ...,
+        smooth: bool = ...,
+        smooth_min_cutoff: float = ...,
+        smooth_beta: float = ...,
+        smooth_d_cutoff: float = ...,
+        smooth_offline: Optional[bool] = ...,
+        smooth_accel: Optional[float] = ...,
+        smooth_noise: Optional[float] = ...,
+        limb_lengths: bool = ...,
+        fps: float = ...,
+        output_skeleton: str = ...,
+    ) -> None: ...
+    def to_dict(self) -> Dict[str, object]:
+        """Every option and its value."""
+    def replace(self, **kwargs: object) -> "Options":
+        """These options with some changed."""
+    def check(self) -> None:
+        """Raises Error for what a Pipeline would refuse."""
+
 class Pipeline:
     """The method set up for one rig: 2D detections per camera in, fused 3D poses out.
 
     model: "generic" (default), "shelf", "campus", a model file's path, or None
-    (learning-free). method: "sweep" or "triangulation". The other options are
-    `sweeppose infer`'s flags; the same options give the same poses.
+    (learning-free). options: an Options to start from; the keywords are Options'
+    (the command line's flags); the same options give the same poses as `sweeppose infer`.
+    By default run tracks people and smooths each track over the run, as infer does.
     """
 
     def __init__(
@@ -129,31 +173,33 @@ class Pipeline:
         rig: Rig,
         model: Union[str, "os.PathLike[str]", None] = "generic",
         *,
-        method: str = "sweep",
-        refine: Optional[bool] = None,
-        track: bool = False,
-        smooth: bool = False,
-        fusion_threshold: Optional[float] = None,
-        depth_range: Optional[Tuple[float, float]] = None,
-        min_views: Optional[int] = None,
-        kernel: Optional[str] = None,
-        depth_planes: Optional[int] = None,
-        relative_planes: Optional[int] = None,
-        score_function: Optional[str] = None,
-        sigmas: Optional[Tuple[float, float]] = None,
-        track_max_distance: float = 500.0,
-        track_birth: int = 2,
-        track_max_gap: int = 10,
-        smooth_min_cutoff: float = 1.0,
-        smooth_beta: float = 0.005,
-        smooth_d_cutoff: float = 1.0,
-        fps: float = 30.0,
-        smooth_offline: bool = False,
-        limb_lengths: bool = False,
-        smooth_accel: Optional[float] = None,
-        smooth_noise: Optional[float] = None,
-        joint_views: Optional[int] = None,
-        fast: bool = False,
+        options: Optional[Options] = None,
+        method: str = ...,
+        fast: bool = ...,
+        depth_planes: Optional[int] = ...,
+        relative_planes: Optional[int] = ...,
+        score_function: Optional[str] = ...,
+        sigmas: Optional[Tuple[float, float]] = ...,
+        depth_range: Optional[Tuple[float, float]] = ...,
+        fusion_threshold: Optional[float] = ...,
+        min_views: Optional[int] = ...,
+        refine: Optional[bool] = ...,
+        joint_views: Optional[int] = ...,
+        kernel: Optional[str] = ...,
+        track: bool = ...,
+        track_max_distance: float = ...,
+        track_birth: int = ...,
+        track_max_gap: int = ...,
+        smooth: bool = ...,
+        smooth_min_cutoff: float = ...,
+        smooth_beta: float = ...,
+        smooth_d_cutoff: float = ...,
+        smooth_offline: Optional[bool] = ...,
+        smooth_accel: Optional[float] = ...,
+        smooth_noise: Optional[float] = ...,
+        limb_lengths: bool = ...,
+        fps: float = ...,
+        output_skeleton: str = ...,
     ) -> None: ...
     def estimate(
         self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None
@@ -164,12 +210,15 @@ class Pipeline:
         frames: Union[Detections, Sequence[Union[Frame, _Views]]],
         *,
         skeleton: Optional[str] = None,
-        output_skeleton: str = "coco17",
+        output_skeleton: Optional[str] = None,
     ) -> List[Frame3d]:
-        """Every frame, in parallel with the GIL released, then tracked in order; output_skeleton="input" keeps Detections' own joint set."""
+        """Every frame, in parallel with the GIL released, then tracked and smoothed in order (by default);
+        output_skeleton="input" keeps Detections' own joint set (default "coco17", unless the
+        pipeline was given output_skeleton)."""
     def stream(self) -> "Stream":
         """A live stream: push frames one at a time, tracked over the pushes when the pipeline tracks.
-        Refused for a pipeline with smooth_offline=True (it needs the whole run)."""
+        Refused for a pipeline given smooth_offline=True (it needs the whole run); by default
+        a stream leaves run's offline smoothing out."""
     @property
     def rig(self) -> Rig:
         """The rig this pipeline runs on."""
@@ -178,10 +227,13 @@ class Pipeline:
         """The rig's camera names, in rig order."""
     @property
     def method(self) -> str:
-        """"sweep" (a model), "learning-free" or "triangulation"."""
+        """"sweep" (a model), "learning-free" or "triangulation", as method= takes it."""
     @property
     def model(self) -> Optional[str]:
         """The model's name or path; None without one."""
+    @property
+    def options(self) -> Dict[str, object]:
+        """Every option the pipeline was made with (as Options().to_dict())."""
     @property
     def kernel(self) -> str:
         """The inference engine's kernel in use."""
@@ -251,6 +303,17 @@ class Pose2SimTrial:
         out_dir: Optional[_Path] = None,
     ) -> Dict[str, object]:
         """Writes tracked results as the trial's Pose2Sim TRC files (pose-3d/<trial>_P<n>_<first>-<last>.trc)."""
+    def triangulate(
+        self,
+        model: Union[str, "os.PathLike[str]", None] = "generic",
+        *,
+        options: Optional[Options] = None,
+        fps: Optional[float] = None,
+        min_track_frames: Optional[int] = None,
+        out_dir: Optional[_Path] = None,
+        **kwargs: object,
+    ) -> Dict[str, object]:
+        """Pose2Sim's triangulation step on this trial (what `sweeppose pose2sim` runs); kwargs: Options'."""
 
 def read_detections(
     path: _Path,

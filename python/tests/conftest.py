@@ -30,7 +30,9 @@ def shelf_detections(shelf_rig):
 
 @pytest.fixture(scope="session")
 def shelf_pipeline(shelf_rig):
-    return sp.Pipeline(shelf_rig, model="shelf")
+    # Each frame on its own (a run is then estimate, frame by frame); the default
+    # pipeline, tracked and smoothed, has tests of its own (test_api.py).
+    return sp.Pipeline(shelf_rig, model="shelf", track=False)
 
 
 def _cargo_target() -> Path:

@@ -146,7 +146,7 @@ def test_tracking_gives_ids_from_the_first_frame_in_a_run(shelf_rig, shelf_detec
 def test_offline_smoothing_moves_tracked_joints_only_and_is_refused_by_a_stream(
     shelf_rig, shelf_detections
 ):
-    plain = sp.Pipeline(shelf_rig, model="shelf", track=True, track_birth=1)
+    plain = sp.Pipeline(shelf_rig, model="shelf", track_birth=1, smooth_offline=False)
     smoothed = sp.Pipeline(
         shelf_rig, model="shelf", track=True, track_birth=1, smooth_offline=True, limb_lengths=True
     )
@@ -158,10 +158,15 @@ def test_offline_smoothing_moves_tracked_joints_only_and_is_refused_by_a_stream(
     assert 0 < moved < 200, moved
     with pytest.raises(sp.Error, match="stream"):
         smoothed.stream()
-    with pytest.raises(sp.Error, match="needs track"):
-        sp.Pipeline(shelf_rig, model="shelf", smooth_offline=True)
-    with pytest.raises(sp.Error, match="needs smooth_offline"):
-        sp.Pipeline(shelf_rig, model="shelf", track=True, limb_lengths=True)
+    with pytest.raises(sp.Error, match="^smooth_offline: needs track"):
+        sp.Pipeline(shelf_rig, model="shelf", track=False, smooth_offline=True)
+    with pytest.raises(sp.Error, match="^limb_lengths: needs offline smoothing"):
+        sp.Pipeline(shelf_rig, model="shelf", smooth_offline=False, limb_lengths=True)
+    # The default smooths offline for run; a stream leaves it out rather than refuse.
+    default = sp.Pipeline(shelf_rig, model="shelf", track_birth=1)
+    for x, y in zip(default.run(shelf_detections), b):
+        assert x.track_ids == y.track_ids
+    assert len(default.stream().push(shelf_detections[0].views)) > 0
 
 
 def test_joint_views_find_everyone_with_less_work(shelf_rig, shelf_detections):
@@ -191,7 +196,7 @@ def test_fast_swaps_in_the_models_fast_variant(shelf_rig, shelf_detections):
     assert by_path.model.endswith("shelf-fast.safetensors")
     views = shelf_detections[0].views
     np.testing.assert_array_equal(fast.estimate(views).poses, by_path.estimate(views).poses)
-    with pytest.raises(sp.Error, match="fast=True needs a model"):
+    with pytest.raises(sp.Error, match="^fast: the learning-free method does not use it"):
         sp.Pipeline(shelf_rig, model=None, fast=True)
 
 
@@ -271,6 +276,30 @@ def test_tracked_results_write_one_trc_per_track(tmp_path, shelf_rig, shelf_dete
     assert len(written) == len(ids) > 1
     assert all(Path(w).is_file() for w in written)
     assert len(sp.write(tmp_path / "q.trc", results, per_track=False)) == 1
+
+
+def test_the_defaults_are_the_librarys_and_a_run_is_tracked_and_smoothed(shelf_rig, shelf_detections):
+    defaults = sp.Options().to_dict()
+    pipe = sp.Pipeline(shelf_rig)
+    # Python writes no default of its own: a pipeline made with no option holds the
+    # library's Options::default(), every field of it.
+    assert pipe.options == defaults
+    assert sp.Pipeline(shelf_rig, options=sp.Options()).options == defaults
+    assert defaults["track"] is True and defaults["smooth_offline"] is None
+    assert pipe.tracking and pipe.method == "sweep" and pipe.model == "generic"
+    # Every value `method` returns, the constructor takes.
+    for method in ["sweep", "learning-free", "triangulation"]:
+        assert sp.Pipeline(shelf_rig, method=method).method == method
+    results = pipe.run(shelf_detections)
+    assert all(t is not None for r in results for t in r.track_ids), "a run labels every frame"
+    per_frame = sp.Pipeline(shelf_rig, track=False).run(shelf_detections)
+    assert any(not np.array_equal(a.poses, b.poses) for a, b in zip(results, per_frame)), "smoothed"
+    # Options and keywords are one: a keyword on top of options changes its field alone.
+    opts = sp.Options(fusion_threshold=60.0, track=False)
+    both = sp.Pipeline(shelf_rig, options=opts, refine=False).options
+    assert both == {**defaults, "fusion_threshold": 60.0, "track": False, "refine": False}
+    assert opts.replace(track=True).to_dict()["track"] is True
+    assert repr(opts) == "Options(fusion_threshold=60.0, track=false)"
 
 
 def test_module_constants():

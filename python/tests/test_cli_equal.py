@@ -45,14 +45,15 @@ def test_frames_estimated_from_numpy_equal_infer_byte_for_byte(tmp_path, run_cli
 @pytest.mark.parametrize(
     "flags, kwargs",
     [
-        (["--model", SHELF, "--per-frame"], dict(model="shelf")),
-        (["--model", SHELF, "--track", "--smooth", "--no-smooth-offline"], dict(model="shelf", track=True, smooth=True)),
-        (["--model", SHELF], dict(model="shelf", track=True, smooth_offline=True)),
-        (["--model", SHELF, "--no-refine", "--fusion-threshold", "60", "--per-frame"], dict(model="shelf", refine=False, fusion_threshold=60.0)),
-        (["--no-model", "--depth-planes", "48", "--per-frame"], dict(model=None, depth_planes=48)),
-        (["--triangulate", "--per-frame"], dict(model=None, method="triangulation")),
+        (["--model", SHELF, "--per-frame"], dict(model="shelf", track=False)),
+        (["--model", SHELF, "--smooth", "--no-smooth-offline"], dict(model="shelf", smooth=True, smooth_offline=False)),
+        (["--model", SHELF], dict(model="shelf")),
+        (["--model", SHELF, "--no-refine", "--fusion-threshold", "60", "--per-frame"], dict(model="shelf", refine=False, fusion_threshold=60.0, track=False)),
+        (["--no-model", "--depth-planes", "48", "--per-frame"], dict(model=None, depth_planes=48, track=False)),
+        (["--triangulate", "--per-frame"], dict(model=None, method="triangulation", track=False)),
+        (["--model", SHELF, "--per-frame"], dict(options=sp.Options(model="shelf", track=False))),
     ],
-    ids=["shelf", "tracked", "infer-defaults", "unrefined", "learning-free", "triangulation"],
+    ids=["shelf", "tracked", "infer-defaults", "unrefined", "learning-free", "triangulation", "options"],
 )
 @pytest.mark.parametrize("ext", ["jsonl", "csv", "trc"])
 def test_a_run_writes_what_infer_writes(tmp_path, run_cli, shelf_rig, shelf_detections, flags, kwargs, ext):

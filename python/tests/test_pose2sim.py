@@ -74,7 +74,7 @@ def test_bad_trials_raise_naming_the_file(tmp_path):
         sp.Pose2SimTrial(tmp_path / "nowhere")
     (trial / "Config.toml").write_text("[project]\nmulti_person = true\n")
     t = sp.Pose2SimTrial(trial)
-    untracked = sp.Pipeline(sp.Rig.load(t.calibration)).run(
+    untracked = sp.Pipeline(sp.Rig.load(t.calibration), track=False).run(
         sp.read_detections(t.pose_dir, sp.Rig.load(t.calibration), skeleton=t.skeleton)
     )
     with pytest.raises(sp.Error, match="not tracked"):
@@ -112,12 +112,12 @@ def test_the_input_joint_set_from_python_equals_infer(tmp_path, run_cli):
     sp.write(tmp_path / "py.jsonl", full)
     run_cli(
         "infer", "--calibration", str(QUALISYS_CALIB), "--detections", str(OPENPOSE),
-        "--skeleton", "body25b", "--model", "generic", "--per-frame", "--out", str(tmp_path / "cli.jsonl"),
+        "--skeleton", "body25b", "--model", "generic", "--out", str(tmp_path / "cli.jsonl"),
     )
     assert (tmp_path / "py.jsonl").read_bytes() == (tmp_path / "cli.jsonl").read_bytes()
     back = sp.read_poses(tmp_path / "py.jsonl")
     assert back[0].skeleton == "body25b" and back[0].poses.shape[1:] == (25, 4)
     with pytest.raises(sp.Error, match="needs the Detections"):
         pipe.run(list(det), output_skeleton="input")
-    with pytest.raises(sp.Error, match="coco17"):
+    with pytest.raises(sp.Error, match="unknown output skeleton 'all'"):
         pipe.run(det, output_skeleton="all")

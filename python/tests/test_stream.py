@@ -43,23 +43,27 @@ def assert_same_frames(got, want, before_birth=0):
 @pytest.mark.parametrize(
     "options",
     [
-        dict(track=True),
-        dict(track=True, smooth=True),
-        dict(track=True, track_birth=1, track_max_gap=2),
         dict(),
+        dict(smooth=True),
+        dict(track_birth=1, track_max_gap=2),
+        dict(track=False),
     ],
     ids=["tracked", "smoothed", "born-at-once", "untracked"],
 )
 def test_pushing_frames_one_by_one_gives_what_run_gives(shelf_rig, views, options):
-    pipe = sp.Pipeline(shelf_rig, model="shelf", **options)
+    # A stream runs the causal stages of the pipeline (by default the same
+    # pipeline that smooths each track offline in a run): a run without the
+    # offline smoothing, frame by frame.
+    stream = sp.Pipeline(shelf_rig, model="shelf", **options).stream()
+    pipe = sp.Pipeline(shelf_rig, model="shelf", smooth_offline=False, **options)
     want = pipe.run(views)
-    stream = pipe.stream()
     got = [stream.push(v) for v in views]
-    birth = options.get("track_birth", 2) if options.get("track") else 1
+    tracked = options.get("track", True)
+    birth = options.get("track_birth", 2) if tracked else 1
     assert_same_frames(got, want, before_birth=birth - 1)
     assert stream.frames_pushed == len(views) and stream.next_frame == len(views)
     ids = {t for r in got for t in r.track_ids if t is not None}
-    if options.get("track"):
+    if tracked:
         assert len(ids) >= 3, "the Shelf people are tracked"
         assert all(r.track_ids[0] is not None for r in got[2:])
     else:
@@ -67,7 +71,7 @@ def test_pushing_frames_one_by_one_gives_what_run_gives(shelf_rig, views, option
 
 
 def test_frames_of_detections_keep_their_numbers(shelf_rig, shelf_detections):
-    pipe = sp.Pipeline(shelf_rig, model="shelf", track=True, track_birth=1)
+    pipe = sp.Pipeline(shelf_rig, model="shelf", track_birth=1, smooth_offline=False)
     want = pipe.run(shelf_detections)
     stream = pipe.stream()
     got = [stream.push(f) for f in shelf_detections]
@@ -98,7 +102,7 @@ def test_a_frame_keeps_its_number_and_frame_overrides_it(shelf_pipeline, shelf_d
 
 
 def test_streams_of_one_pipeline_are_independent(shelf_rig, views):
-    pipe = sp.Pipeline(shelf_rig, model="shelf", track=True, track_birth=1)
+    pipe = sp.Pipeline(shelf_rig, model="shelf", track_birth=1, smooth_offline=False)
     a, b = pipe.stream(), pipe.stream()
     first = [a.push(v) for v in views[:4]]
     # b starts with no tracks, however far a has gone, and a goes on unchanged.
@@ -109,7 +113,7 @@ def test_streams_of_one_pipeline_are_independent(shelf_rig, views):
 
 
 def test_a_refused_frame_is_not_counted_and_leaves_the_tracks(shelf_rig, views):
-    pipe = sp.Pipeline(shelf_rig, model="shelf", track=True, track_birth=1)
+    pipe = sp.Pipeline(shelf_rig, model="shelf", track_birth=1, smooth_offline=False)
     want = pipe.run(views)
     stream = pipe.stream()
     got = []
@@ -139,7 +143,7 @@ def test_a_frame_of_another_rig_is_refused(shelf_detections):
 
 
 def test_a_stream_can_be_pushed_from_another_thread(shelf_rig, views):
-    pipe = sp.Pipeline(shelf_rig, model="shelf", track=True)
+    pipe = sp.Pipeline(shelf_rig, model="shelf", smooth_offline=False)
     stream = pipe.stream()
     got = []
     worker = threading.Thread(target=lambda: got.extend(stream.push(v) for v in views))
@@ -199,10 +203,11 @@ def detections_jsonl(views):
 @pytest.mark.parametrize(
     "flags, options",
     [
+        ([], dict()),
         (["--track"], dict(track=True)),
         (["--track", "--smooth", "--track-birth", "1"], dict(track=True, smooth=True, track_birth=1)),
     ],
-    ids=["tracked", "smoothed"],
+    ids=["defaults", "tracked", "smoothed"],
 )
 def test_the_stream_writes_what_sweeppose_stream_writes(tmp_path, cli, shelf_rig, views, flags, options):
     proc = subprocess.run(

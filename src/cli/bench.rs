@@ -5,10 +5,10 @@
 
 use super::args::load_model;
 use super::output::Output;
-use sweeppose_core::Options;
-use sweeppose_eval::demo::DEMO_MODEL;
 use std::path::PathBuf;
+use sweeppose_core::Options;
 use sweeppose_core::nets::{Engine, Kernel};
+use sweeppose_eval::demo::DEMO_MODEL;
 use sweeppose_eval::speed::{
     FastFigures, Scenes, SpeedReport, check_model, curves, frame_ms, measure, scene_figures,
 };

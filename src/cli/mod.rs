@@ -138,7 +138,8 @@ mod tests {
         let Command::Pose2sim(p2s) = parse(&["pose2sim", "trial"]) else { unreachable!() };
         assert_eq!(p2s.options(), Options::default());
         // A flag changes its field and no other.
-        let flags = ["--fusion-threshold", "60", "--no-refine", "--per-frame", "--kernel", "portable"];
+        let flags =
+            ["--fusion-threshold", "60", "--no-refine", "--per-frame", "--kernel", "portable"];
         let Command::Infer(infer) = parse(&[&["infer"][..], &io, &flags].concat()) else {
             unreachable!()
         };

@@ -3,14 +3,11 @@
 //! folder, `pose/`) and writes `pose-3d/*.trc` as Pose2Sim names them, so that
 //! Pose2Sim's filtering, marker augmentation and kinematics run on them.
 
-use super::args::MethodArgs;
-use super::output::{Output, run_detections};
-use anyhow::Context;
+use super::args::{MethodArgs, checkpoint_reader};
+use super::output::Output;
 use std::path::PathBuf;
 use sweeppose_core::Options;
-use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
-use sweeppose_io::detections::{DetectionOptions, read_detections};
-use sweeppose_io::pose2sim::{Trial, default_min_track_frames, write_trcs};
+use sweeppose_io::pose2sim::{Progress, Settings, Trial, triangulate};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -52,6 +49,11 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         trial.multi_person,
         trial.calibration.display()
     ));
+    let settings = Settings {
+        fps: args.fps,
+        min_track_frames: args.min_track_frames,
+        out_dir: args.out_dir.clone(),
+    };
     let (rate_hz, assumed) = trial.rate_hz(args.fps);
     if assumed {
         out.note(&format!(
@@ -59,25 +61,25 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
              assumed, as Pose2Sim does without videos; give --fps"
         ));
     }
-    let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
-    let options = DetectionOptions {
-        skeleton: Some(trial.pose_model),
-        frames: trial.frame_range.map(|(s, e)| s..=e - 1),
-        ..DetectionOptions::default()
+    let bar = std::sync::OnceLock::new();
+    let progress = |p: Progress| match p {
+        Progress::Start { frames } => {
+            let _ = bar.set(out.progress(frames as u64, "frames"));
+        }
+        Progress::Frame => {
+            if let Some(b) = bar.get() {
+                b.inc(1);
+            }
+        }
     };
-    let det = read_detections(&trial.pose_dir, &cal.rig, &options)?;
-    anyhow::ensure!(
-        !det.frames.is_empty(),
-        "{}: no frames to triangulate",
-        trial.pose_dir.display()
-    );
-    let options = Options { fps: rate_hz, ..args.options() };
-    let pipeline = super::args::pipeline(&options, &cal.rig)?;
-    let (frames, skeleton, elapsed) = run_detections(&pipeline, &det, out)?;
-    let min_frames = args.min_track_frames.unwrap_or(default_min_track_frames(frames.len()));
-    let out_dir = args.out_dir.clone().unwrap_or_else(|| trial.output_dir());
-    let written = write_trcs(&trial, &frames, skeleton, rate_hz, min_frames, &out_dir)
-        .with_context(|| format!("writing the TRC files of {}", trial.dir.display()))?;
+    let done = triangulate(&trial, &args.options(), &settings, checkpoint_reader(), &progress)?;
+    if let Some(b) = bar.get() {
+        b.finish_and_clear();
+    }
+    for n in &done.notes {
+        out.note(n);
+    }
+    let (written, min_frames, elapsed) = (&done.written, done.min_track_frames, done.seconds);
     for p in &written.persons {
         if let Some(file) = &p.file {
             let missing = if p.missing_markers.is_empty() {
@@ -121,9 +123,9 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     }
     out.note(&format!(
         "{} frames in {:.1} s ({:.1} frames/s)",
-        frames.len(),
+        done.frames,
         elapsed,
-        frames.len() as f64 / elapsed.max(1e-9)
+        done.frames as f64 / elapsed.max(1e-9)
     ));
     Ok(())
 }

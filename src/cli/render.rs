@@ -2,8 +2,8 @@
 //! panel per camera with the 2D detections and the reprojected skeletons), and
 //! with `--rerun` the whole file as a rerun recording.
 
-use super::args::DetectionArgs;
 use super::args::CalibrationArgs;
+use super::args::DetectionArgs;
 use super::output::Output;
 use anyhow::bail;
 use std::path::PathBuf;

@@ -14,11 +14,11 @@
 
 use super::args::{CalibrationArgs, MethodArgs, TrackArgs};
 use super::output::{Output, note_planes};
-use sweeppose_core::Options;
 use anyhow::Context;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use sweeppose_core::Options;
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::DetectionOptions;
@@ -88,7 +88,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     }
     let rig = &cal.rig;
     let options = args.options();
-    options.check_stream()?;
+    options.check_stream().map_err(super::args::flag_error)?;
     let pipeline = super::args::pipeline(&options, rig)?;
     note_planes(&pipeline, out);
     let options = DetectionOptions {

@@ -71,9 +71,10 @@ impl std::fmt::Display for Method {
 impl FromStr for Method {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL.into_iter().find(|m| m.name() == s).ok_or_else(|| {
-            format!("unknown method '{s}' (sweep, learning-free, triangulation)")
-        })
+        Method::ALL
+            .into_iter()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| format!("unknown method '{s}' (sweep, learning-free, triangulation)"))
     }
 }
 
@@ -257,9 +258,9 @@ pub enum OptionsError {
     #[error("{option} = {value}: {why}")]
     Invalid { option: &'static str, value: String, why: &'static str },
     #[error(
-        "smooth_offline looks ahead over the whole run, which a stream cannot; use smooth (One-Euro, causal)"
+        "{option}: looks ahead over the whole run, which a stream cannot; use smooth (One-Euro, causal)"
     )]
-    OfflineInStream,
+    OfflineInStream { option: &'static str },
     #[error(
         "fast: {} has no fast variant (no <name>-fast.safetensors beside it, and no shipped one); give the fast model as the model",
         model.display()
@@ -279,6 +280,21 @@ pub enum OptionsError {
     Other { source: Box<dyn std::error::Error + Send + Sync> },
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
+}
+
+impl OptionsError {
+    /// The option the error is about, where it is about one (every message
+    /// then begins with its name, so that a front end can name it its way).
+    pub fn option(&self) -> Option<&'static str> {
+        match self {
+            OptionsError::NotUsed { option, .. }
+            | OptionsError::FixedByModel { option }
+            | OptionsError::Needs { option, .. }
+            | OptionsError::Invalid { option, .. }
+            | OptionsError::OfflineInStream { option } => Some(option),
+            _ => None,
+        }
+    }
 }
 
 /// Reads a training checkpoint (`.ckpt`) as a model: the train crate's, which
@@ -306,8 +322,11 @@ impl Options {
     /// # Errors
     /// [`OptionsError::OfflineInStream`].
     pub fn check_stream(&self) -> Result<(), OptionsError> {
-        if self.smooth_offline == Some(true) || self.limb_lengths {
-            return Err(OptionsError::OfflineInStream);
+        if self.smooth_offline == Some(true) {
+            return Err(OptionsError::OfflineInStream { option: "smooth_offline" });
+        }
+        if self.limb_lengths {
+            return Err(OptionsError::OfflineInStream { option: "limb_lengths" });
         }
         Ok(())
     }
@@ -428,7 +447,8 @@ impl Options {
     /// # Errors
     /// The first option out of its range, or given where it would be ignored.
     pub fn check(&self) -> Result<(), OptionsError> {
-        let not_used = |option, hint| Err(OptionsError::NotUsed { option, method: self.method, hint });
+        let not_used =
+            |option, hint| Err(OptionsError::NotUsed { option, method: self.method, hint });
         let shape: [(&'static str, bool); 4] = [
             ("depth_planes", self.depth_planes.is_some()),
             ("relative_planes", self.relative_planes.is_some()),
@@ -469,13 +489,19 @@ impl Options {
             if v > 0.0 && v.is_finite() {
                 Ok(())
             } else {
-                Err(OptionsError::Invalid { option, value: v.to_string(), why: "must be a positive number" })
+                Err(OptionsError::Invalid {
+                    option,
+                    value: v.to_string(),
+                    why: "must be a positive number",
+                })
             }
         };
         let planes = |option, v: Option<usize>| match v {
-            Some(d) if !(2..=1024).contains(&d) => {
-                Err(OptionsError::Invalid { option, value: d.to_string(), why: "must be in 2..=1024" })
-            }
+            Some(d) if !(2..=1024).contains(&d) => Err(OptionsError::Invalid {
+                option,
+                value: d.to_string(),
+                why: "must be in 2..=1024",
+            }),
             _ => Ok(()),
         };
         planes("depth_planes", self.depth_planes)?;
@@ -497,22 +523,38 @@ impl Options {
             positive("fusion_threshold", t)?;
         }
         if self.min_views == Some(0) {
-            return Err(OptionsError::Invalid { option: "min_views", value: "0".into(), why: "must be at least 1" });
+            return Err(OptionsError::Invalid {
+                option: "min_views",
+                value: "0".into(),
+                why: "must be at least 1",
+            });
         }
         if let Some(k) = self.joint_views
             && !(1..=64).contains(&k)
         {
-            return Err(OptionsError::Invalid { option: "joint_views", value: k.to_string(), why: "must be in 1..=64" });
+            return Err(OptionsError::Invalid {
+                option: "joint_views",
+                value: k.to_string(),
+                why: "must be in 1..=64",
+            });
         }
         positive("fps", self.fps)?;
         positive("track_max_distance", self.track_max_distance)?;
         if self.track_birth < 1 {
-            return Err(OptionsError::Invalid { option: "track_birth", value: "0".into(), why: "must be at least 1" });
+            return Err(OptionsError::Invalid {
+                option: "track_birth",
+                value: "0".into(),
+                why: "must be at least 1",
+            });
         }
         positive("smooth_min_cutoff", self.smooth_min_cutoff)?;
         positive("smooth_d_cutoff", self.smooth_d_cutoff)?;
         if !self.smooth_beta.is_finite() {
-            return Err(OptionsError::Invalid { option: "smooth_beta", value: self.smooth_beta.to_string(), why: "must be a finite number" });
+            return Err(OptionsError::Invalid {
+                option: "smooth_beta",
+                value: self.smooth_beta.to_string(),
+                why: "must be a finite number",
+            });
         }
         if let Some(a) = self.smooth_accel {
             positive("smooth_accel", a)?;
@@ -522,10 +564,16 @@ impl Options {
         }
         if !self.track {
             if self.smooth {
-                return Err(OptionsError::Needs { option: "smooth", needs: "track (it smooths tracks)" });
+                return Err(OptionsError::Needs {
+                    option: "smooth",
+                    needs: "track (it smooths tracks)",
+                });
             }
             if self.smooth_offline == Some(true) {
-                return Err(OptionsError::Needs { option: "smooth_offline", needs: "track (it smooths tracks)" });
+                return Err(OptionsError::Needs {
+                    option: "smooth_offline",
+                    needs: "track (it smooths tracks)",
+                });
             }
         }
         if !self.offline_on() {
@@ -535,7 +583,10 @@ impl Options {
                 ("smooth_noise", self.smooth_noise.is_some()),
             ];
             if let Some((option, _)) = offline_only.iter().find(|(_, set)| *set) {
-                return Err(OptionsError::Needs { option, needs: "offline smoothing (track, and smooth_offline not off)" });
+                return Err(OptionsError::Needs {
+                    option,
+                    needs: "offline smoothing (track, and smooth_offline not off)",
+                });
             }
         }
         Ok(())
@@ -564,10 +615,9 @@ impl Options {
         let mut builder = Pipeline::builder(rig).kernel(self.resolve_kernel()?);
         builder = match self.method {
             Method::Sweep => {
-                let model = self.load_model(checkpoint)?.ok_or(OptionsError::Needs {
-                    option: "method",
-                    needs: "a model",
-                })?;
+                let model = self
+                    .load_model(checkpoint)?
+                    .ok_or(OptionsError::Needs { option: "method", needs: "a model" })?;
                 builder.model(model)
             }
             Method::LearningFree => builder.learning_free(self.learning_free_config()),
@@ -655,7 +705,10 @@ mod tests {
         assert_eq!(serde_json::from_str::<Options>(&text).unwrap(), d);
         let some: Options =
             serde_json::from_str(r#"{"method": "learning-free", "kernel": "portable"}"#).unwrap();
-        assert_eq!(some, Options { method: Method::LearningFree, kernel: Some(Kernel::Portable), ..d });
+        assert_eq!(
+            some,
+            Options { method: Method::LearningFree, kernel: Some(Kernel::Portable), ..d }
+        );
         let err = serde_json::from_str::<Options>(r#"{"fusion_treshold": 3}"#).unwrap_err();
         assert!(err.to_string().contains("fusion_treshold"), "{err}");
         let err = serde_json::from_str::<Options>(r#"{"kernel": "avx9"}"#).unwrap_err();
@@ -694,9 +747,18 @@ mod tests {
             (Options { sigmas: Some([5.0, 5.0]), ..Options::default() }, "sigmas"),
             (Options { depth_planes: Some(32), ..Options::default() }, "depth_planes"),
             (Options { smooth: true, ..Options::default().per_frame() }, "smooth"),
-            (Options { smooth_offline: Some(true), ..Options::default().per_frame() }, "smooth_offline"),
-            (Options { limb_lengths: true, smooth_offline: Some(false), ..Options::default() }, "limb_lengths"),
-            (Options { smooth_accel: Some(3000.0), ..Options::default().per_frame() }, "smooth_accel"),
+            (
+                Options { smooth_offline: Some(true), ..Options::default().per_frame() },
+                "smooth_offline",
+            ),
+            (
+                Options { limb_lengths: true, smooth_offline: Some(false), ..Options::default() },
+                "limb_lengths",
+            ),
+            (
+                Options { smooth_accel: Some(3000.0), ..Options::default().per_frame() },
+                "smooth_accel",
+            ),
             (Options { depth_planes: Some(1), ..free.clone() }, "depth_planes"),
             (Options { fusion_threshold: Some(-1.0), ..Options::default() }, "fusion_threshold"),
             (Options { joint_views: Some(0), ..Options::default() }, "joint_views"),
@@ -723,17 +785,22 @@ mod tests {
     fn a_stream_refuses_offline_smoothing_asked_for_and_leaves_out_the_default() {
         assert!(Options::default().check_stream().is_ok());
         let asked = Options { smooth_offline: Some(true), ..Options::default() };
-        assert!(matches!(asked.check_stream(), Err(OptionsError::OfflineInStream)));
+        assert!(matches!(asked.check_stream(), Err(OptionsError::OfflineInStream { .. })));
     }
 
     #[test]
     fn models_resolve_by_file_shipped_name_fast_variant_and_checkpoint() {
         let root = crate::test_support::repo_root();
-        let file = Options { model: Some(root.join("models/shelf.safetensors")), ..Options::default() };
-        assert_eq!(file.load_model(None).unwrap().unwrap().config, shipped_model("shelf").unwrap().unwrap().config);
+        let file =
+            Options { model: Some(root.join("models/shelf.safetensors")), ..Options::default() };
+        assert_eq!(
+            file.load_model(None).unwrap().unwrap().config,
+            shipped_model("shelf").unwrap().unwrap().config
+        );
         let fast = Options { model: Some("shelf".into()), fast: true, ..Options::default() };
         assert_eq!(fast.model_path().unwrap(), Some(PathBuf::from("shelf-fast")));
-        let none = Options { model: Some("mine.safetensors".into()), fast: true, ..Options::default() };
+        let none =
+            Options { model: Some("mine.safetensors".into()), fast: true, ..Options::default() };
         assert!(matches!(none.model_path(), Err(OptionsError::NoFastVariant { .. })));
         let typo = Options { model: Some("genric".into()), ..Options::default() };
         let err = typo.load_model(None).unwrap_err();

@@ -30,6 +30,19 @@ pyo3::create_exception!(
      `OSError` instead."
 );
 
+/// Options that cannot become a pipeline: a model file that cannot be read
+/// is an `OSError` (`FileNotFoundError` for a bare word that is neither a
+/// file nor a shipped name), the rest `sweeppose.Error`.
+pub fn options_error(e: sweeppose_core::OptionsError) -> PyErr {
+    use sweeppose_core::OptionsError as E;
+    match e {
+        E::Model(m) => model_error(m),
+        E::Pipeline(p) => pipeline_error(p),
+        E::NoModel { .. } => PyFileNotFoundError::new_err(e.to_string()),
+        e => value_error(e.to_string()),
+    }
+}
+
 /// `sweeppose.Error` with `message`.
 pub fn value_error(message: impl Into<String>) -> PyErr {
     Error::new_err(message.into())

@@ -6,7 +6,9 @@
 //! `pyproject.toml` (`pip install .`); docs/python.md is the user's guide.
 //!
 //! - [`rig`]: `Rig` (calibrations, every format the CLI reads);
-//! - [`pipeline`]: `Pipeline` (the core's, built from keyword options as
+//! - [`options`]: `Options` (the core's, from keyword arguments: no default
+//!   is written here);
+//! - [`pipeline`]: `Pipeline` (the core's, built from `Options` as
 //!   `sweeppose infer` builds it from flags; the shipped models built in);
 //! - [`frames`]: `Frame`, `Detections`, `Frame3d`, `read_detections`,
 //!   `read_poses`, `write`;
@@ -20,6 +22,7 @@
 mod convert;
 mod errors;
 mod frames;
+mod options;
 mod pipeline;
 mod pose2sim;
 mod rig;
@@ -63,6 +66,7 @@ fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add("Error", py.get_type::<errors::Error>())?;
     m.add_class::<rig::PyRig>()?;
+    m.add_class::<options::PyOptions>()?;
     m.add_class::<pipeline::PyPipeline>()?;
     m.add_class::<stream::PyStream>()?;
     m.add_class::<frames::PyFrame>()?;

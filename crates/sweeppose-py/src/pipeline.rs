@@ -1,34 +1,29 @@
 //! `sweeppose.Pipeline`: the core's `Pipeline`, built from keyword options
 //! as `sweeppose infer` builds it from its flags.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use sweeppose_core::config::{ScoreFunction, SweepConfig};
-use sweeppose_core::nets::{Kernel, Model};
+use sweeppose_core::options::{Method, Options, OutputSkeleton};
 use sweeppose_core::pipeline::Pipeline;
 use sweeppose_core::pose::{Frame, Pose2d};
 use sweeppose_core::skeleton::Skeleton;
-use sweeppose_core::track::{OneEuroConfig, TrackerConfig};
-use sweeppose_core::{FullSkeletonConfig, OfflineSmoothing};
 
 use crate::convert::{parse_skeleton, views_from_dict};
-use crate::errors::{guard, model_error, pipeline_error, value_error};
+use crate::errors::{guard, options_error, pipeline_error, value_error};
 use crate::frames::{PyDetections, PyFrame, PyFrame3d};
+use crate::options::{PyOptions, to_python, with_kwargs};
 use crate::rig::PyRig;
 use crate::stream::PyStream;
 
-use sweeppose_core::nets::SHIPPED_MODELS;
-
-/// The `model=` argument: left out (the generic model), None (learning-free),
-/// a shipped model's name, or a path to a model file.
+/// The `model=` argument: left out (the options' model: the generic one by
+/// default), None (learning-free), or a shipped model's name or a path.
 pub enum ModelArg {
     Default,
     LearningFree,
-    Shipped(&'static str),
-    Path(PathBuf),
+    Given(PathBuf),
 }
 
 impl<'a, 'py> FromPyObject<'a, 'py> for ModelArg {
@@ -39,11 +34,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ModelArg {
             return Ok(ModelArg::LearningFree);
         }
         if let Ok(s) = obj.cast::<PyString>() {
-            let s = s.to_cow()?;
-            if let Some((name, _)) = SHIPPED_MODELS.iter().find(|(n, _)| *n == s.as_ref()) {
-                return Ok(ModelArg::Shipped(name));
-            }
-            return Ok(ModelArg::Path(PathBuf::from(s.as_ref())));
+            return Ok(ModelArg::Given(PathBuf::from(s.to_cow()?.as_ref())));
         }
         let path: PathBuf = obj.extract().map_err(|_| {
             pyo3::exceptions::PyTypeError::new_err(
@@ -51,122 +42,33 @@ impl<'a, 'py> FromPyObject<'a, 'py> for ModelArg {
                  model file, or None (learning-free)",
             )
         })?;
-        Ok(ModelArg::Path(path))
+        Ok(ModelArg::Given(path))
     }
 }
 
-/// `model`'s fast variant (`fast=True`, as the command line's `--fast`): a
-/// shipped name's `-fast` model, or the `<stem>-fast.safetensors` beside a file.
-fn fast_model(model: ModelArg, triangulation: bool) -> PyResult<ModelArg> {
-    use sweeppose_core::nets::shipped::{FastVariant, fast_variant_of};
-    let given = match model {
-        _ if triangulation => {
-            return Err(value_error("fast=True is for the sweep's networks, not triangulation"));
-        }
-        ModelArg::LearningFree => {
-            return Err(value_error(
-                "fast=True needs a model (it swaps in the model's fast variant)",
-            ));
-        }
-        ModelArg::Default => PathBuf::from("generic"),
-        ModelArg::Shipped(n) => PathBuf::from(n),
-        ModelArg::Path(p) => p,
-    };
-    match fast_variant_of(&given) {
-        Some(FastVariant::File(path)) => Ok(ModelArg::Path(path)),
-        Some(FastVariant::Shipped(name)) => Ok(ModelArg::Shipped(name)),
-        None => Err(value_error(format!(
-            "fast=True: {} has no fast variant; give the fast model as model=",
-            given.display()
-        ))),
+/// The options the arguments of `Pipeline(rig, model, *, options, **kwargs)`
+/// ask for: `options` (or the defaults), the model, then each keyword.
+///
+/// # Errors
+/// An unknown keyword or a value its option does not take.
+pub(crate) fn options_of(
+    model: &ModelArg,
+    options: Option<&Bound<'_, PyOptions>>,
+    kwargs: Option<&Bound<'_, PyDict>>,
+) -> PyResult<Options> {
+    let mut base = options.map_or_else(Options::default, |o| o.get().inner.clone());
+    match model {
+        ModelArg::Default => {}
+        ModelArg::LearningFree => base.method = Method::LearningFree,
+        ModelArg::Given(path) => base.model = Some(path.clone()),
     }
-}
-
-/// A shipped model by name.
-pub fn shipped_model(name: &str) -> PyResult<Model> {
-    match sweeppose_core::nets::shipped_model(name) {
-        Some(model) => model.map_err(model_error),
-        None => Err(value_error(format!(
-            "no shipped model '{name}' (shipped: {})",
-            sweeppose_core::nets::shipped::shipped_names().join(", ")
-        ))),
+    let mut options = with_kwargs(base, kwargs)?;
+    // model=None is the learning-free sweep, whatever `method` says of the
+    // sweep (it cannot be the model's).
+    if matches!(model, ModelArg::LearningFree) && options.method == Method::Sweep {
+        options.method = Method::LearningFree;
     }
-}
-
-/// A model file (a training checkpoint needs the CLI's `train` feature).
-fn model_file(path: &Path) -> PyResult<Model> {
-    if path.extension().is_some_and(|e| e == "ckpt") {
-        return Err(value_error(format!(
-            "{}: training checkpoints (.ckpt) are read by the command line built with the train \
-             feature; export a model file (.safetensors) to use it here",
-            path.display()
-        )));
-    }
-    Model::load(path).map_err(|e| {
-        let missing = matches!(&e, sweeppose_core::nets::ModelError::Io { source, .. }
-            if source.kind() == std::io::ErrorKind::NotFound);
-        if missing && path.components().count() == 1 && path.extension().is_none() {
-            // A bare word that is no file: most likely a misspelt shipped name.
-            pyo3::exceptions::PyFileNotFoundError::new_err(format!(
-                "{}: no such model file, and not a shipped model (generic, shelf, campus)",
-                path.display()
-            ))
-        } else {
-            model_error(e)
-        }
-    })
-}
-
-/// The engine's kernel: `name` if given, else `SWEEPPOSE_KERNEL` if set (as
-/// the command line reads it), else the fastest this CPU has.
-fn kernel(name: Option<&str>) -> PyResult<Kernel> {
-    let (name, from) = match name {
-        Some(n) => (n.to_string(), "kernel"),
-        None => match std::env::var("SWEEPPOSE_KERNEL") {
-            Ok(n) => (n.trim().to_string(), "SWEEPPOSE_KERNEL"),
-            Err(_) => return Ok(Kernel::best()),
-        },
-    };
-    let kernel = Kernel::from_name(&name).ok_or_else(|| {
-        value_error(format!(
-            "{from}={name:?}: unknown kernel (kernels: {})",
-            Kernel::ALL.map(|k| k.name()).join(", ")
-        ))
-    })?;
-    if !kernel.is_available() {
-        return Err(value_error(format!(
-            "{from}={name:?}: this CPU lacks the features it needs (available: {})",
-            Kernel::available().iter().map(|k| k.name()).collect::<Vec<_>>().join(", ")
-        )));
-    }
-    Ok(kernel)
-}
-
-fn score_function(name: &str) -> PyResult<ScoreFunction> {
-    match name {
-        "release-gaussian" => Ok(ScoreFunction::ReleaseGaussian),
-        "paper-gaussian" => Ok(ScoreFunction::PaperGaussian),
-        "laplacian" => Ok(ScoreFunction::Laplacian),
-        _ => Err(value_error(format!(
-            "unknown score function '{name}' (release-gaussian, paper-gaussian, laplacian)"
-        ))),
-    }
-}
-
-fn positive(what: &str, v: f64) -> PyResult<f64> {
-    if v > 0.0 && v.is_finite() {
-        Ok(v)
-    } else {
-        Err(value_error(format!("{what}={v}: must be a positive number")))
-    }
-}
-
-fn planes(what: &str, v: usize) -> PyResult<usize> {
-    if (2..=1024).contains(&v) {
-        Ok(v)
-    } else {
-        Err(value_error(format!("{what}={v}: must be in 2..=1024")))
-    }
+    Ok(options)
 }
 
 /// Frames as `run` takes them: shared with a `Detections`, or made here.
@@ -192,57 +94,35 @@ impl Frames {
 ///     model: "generic" (default: serves any rig), "shelf" or "campus" (the
 ///         shipped models), a path to a model file (.safetensors), or None
 ///         for the learning-free mode (depths read off the score volumes).
-///     method: "sweep" (default: the plane sweep) or "triangulation" (the
-///         baseline: cross-view matching and triangulation; no model).
-///     refine: after fusion, re-triangulate each joint from the detections
-///         that support the pose; None: the model's setting (on for the
-///         shipped models).
-///     track: give each person a stable track id over frames (`run`).
-///     smooth: One-Euro smoothing of each track's joints (needs track).
-///     smooth_offline: zero-lag smoothing of each track over the whole run
-///         (a Rauch-Tung-Striebel smoother; needs track; `run` only, a
-///         stream cannot look ahead).
-///     limb_lengths: with smooth_offline, hold each track's thigh, shin,
-///         upper-arm and forearm lengths at their median.
-///     fusion_threshold: fusion distance threshold, mean per-joint mm.
-///     depth_range: person depth range (lo, hi) in mm (default: derived
-///         per camera from the rig).
-///     min_views: keep people seen by at least this many target cameras.
-///     joint_views: run the joint stage (JointNet) on at most this many
-///         target views per person, the best by 2D confidence: less work
-///         per frame, less accurate (docs/performance.md).
-///     kernel: the inference engine's kernel ("portable", "avx2",
-///         "avx512", "avx512bf16", "avx2int8"; default: SWEEPPOSE_KERNEL
-///         if set, else the fastest fp32 kernel of this CPU).
-///     depth_planes, relative_planes, score_function, sigmas: the
-///         learning-free mode's sweep (a model fixes these).
-///     track_max_distance, track_birth, track_max_gap: tracking gate (mm),
-///         frames before a track gets an id, frames a track survives unseen.
-///     smooth_min_cutoff, smooth_beta, smooth_d_cutoff, fps: One-Euro
-///         settings (Hz, s/mm, Hz) and the input's frame rate (Hz).
-///     fast: the model's fast variant (`-fast`: narrower networks), as the
-///         command line's `--fast`.
-///     smooth_accel, smooth_noise: the offline smoother's joint
-///         acceleration (mm/s²) and measurement error (mm); None: fitted
-///         per joint to the run's tracks.
+///     options: an `Options` to start from (default: `Options()`, the
+///         library's defaults).
+///     **kwargs: any option of `Options` by name (`method`, `refine`,
+///         `track`, `smooth_offline`, `fusion_threshold`, `kernel`,
+///         `joint_views`, `fast`, ...; `Options().to_dict()` lists them with
+///         their defaults, docs/python.md says what each does), on top of
+///         `options`.
 ///
-/// The defaults are those of `sweeppose infer --per-frame` (`infer` also
-/// tracks and smooths by default: `track=True, smooth_offline=True` here);
-/// the same options give the same poses, bit for bit.
+/// The defaults are the library's and the command line's: the generic
+/// model; for `run`, people tracked and each track smoothed over the run
+/// (as `sweeppose infer`); `estimate` and `stream` get the causal stages
+/// only. The same options give the same poses as `sweeppose infer`, bit for
+/// bit.
 ///
 /// Raises:
-///     sweeppose.Error: an unknown option value, options that do not go
-///         together, a model that does not fit, or a rig the method cannot
-///         run on.
+///     sweeppose.Error: an unknown option or value, an option given where it
+///         would be ignored (`fusion_threshold` with
+///         `method="triangulation"`), a model that does not fit, or a rig
+///         the method cannot run on.
 ///     OSError: a model file cannot be read.
 #[pyclass(name = "Pipeline", module = "sweeppose", frozen)]
 pub struct PyPipeline {
     inner: Pipeline,
+    options: Options,
     rig: Py<PyRig>,
     cameras: Arc<Vec<String>>,
-    tracked: bool,
-    model: Option<String>,
-    method: &'static str,
+    /// `output_skeleton` where it was given: what `run` gives unless told
+    /// (else COCO-17, the arrays' contract).
+    output_skeleton: Option<OutputSkeleton>,
 }
 
 impl PyPipeline {
@@ -294,7 +174,11 @@ impl PyPipeline {
 
     /// One frame's 3D poses as the binding returns them (COCO-17).
     pub(crate) fn result(&self, frame: sweeppose_core::pose::Frame3d) -> PyFrame3d {
-        PyFrame3d { frame, skeleton: Skeleton::Coco17, tracked: self.tracked }
+        PyFrame3d { frame, skeleton: Skeleton::Coco17, tracked: self.tracked() }
+    }
+
+    fn tracked(&self) -> bool {
+        self.inner.tracking().is_some()
     }
 
     /// The core's pipeline.
@@ -330,175 +214,28 @@ impl PyPipeline {
 #[pymethods]
 impl PyPipeline {
     #[new]
-    #[pyo3(signature = (rig, model = ModelArg::Default, *, method = "sweep", refine = None, track = false, smooth = false, fusion_threshold = None, depth_range = None, min_views = None, kernel = None, depth_planes = None, relative_planes = None, score_function = None, sigmas = None, track_max_distance = 500.0, track_birth = 2, track_max_gap = 10, smooth_min_cutoff = 1.0, smooth_beta = 0.005, smooth_d_cutoff = 1.0, fps = 30.0, smooth_offline = false, limb_lengths = false, smooth_accel = None, smooth_noise = None, joint_views = None, fast = false))]
-    #[pyo3(
-        text_signature = "(rig, model='generic', *, method='sweep', refine=None, track=False, smooth=False, fusion_threshold=None, depth_range=None, min_views=None, kernel=None, depth_planes=None, relative_planes=None, score_function=None, sigmas=None, track_max_distance=500.0, track_birth=2, track_max_gap=10, smooth_min_cutoff=1.0, smooth_beta=0.005, smooth_d_cutoff=1.0, fps=30.0, smooth_offline=False, limb_lengths=False, smooth_accel=None, smooth_noise=None, joint_views=None, fast=False)"
-    )]
-    #[allow(clippy::too_many_arguments)]
+    #[pyo3(signature = (rig, model = ModelArg::Default, *, options = None, **kwargs))]
+    #[pyo3(text_signature = "(rig, model='generic', *, options=None, **kwargs)")]
     fn new(
         py: Python<'_>,
         rig: Bound<'_, PyRig>,
         model: ModelArg,
-        method: &str,
-        refine: Option<bool>,
-        track: bool,
-        smooth: bool,
-        fusion_threshold: Option<f64>,
-        depth_range: Option<(f64, f64)>,
-        min_views: Option<usize>,
-        kernel: Option<&str>,
-        depth_planes: Option<usize>,
-        relative_planes: Option<usize>,
-        score_function: Option<&str>,
-        sigmas: Option<(f64, f64)>,
-        track_max_distance: f64,
-        track_birth: u32,
-        track_max_gap: u32,
-        smooth_min_cutoff: f64,
-        smooth_beta: f64,
-        smooth_d_cutoff: f64,
-        fps: f64,
-        smooth_offline: bool,
-        limb_lengths: bool,
-        smooth_accel: Option<f64>,
-        smooth_noise: Option<f64>,
-        joint_views: Option<usize>,
-        fast: bool,
+        options: Option<Bound<'_, PyOptions>>,
+        kwargs: Option<&Bound<'_, PyDict>>,
     ) -> PyResult<PyPipeline> {
-        let triangulation = match method {
-            "sweep" => false,
-            "triangulation" => true,
-            _ => {
-                return Err(value_error(format!(
-                    "method={method:?}: unknown method (\"sweep\" or \"triangulation\")"
-                )));
-            }
-        };
-        let shape_flags = depth_planes.is_some()
-            || relative_planes.is_some()
-            || score_function.is_some()
-            || sigmas.is_some();
-        let model = if fast { fast_model(model, triangulation)? } else { model };
-        let mut builder = Pipeline::builder(rig.get().rig.clone()).kernel(self::kernel(kernel)?);
-        let (model_name, method_name) = match (triangulation, &model) {
-            (true, ModelArg::Default | ModelArg::LearningFree) => {
-                if shape_flags {
-                    return Err(value_error(
-                        "depth_planes, relative_planes, score_function and sigmas are the sweep's; \
-                         method=\"triangulation\" has none",
-                    ));
-                }
-                builder = builder.triangulation(Default::default());
-                (None, "triangulation")
-            }
-            (true, _) => {
-                return Err(value_error(
-                    "method=\"triangulation\" uses no model: leave model out (or give None)",
-                ));
-            }
-            (false, ModelArg::LearningFree) => {
-                let mut config = SweepConfig::default();
-                if let Some(d) = depth_planes {
-                    config.depth_planes = planes("depth_planes", d)?;
-                }
-                if let Some(d) = relative_planes {
-                    config.relative_planes = planes("relative_planes", d)?;
-                }
-                if let Some(f) = score_function {
-                    config.score_function = self::score_function(f)?;
-                }
-                if let Some((p, j)) = sigmas {
-                    config.pose_sigma = positive("sigmas[0]", p)?;
-                    config.joint_sigma = positive("sigmas[1]", j)?;
-                }
-                builder = builder.learning_free(config);
-                (None, "learning-free")
-            }
-            (false, m) => {
-                if shape_flags {
-                    return Err(value_error(
-                        "depth_planes, relative_planes, score_function and sigmas are fixed by the \
-                         model's training; they apply to model=None (learning-free) only",
-                    ));
-                }
-                let (loaded, name) = match m {
-                    ModelArg::Shipped(n) => (shipped_model(n)?, n.to_string()),
-                    ModelArg::Path(p) => (model_file(p)?, p.display().to_string()),
-                    _ => (shipped_model("generic")?, "generic".to_string()),
-                };
-                builder = builder.model(loaded);
-                (Some(name), "sweep")
-            }
-        };
-        if let Some((lo, hi)) = depth_range {
-            if !(lo > 0.0 && hi > lo && hi.is_finite()) {
-                return Err(value_error(format!("depth_range=({lo}, {hi}): need 0 < lo < hi")));
-            }
-            builder = builder.depth_range_mm([lo, hi]);
-        }
-        if let Some(t) = fusion_threshold {
-            builder = builder.fusion_threshold_mm(positive("fusion_threshold", t)?);
-        }
-        if let Some(m) = min_views {
-            builder = builder.min_views(m);
-        }
-        if let Some(on) = refine {
-            builder = builder.refine(on);
-        }
-        if let Some(k) = joint_views {
-            if k == 0 {
-                return Err(value_error("joint_views: must be at least 1"));
-            }
-            builder = builder.joint_views(k);
-        }
-        if smooth && !track {
-            return Err(value_error("smooth=True needs track=True"));
-        }
-        if smooth_offline && !track {
-            return Err(value_error("smooth_offline=True needs track=True"));
-        }
-        if limb_lengths && !smooth_offline {
-            return Err(value_error("limb_lengths=True needs smooth_offline=True"));
-        }
-        if smooth_offline {
-            builder = builder.offline_smoothing(OfflineSmoothing {
-                rate_hz: positive("fps", fps)?,
-                accel_mm_s2: smooth_accel.map(|v| positive("smooth_accel", v)).transpose()?,
-                noise_mm: smooth_noise.map(|v| positive("smooth_noise", v)).transpose()?,
-                limb_lengths,
-            });
-        }
-        if track {
-            if track_birth < 1 {
-                return Err(value_error("track_birth: must be at least 1"));
-            }
-            builder = builder.tracking(TrackerConfig {
-                max_distance_mm: positive("track_max_distance", track_max_distance)?,
-                birth_frames: track_birth,
-                max_gap: track_max_gap,
-                smoothing: if smooth {
-                    Some(OneEuroConfig {
-                        min_cutoff_hz: positive("smooth_min_cutoff", smooth_min_cutoff)?,
-                        beta: smooth_beta,
-                        d_cutoff_hz: positive("smooth_d_cutoff", smooth_d_cutoff)?,
-                        rate_hz: positive("fps", fps)?,
-                    })
-                } else {
-                    None
-                },
-                ..TrackerConfig::default()
-            });
-        }
-        let inner =
-            py.detach(|| guard(|| builder.build())).map_err(|f| f.into_py(pipeline_error))?;
+        let options = options_of(&model, options.as_ref(), kwargs)?;
+        let asked = kwargs.and_then(|k| k.get_item("output_skeleton").ok().flatten()).is_some();
+        let core_rig = rig.get().rig.clone();
+        let inner = py
+            .detach(|| guard(|| options.pipeline(core_rig)))
+            .map_err(|f| f.into_py(options_error))?;
         let cameras = Arc::new(rig.get().names());
         Ok(PyPipeline {
             inner,
+            output_skeleton: asked.then_some(options.output_skeleton),
+            options,
             rig: rig.unbind(),
             cameras,
-            tracked: track,
-            model: model_name,
-            method: method_name,
         })
     }
 
@@ -549,10 +286,11 @@ impl PyPipeline {
     ///         `Frame`s or of dicts as `estimate` takes them (numbered by
     ///         position).
     ///     skeleton: the joint set of the dicts' keypoints (as `estimate`).
-    ///     output_skeleton: "coco17" (default: the method's 17 joints) or
-    ///         "input": `Detections` in their own joint set (BODY_25B's neck,
-    ///         head, heels and toes triangulated from the views that support
-    ///         each person, as `sweeppose infer` does by default).
+    ///     output_skeleton: "coco17" (the method's 17 joints; the default
+    ///         unless the pipeline was given `output_skeleton`) or "input":
+    ///         `Detections` in their own joint set (BODY_25B's neck, head,
+    ///         heels and toes triangulated from the views that support each
+    ///         person, as `sweeppose infer` does by default).
     ///
     /// Returns:
     ///     list[Frame3d]: one per frame, in order.
@@ -560,17 +298,21 @@ impl PyPipeline {
     /// Raises:
     ///     sweeppose.Error: as `estimate`, frames read for another rig, or
     ///         `output_skeleton="input"` for frames that are not `Detections`.
-    #[pyo3(signature = (frames, *, skeleton = None, output_skeleton = "coco17"))]
+    #[pyo3(signature = (frames, *, skeleton = None, output_skeleton = None))]
     fn run(
         &self,
         py: Python<'_>,
         frames: &Bound<'_, PyAny>,
         skeleton: Option<&str>,
-        output_skeleton: &str,
+        output_skeleton: Option<&str>,
     ) -> PyResult<Vec<PyFrame3d>> {
-        let source = match output_skeleton {
-            "coco17" => None,
-            "input" => {
+        let joint_set = match output_skeleton {
+            Some(name) => name.parse::<OutputSkeleton>().map_err(value_error)?,
+            None => self.output_skeleton.unwrap_or(OutputSkeleton::Coco17),
+        };
+        let source = match joint_set {
+            OutputSkeleton::Coco17 => None,
+            OutputSkeleton::Input => {
                 let Ok(det) = frames.cast::<PyDetections>() else {
                     return Err(value_error(
                         "output_skeleton=\"input\" needs the Detections of read_detections \
@@ -581,30 +323,23 @@ impl PyPipeline {
                 (det.source_skeleton != Skeleton::Coco17)
                     .then(|| (det.source_skeleton, det.source_frames.clone()))
             }
-            other => {
-                return Err(value_error(format!(
-                    "output_skeleton \"{other}\": \"coco17\" or \"input\""
-                )));
-            }
         };
         let frames = self.frames(frames, skeleton)?;
         let inner = &self.inner;
         let (out, joint_set) = py
             .detach(|| {
                 guard(|| {
-                    let out = inner.run(frames.as_slice())?;
+                    let frames = frames.as_slice();
                     match &source {
-                        None => Ok((out, Skeleton::Coco17)),
-                        Some((sk, src)) => inner
-                            .full_skeleton(*sk, src, out, &FullSkeletonConfig::default())
-                            .map(|o| (o, *sk)),
+                        None => Ok((inner.run(frames)?, Skeleton::Coco17)),
+                        Some((sk, src)) => inner.run_source(frames, *sk, src, &|| {}),
                     }
                 })
             })
             .map_err(|f| f.into_py(pipeline_error))?;
         Ok(out
             .into_iter()
-            .map(|frame| PyFrame3d { frame, skeleton: joint_set, tracked: self.tracked })
+            .map(|frame| PyFrame3d { frame, skeleton: joint_set, tracked: self.tracked() })
             .collect())
     }
 
@@ -621,15 +356,12 @@ impl PyPipeline {
     ///     Stream: `push(views, *, skeleton, frame)` per frame.
     ///
     /// Raises:
-    ///     sweeppose.Error: the pipeline smooths offline (`smooth_offline`),
-    ///         which needs the whole run: use `smooth=True` for a stream.
+    ///     sweeppose.Error: the pipeline was asked to smooth offline
+    ///         (`smooth_offline=True`), which needs the whole run: use
+    ///         `smooth=True` for a stream. (By default a stream leaves the
+    ///         offline smoothing of `run` out.)
     fn stream(slf: &Bound<'_, Self>) -> PyResult<PyStream> {
-        if slf.borrow().inner.offline_smoothing().is_some() {
-            return Err(value_error(
-                "smooth_offline=True looks ahead over the whole run, which a stream cannot; \
-                 use smooth=True (One-Euro, causal) for a stream",
-            ));
-        }
+        slf.get().options.check_stream().map_err(options_error)?;
         Ok(PyStream::new(slf))
     }
 
@@ -645,16 +377,25 @@ impl PyPipeline {
         self.cameras.as_ref().clone()
     }
 
-    /// "sweep" (a model), "learning-free" or "triangulation".
+    /// "sweep" (a model), "learning-free" or "triangulation": as `method=`
+    /// takes it.
     #[getter]
     fn method(&self) -> &'static str {
-        self.method
+        self.options.method.name()
     }
 
-    /// The model: a shipped model's name or the file's path; None without one.
+    /// The model: a shipped model's name or the file's path (the fast
+    /// variant's with `fast=True`); None without one.
     #[getter]
     fn model(&self) -> Option<String> {
-        self.model.clone()
+        self.options.model_path().ok().flatten().map(|p| p.display().to_string())
+    }
+
+    /// The options the pipeline was made with, every one (as
+    /// `Options().to_dict()` lists them).
+    #[getter]
+    fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_python(py, &self.options)
     }
 
     /// The inference engine's kernel in use.
@@ -666,7 +407,7 @@ impl PyPipeline {
     /// Whether `run` tracks people over frames.
     #[getter]
     fn tracking(&self) -> bool {
-        self.tracked
+        self.tracked()
     }
 
     /// The sweep's settings as a dict (None for the triangulation baseline):
@@ -693,10 +434,10 @@ impl PyPipeline {
         format!(
             "Pipeline({} cameras, method={:?}, model={}, kernel={:?}{})",
             self.cameras.len(),
-            self.method,
-            self.model.as_deref().map_or("None".to_string(), |m| format!("{m:?}")),
+            self.method(),
+            self.model().map_or("None".to_string(), |m| format!("{m:?}")),
             self.inner.kernel().name(),
-            if self.tracked { ", track=True" } else { "" }
+            if self.tracked() { ", track=True" } else { "" }
         )
     }
 }

@@ -1,16 +1,20 @@
 //! `sweeppose.Pose2SimTrial`: a Pose2Sim trial folder, its settings resolved
 //! by `sweeppose_io::pose2sim`, and its TRC files written as Pose2Sim's
-//! triangulation writes them. `sweeppose.pose2sim.triangulate` (Python)
-//! joins it to `Rig`, `read_detections` and `Pipeline`.
+//! triangulation writes them; `triangulate` runs the whole step
+//! (`sweeppose_io::pose2sim::triangulate`, as `sweeppose pose2sim` does).
 
 use std::path::PathBuf;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
-use sweeppose_io::pose2sim::{Trial, default_min_track_frames, write_trcs};
+use sweeppose_io::pose2sim::{
+    Settings, Trial, TriangulateError, Written, default_min_track_frames, triangulate, write_trcs,
+};
 
-use crate::errors::{guard, io_error, read_error, value_error};
+use crate::errors::{guard, io_error, options_error, pipeline_error, read_error, value_error};
 use crate::frames::frames_from_results;
+use crate::options::PyOptions;
+use crate::pipeline::{ModelArg, options_of};
 
 /// A Pose2Sim trial folder as Pose2Sim lays it out: the `Config.toml` files
 /// of session, participant and trial (inner ones overriding), the session's
@@ -163,24 +167,46 @@ impl PyPose2SimTrial {
                 guard(|| write_trcs(&self.trial, &frames, skeleton, rate_hz, min_frames, &out_dir))
             })
             .map_err(|f| f.into_py(io_error))?;
-        let out = PyDict::new(py);
-        let persons = PyList::empty(py);
-        for p in &written.persons {
-            let person = PyDict::new(py);
-            person.set_item("track_id", p.track_id)?;
-            person.set_item("frames", p.frames)?;
-            person.set_item("file", p.file.as_ref().map(|f| f.display().to_string()))?;
-            person.set_item("missing_markers", p.missing_markers.clone())?;
-            person.set_item("interpolated", p.gaps.interpolated)?;
-            person.set_item("filled", p.gaps.filled)?;
-            person.set_item("empty", p.gaps.empty)?;
-            persons.append(person)?;
-        }
-        let left_out: Vec<(u64, usize, Option<u64>)> =
-            written.left_out.iter().map(|p| (p.track_id, p.frames, p.duplicate_of)).collect();
-        out.set_item("persons", persons)?;
-        out.set_item("left_out", left_out)?;
-        out.set_item("fps", rate_hz)?;
+        written_dict(py, &written, rate_hz)
+    }
+
+    /// Pose2Sim's triangulation step on this trial, done by the plane sweep
+    /// (`sweeppose_io::pose2sim::triangulate`, what `sweeppose pose2sim`
+    /// runs): the calibration and `pose/` read, the method run over the
+    /// whole trial at its frame rate, the persons written as `write_trcs`
+    /// writes them.
+    ///
+    /// Args:
+    ///     model, options, **kwargs: as `Pipeline` takes them (default: the
+    ///         library's options: the generic model, tracked and smoothed).
+    ///     fps, min_track_frames, out_dir: as `write_trcs`.
+    ///
+    /// Returns:
+    ///     dict: as `write_trcs`, and "frames" (how many were estimated).
+    ///
+    /// Raises:
+    ///     sweeppose.Error: a setting, the calibration, the detections or an
+    ///         option is wrong (the message names the file and the place).
+    ///     OSError: a file cannot be read or written.
+    #[pyo3(signature = (model = ModelArg::Default, *, options = None, fps = None, min_track_frames = None, out_dir = None, **kwargs))]
+    #[allow(clippy::too_many_arguments)]
+    fn triangulate<'py>(
+        &self,
+        py: Python<'py>,
+        model: ModelArg,
+        options: Option<Bound<'py, PyOptions>>,
+        fps: Option<f64>,
+        min_track_frames: Option<usize>,
+        out_dir: Option<PathBuf>,
+        kwargs: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let options = options_of(&model, options.as_ref(), kwargs)?;
+        let settings = Settings { fps, min_track_frames, out_dir };
+        let done = py
+            .detach(|| guard(|| triangulate(&self.trial, &options, &settings, None, &|_| {})))
+            .map_err(|f| f.into_py(triangulate_error))?;
+        let out = written_dict(py, &done.written, done.rate_hz)?;
+        out.set_item("frames", done.frames)?;
         Ok(out)
     }
 
@@ -191,5 +217,43 @@ impl PyPose2SimTrial {
             self.trial.pose_model_name,
             if self.trial.multi_person { "True" } else { "False" }
         )
+    }
+}
+
+/// What was written, as the dict `write_trcs` and `triangulate` return.
+fn written_dict<'py>(
+    py: Python<'py>,
+    written: &Written,
+    rate_hz: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let out = PyDict::new(py);
+    let persons = PyList::empty(py);
+    for p in &written.persons {
+        let person = PyDict::new(py);
+        person.set_item("track_id", p.track_id)?;
+        person.set_item("frames", p.frames)?;
+        person.set_item("file", p.file.as_ref().map(|f| f.display().to_string()))?;
+        person.set_item("missing_markers", p.missing_markers.clone())?;
+        person.set_item("interpolated", p.gaps.interpolated)?;
+        person.set_item("filled", p.gaps.filled)?;
+        person.set_item("empty", p.gaps.empty)?;
+        persons.append(person)?;
+    }
+    let left_out: Vec<(u64, usize, Option<u64>)> =
+        written.left_out.iter().map(|p| (p.track_id, p.frames, p.duplicate_of)).collect();
+    out.set_item("persons", persons)?;
+    out.set_item("left_out", left_out)?;
+    out.set_item("fps", rate_hz)?;
+    Ok(out)
+}
+
+/// A failed triangulation as the exception its cause calls for.
+fn triangulate_error(e: TriangulateError) -> PyErr {
+    match e {
+        TriangulateError::Read(r) => read_error(r),
+        TriangulateError::Options(o) => options_error(o),
+        TriangulateError::Pipeline(p) => pipeline_error(p),
+        TriangulateError::Write { source, .. } => io_error(source),
+        e @ TriangulateError::NoFrames { .. } => value_error(e.to_string()),
     }
 }

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use sweeppose_core::config::ScoreFunction;
 use sweeppose_core::nets::Model;
-use sweeppose_core::options::{CheckpointReader, Method, Options};
+use sweeppose_core::options::{CheckpointReader, Method, Options, OptionsError};
 
 use super::parse::{parse_kernel, parse_positive, parse_range_mm, parse_sigmas};
 
@@ -217,5 +217,15 @@ pub fn pipeline(
     options: &Options,
     rig: &sweeppose_core::rig::Rig,
 ) -> anyhow::Result<sweeppose_core::Pipeline> {
-    Ok(options.pipeline_with(rig.clone(), checkpoint_reader())?)
+    options.pipeline_with(rig.clone(), checkpoint_reader()).map_err(flag_error)
+}
+
+/// An options error as the command line says it: the option by its flag
+/// (`fusion_threshold` -> `--fusion-threshold`).
+pub fn flag_error(e: OptionsError) -> anyhow::Error {
+    let text = e.to_string();
+    match e.option().and_then(|o| text.strip_prefix(o).map(|rest| (o, rest))) {
+        Some((option, rest)) => anyhow::anyhow!("--{}{rest}", option.replace('_', "-")),
+        None => e.into(),
+    }
 }

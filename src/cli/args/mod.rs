@@ -11,7 +11,7 @@ mod scene;
 
 pub use calibration::CalibrationArgs;
 pub use detections::DetectionArgs;
-pub use method::{MethodArgs, TrackArgs, load_model, pipeline};
+pub use method::{MethodArgs, TrackArgs, checkpoint_reader, flag_error, load_model, pipeline};
 pub use scene::{SceneArgs, scene_set};
 
 #[cfg(test)]

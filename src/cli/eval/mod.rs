@@ -256,8 +256,20 @@ mod tests {
     #[test]
     fn the_compared_kernel_carries_every_other_option() {
         let flags = [
-            "x", "--model", "shelf", "--joint-views", "2", "--fusion-threshold", "80",
-            "--no-refine", "--min-views", "1", "--depth-range", "1000..9000", "--kernel", "avx2",
+            "x",
+            "--model",
+            "shelf",
+            "--joint-views",
+            "2",
+            "--fusion-threshold",
+            "80",
+            "--no-refine",
+            "--min-views",
+            "1",
+            "--depth-range",
+            "1000..9000",
+            "--kernel",
+            "avx2",
         ];
         let options = per_frame(&Flags::try_parse_from(flags).unwrap().method);
         let other = on_kernel(&options, sweeppose_core::Kernel::Portable);

@@ -32,10 +32,14 @@
 //!   names them), Y-up
 //!   metres, Pose2Sim's markers of the trial's `pose_model` (less those a
 //!   person never has: an all-empty column breaks Pose2Sim's scaling).
+//! * The step itself ([`triangulate`]): all of the above, with the method
+//!   run over the trial; the CLI and Python call it.
 
 mod output;
+mod triangulate;
 
 pub use output::{GapReport, PersonTrack, Written, write_trcs};
+pub use triangulate::{Progress, Settings, TriangulateError, Triangulated, triangulate};
 
 use crate::{ReadError, read_text};
 use std::path::{Path, PathBuf};
