@@ -4,7 +4,7 @@
 //! serialised `speed::SpeedReport`.
 
 use super::args::load_model;
-use super::output::Output;
+use super::output::{Output, print_report};
 use std::path::PathBuf;
 use sweeppose_core::Options;
 use sweeppose_core::nets::{Engine, Kernel};
@@ -159,78 +159,5 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     };
     let cpu = sweeppose_eval::cpu::Cpu::this_machine();
     let report = SpeedReport { cpu, kernel: default.name(), kernels: figures, curves, fast };
-    if args.json {
-        println!("{}", serde_json::to_string(&report)?);
-    } else {
-        print_tables(&report);
-    }
-    Ok(())
-}
-
-/// The report as markdown tables.
-fn print_tables(report: &SpeedReport) {
-    println!("CPU: {}", report.cpu.describe());
-    println!("default kernel: {}", report.kernel);
-    println!();
-    println!(
-        "| kernel | JointNet poses/s (batch 1 / 15 / 64) | GFLOP/s at 64 | PoseNet poses/s (1 / 15 / 64) |"
-    );
-    println!("|---|---:|---:|---:|");
-    for f in &report.kernels {
-        let triple = |v: &[f64]| format!("{:.0} / {:.0} / {:.0}", v[0], v[1], v[2]);
-        println!(
-            "| {} | {} | {:.0} | {} |",
-            f.kernel.name(),
-            triple(&f.jointnet),
-            f.jointnet_gflops[2],
-            triple(&f.posenet)
-        );
-    }
-    println!();
-    println!(
-        "| kernel | frames | stream fps | batched fps | score volumes | PoseNet | JointNet | fusion |"
-    );
-    println!("|---|---|---:|---:|---:|---:|---:|---:|");
-    for f in &report.kernels {
-        for (name, x) in
-            [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
-        {
-            let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
-            println!(
-                "| {} | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
-                f.kernel.name(),
-                x.stream_fps,
-                x.batched_fps,
-                s[0],
-                s[1],
-                s[2],
-                s[3]
-            );
-        }
-    }
-    if let Some(f) = &report.fast {
-        for (name, x) in
-            [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
-        {
-            let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
-            println!(
-                "| {}, --fast ({}) | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
-                report.kernel, f.model, x.stream_fps, x.batched_fps, s[0], s[1], s[2], s[3]
-            );
-        }
-    }
-    if let Some(c) = &report.curves {
-        println!();
-        println!("| persons (5 cameras) | ms per frame |");
-        println!("|---:|---:|");
-        for (p, ms) in &c.persons {
-            println!("| {p} | {ms:.2} |");
-        }
-        println!();
-        println!("| cameras (4 persons) | ms per frame |");
-        println!("|---:|---:|");
-        for (n, ms) in &c.cameras {
-            println!("| {n} | {ms:.2} |");
-        }
-    }
+    print_report(&report, args.json)
 }

@@ -15,6 +15,8 @@
 //! `sweeppose bench --json` document (poses and frames per second rounded to
 //! whole numbers, by batch size as a string key).
 
+mod markdown;
+
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rayon::prelude::*;
@@ -34,8 +36,8 @@ use sweeppose_io::ReadError;
 use sweeppose_io::calibration::{CalibrationOptions, voxelpose};
 
 /// The Shelf and Campus calibrations the test data ships (VoxelPose JSON).
-pub const SHELF_CALIBRATION: &str = include_str!("../../../tests/data/calibration_shelf.json");
-pub const CAMPUS_CALIBRATION: &str = include_str!("../../../tests/data/calibration_campus.json");
+pub const SHELF_CALIBRATION: &str = include_str!("../../../../tests/data/calibration_shelf.json");
+pub const CAMPUS_CALIBRATION: &str = include_str!("../../../../tests/data/calibration_campus.json");
 /// Batch sizes of the network figures (the ORT anchor's).
 pub const BATCHES: [usize; 3] = [1, 15, 64];
 /// The joints (J) a benchmarked model must have.

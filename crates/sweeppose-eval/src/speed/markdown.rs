@@ -1,0 +1,98 @@
+//! The benchmark's result as the Markdown tables `sweeppose bench` prints.
+
+use std::fmt::Write;
+
+use super::SpeedReport;
+use crate::report::Report;
+
+/// One line into `out` (writing to a `String` cannot fail).
+macro_rules! row {
+    ($out:expr, $($arg:tt)*) => {
+        let _ = writeln!($out, $($arg)*);
+    };
+}
+
+impl Report for SpeedReport {
+    fn to_markdown(&self) -> String {
+        let report = self;
+        let mut out = String::new();
+
+        row!(out, "CPU: {}", report.cpu.describe());
+        row!(out, "default kernel: {}", report.kernel);
+        out.push('\n');
+        row!(
+            out,
+            "| kernel | JointNet poses/s (batch 1 / 15 / 64) | GFLOP/s at 64 | PoseNet poses/s (1 / 15 / 64) |"
+        );
+        row!(out, "|---|---:|---:|---:|");
+        for f in &report.kernels {
+            let triple = |v: &[f64]| format!("{:.0} / {:.0} / {:.0}", v[0], v[1], v[2]);
+            row!(
+                out,
+                "| {} | {} | {:.0} | {} |",
+                f.kernel.name(),
+                triple(&f.jointnet),
+                f.jointnet_gflops[2],
+                triple(&f.posenet)
+            );
+        }
+        out.push('\n');
+        row!(
+            out,
+            "| kernel | frames | stream fps | batched fps | score volumes | PoseNet | JointNet | fusion |"
+        );
+        row!(out, "|---|---|---:|---:|---:|---:|---:|---:|");
+        for f in &report.kernels {
+            for (name, x) in
+                [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
+            {
+                let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
+                row!(
+                    out,
+                    "| {} | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
+                    f.kernel.name(),
+                    x.stream_fps,
+                    x.batched_fps,
+                    s[0],
+                    s[1],
+                    s[2],
+                    s[3]
+                );
+            }
+        }
+        if let Some(f) = &report.fast {
+            for (name, x) in
+                [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
+            {
+                let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
+                row!(
+                    out,
+                    "| {}, --fast ({}) | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
+                    report.kernel,
+                    f.model,
+                    x.stream_fps,
+                    x.batched_fps,
+                    s[0],
+                    s[1],
+                    s[2],
+                    s[3]
+                );
+            }
+        }
+        if let Some(c) = &report.curves {
+            out.push('\n');
+            row!(out, "| persons (5 cameras) | ms per frame |");
+            row!(out, "|---:|---:|");
+            for (p, ms) in &c.persons {
+                row!(out, "| {p} | {ms:.2} |");
+            }
+            out.push('\n');
+            row!(out, "| cameras (4 persons) | ms per frame |");
+            row!(out, "|---:|---:|");
+            for (n, ms) in &c.cameras {
+                row!(out, "| {n} | {ms:.2} |");
+            }
+        }
+        out
+    }
+}
