@@ -64,6 +64,7 @@ pub mod softargmax;
 pub mod sweep;
 pub mod synth;
 pub mod temporal;
+#[cfg(any(test, feature = "test-support"))]
 #[doc(hidden)]
 pub mod test_support;
 pub mod track;

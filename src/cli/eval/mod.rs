@@ -5,6 +5,7 @@ mod panoptic;
 
 use crate::cli::args::{MethodArgs, SceneArgs, pipeline, scene_set};
 use crate::cli::output::{Output, print_report, run_pipeline};
+use anyhow::Context;
 use std::path::PathBuf;
 use sweeppose_core::Options;
 use sweeppose_eval::benchmark::{EVALUATED_ACTORS, read_actors_gt};
@@ -172,17 +173,10 @@ fn run_benchmark(
     let options = per_frame(&a.method);
     let (poses, elapsed) = run_pipeline(&pipeline(&options, &cal.rig)?, &frames, out)?;
     if let Some(path) = &a.out {
-        let file = std::fs::File::create(path)
-            .map_err(|e| anyhow::anyhow!("creating {}: {e}", path.display()))?;
-        let mut w = sweeppose_io::output::jsonl::JsonlWriter::new(std::io::BufWriter::new(file));
-        for f in &poses {
-            sweeppose_io::output::PoseWriter::write_frame(
-                &mut w,
-                f,
-                sweeppose_core::skeleton::Skeleton::Coco17,
-            )?;
-        }
-        sweeppose_io::output::PoseWriter::finish(&mut w)?;
+        use sweeppose_io::output::{OutputFormat, trc::TrcOptions, write_poses};
+        let coco = sweeppose_core::skeleton::Skeleton::Coco17;
+        write_poses(path, OutputFormat::Jsonl, TrcOptions::default(), &poses, coco)
+            .with_context(|| format!("writing {}", path.display()))?;
     }
     let report = evaluate(dataset, &gt, &poses, &ranges, EVALUATED_ACTORS);
     let result = BenchmarkResult {
