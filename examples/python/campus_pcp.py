@@ -4,9 +4,10 @@
 
 CAMPUS_DIR holds `pred_campus_maskrcnn_hrnet_coco.testframes.json` and `actorsGT.mat`
 (default ../shared/data/campus beside the repository); the calibration is the shipped
-tests/data/calibration_campus.json. The options are those of docs/results.md's best row
-(`sweeppose eval campus --model models/campus.safetensors --fusion-threshold 50 --refine`).
-Writes campus_py.jsonl and prints `sweeppose eval pcp` of it (docs/python.md).
+tests/data/calibration_campus.json. The options are the library's defaults with the
+shipped Campus model, those of `sweeppose infer --model campus` (people tracked and each
+track smoothed over the run). Writes campus_py.jsonl and prints `sweeppose eval pcp` of it
+(docs/python.md).
 """
 
 import subprocess
@@ -22,7 +23,7 @@ cli = sys.argv[2] if len(sys.argv) > 2 else str(root / "target/release/sweeppose
 
 rig = sp.Rig.load(root / "tests/data/calibration_campus.json")
 frames = sp.read_detections(data / "pred_campus_maskrcnn_hrnet_coco.testframes.json", rig)
-pipe = sp.Pipeline(rig, model="campus", fusion_threshold=50.0, refine=True)
+pipe = sp.Pipeline(rig, model="campus")
 started = time.perf_counter()
 results = pipe.run(frames)
 seconds = time.perf_counter() - started

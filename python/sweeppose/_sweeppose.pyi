@@ -7,7 +7,9 @@ Pipeline.run(..., output_skeleton="input").
 """
 
 import os
-from typing import Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import Dict, Iterator, List, Mapping, Optional, Sequence, Tuple, TypedDict, Union
+
+from typing_extensions import Unpack
 
 import numpy as np
 import numpy.typing as npt
@@ -116,45 +118,51 @@ class Frame3d:
         track from its first sighting, a stream from its confirmation on)."""
     def __len__(self) -> int: ...
 
+class _PipelineOptions(TypedDict, total=False):
+    """The options Pipeline takes by keyword: Options' fields but the model (Pipeline's
+    second argument). Their defaults are the library's: Options().to_dict()."""
+
+    method: str
+    fast: bool
+    depth_planes: Optional[int]
+    relative_planes: Optional[int]
+    score_function: Optional[str]
+    sigmas: Optional[Tuple[float, float]]
+    depth_range: Optional[Tuple[float, float]]
+    fusion_threshold: Optional[float]
+    min_views: Optional[int]
+    refine: Optional[bool]
+    joint_views: Optional[int]
+    kernel: Optional[str]
+    track: bool
+    track_max_distance: float
+    track_birth: int
+    track_max_gap: int
+    smooth: bool
+    smooth_min_cutoff: float
+    smooth_beta: float
+    smooth_d_cutoff: float
+    smooth_offline: Optional[bool]
+    smooth_accel: Optional[float]
+    smooth_noise: Optional[float]
+    limb_lengths: bool
+    fps: float
+    output_skeleton: str
+
+class _Options(_PipelineOptions, total=False):
+    """Every field of Options."""
+
+    model: Optional[_Path]
+
 class Options:
     """The method's options, the library's own (`sweeppose_core::Options`): each a keyword
     of the same name as the command line's flag (with _ for -). Defaults are the
-    library's, not restated here (`...`): Options().to_dict() lists them."""
+    library's, not restated here: Options().to_dict() lists them."""
 
-    def __init__(
-        self,
-        *,
-        method: str = ...,
-        model: Optional[_Path] = ...,
-        fast: bool = ...,
-        depth_planes: Optional[int] = ...,
-        relative_planes: Optional[int] = ...,
-        score_function: Optional[str] = ...,
-        sigmas: Optional[Tuple[float, float]] = ...,
-        depth_range: Optional[Tuple[float, float]] = ...,
-        fusion_threshold: Optional[float] = ...,
-        min_views: Optional[int] = ...,
-        refine: Optional[bool] = ...,
-        joint_views: Optional[int] = ...,
-        kernel: Optional[str] = ...,
-        track: bool = ...,
-        track_max_distance: float = ...,
-        track_birth: int = ...,
-        track_max_gap: int = ...,
-        smooth: bool = ...,
-        smooth_min_cutoff: float = ...,
-        smooth_beta: float = ...,
-        smooth_d_cutoff: float = ...,
-        smooth_offline: Optional[bool] = ...,
-        smooth_accel: Optional[float] = ...,
-        smooth_noise: Optional[float] = ...,
-        limb_lengths: bool = ...,
-        fps: float = ...,
-        output_skeleton: str = ...,
-    ) -> None: ...
+    def __init__(self, **kwargs: Unpack[_Options]) -> None: ...
     def to_dict(self) -> Dict[str, object]:
         """Every option and its value."""
-    def replace(self, **kwargs: object) -> "Options":
+    def replace(self, **kwargs: Unpack[_Options]) -> "Options":
         """These options with some changed."""
     def check(self) -> None:
         """Raises Error for what a Pipeline would refuse."""
@@ -174,32 +182,7 @@ class Pipeline:
         model: Union[str, "os.PathLike[str]", None] = "generic",
         *,
         options: Optional[Options] = None,
-        method: str = ...,
-        fast: bool = ...,
-        depth_planes: Optional[int] = ...,
-        relative_planes: Optional[int] = ...,
-        score_function: Optional[str] = ...,
-        sigmas: Optional[Tuple[float, float]] = ...,
-        depth_range: Optional[Tuple[float, float]] = ...,
-        fusion_threshold: Optional[float] = ...,
-        min_views: Optional[int] = ...,
-        refine: Optional[bool] = ...,
-        joint_views: Optional[int] = ...,
-        kernel: Optional[str] = ...,
-        track: bool = ...,
-        track_max_distance: float = ...,
-        track_birth: int = ...,
-        track_max_gap: int = ...,
-        smooth: bool = ...,
-        smooth_min_cutoff: float = ...,
-        smooth_beta: float = ...,
-        smooth_d_cutoff: float = ...,
-        smooth_offline: Optional[bool] = ...,
-        smooth_accel: Optional[float] = ...,
-        smooth_noise: Optional[float] = ...,
-        limb_lengths: bool = ...,
-        fps: float = ...,
-        output_skeleton: str = ...,
+        **kwargs: Unpack[_PipelineOptions],
     ) -> None: ...
     def estimate(
         self, views: Union[_Views, Frame], *, skeleton: Optional[str] = None, frame: Optional[int] = None

@@ -311,7 +311,7 @@ def test_module_constants():
 
 # -- documentation and stubs --------------------------------------------------
 
-PUBLIC_CLASSES = [sp.Rig, sp.Pipeline, sp.Frame, sp.Detections, sp.Frame3d, sp.Stream, sp.Pose2SimTrial]
+PUBLIC_CLASSES = [sp.Rig, sp.Options, sp.Pipeline, sp.Frame, sp.Detections, sp.Frame3d, sp.Stream, sp.Pose2SimTrial]
 
 
 def public_members(cls):
@@ -347,3 +347,13 @@ def test_the_stubs_cover_every_public_name():
         stub = {n.name for n in top[cls.__name__].body if isinstance(n, ast.FunctionDef)}
         for member in public_members(cls):
             assert member in stub, f"{cls.__name__}.{member} missing from _sweeppose.pyi"
+
+
+def test_the_stubs_list_every_option_and_no_other():
+    tree = ast.parse((Path(sp.__file__).parent / "_sweeppose.pyi").read_text())
+    typed = {n.name: n for n in tree.body if isinstance(n, ast.ClassDef) and n.name.startswith("_")}
+    fields = lambda cls: [a.target.id for a in typed[cls].body if isinstance(a, ast.AnnAssign)]
+    keywords = fields("_PipelineOptions")
+    # The library's options, read from the library: the stub restates names, not defaults.
+    assert sorted(keywords + fields("_Options")) == sorted(sp.Options().to_dict())
+    assert "model" not in keywords, "Pipeline takes the model as its second argument"

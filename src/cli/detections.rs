@@ -1,22 +1,18 @@
 //! `sweeppose detections PATH --calibration F`: reads detections, prints a
 //! summary, and with `--out frames.jsonl` writes them as sweeppose JSON Lines.
 
-use super::args::{CalibrationArgs, DetectionArgs};
+use super::args::{DetectionArgs, RigArgs};
 use super::output::Output;
 use anyhow::Context;
 use std::path::PathBuf;
-use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::read_detections;
 
 #[derive(clap::Args)]
 pub struct Args {
     /// Detections: OpenPose folder, release .pkl/.json, COCO results .json, or .jsonl.
     path: PathBuf,
-    /// The rig the detections belong to.
-    #[arg(long)]
-    calibration: PathBuf,
     #[command(flatten)]
-    calib: CalibrationArgs,
+    rig: RigArgs,
     #[command(flatten)]
     input: DetectionArgs,
     /// Write the detections as sweeppose JSON Lines.
@@ -25,10 +21,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
-    let cal = read_calibration(&args.calibration, &args.calib.options())?;
-    for n in &cal.notes {
-        out.note(&format!("note: {n}"));
-    }
+    let cal = args.rig.read(out)?;
     let det = read_detections(&args.path, &cal.rig, &args.input.options())?;
     for (from, to) in &det.camera_map {
         if from != to {

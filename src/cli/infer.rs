@@ -5,24 +5,20 @@
 //! `full_skeleton` stage), or in COCO-17 as the method makes them. Every
 //! flag of the method maps onto the core's `Options`, whose defaults these are.
 
-use super::args::{CalibrationArgs, DetectionArgs, MethodArgs, TrackArgs};
+use super::args::{DetectionArgs, MethodArgs, RigArgs, TrackArgs};
 use super::output::{Output, run_detections};
 use anyhow::Context;
 use std::path::PathBuf;
 use sweeppose_core::options::{Options, OutputSkeleton};
 use sweeppose_core::skeleton::Skeleton;
-use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::read_detections;
 use sweeppose_io::output::trc::{TrcOptions, TrcUnits};
 use sweeppose_io::output::{OutputFormat, write_poses};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The rig's calibration file.
-    #[arg(long)]
-    calibration: PathBuf,
     #[command(flatten)]
-    calib: CalibrationArgs,
+    rig: RigArgs,
     /// 2D detections (OpenPose folder, release .pkl/.json, COCO results, .jsonl).
     #[arg(long)]
     detections: PathBuf,
@@ -64,10 +60,7 @@ impl Args {
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     // Before any work: an output nobody can write is known from its name.
     let format = OutputFormat::from_path(&args.out).map_err(anyhow::Error::msg)?;
-    let cal = read_calibration(&args.calibration, &args.calib.options())?;
-    for n in &cal.notes {
-        out.note(&format!("note: {n}"));
-    }
+    let cal = args.rig.read(out)?;
     let det = read_detections(&args.detections, &cal.rig, &args.input.options())?;
     for (from, to) in &det.camera_map {
         if from != to {

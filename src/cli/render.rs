@@ -2,24 +2,20 @@
 //! panel per camera with the 2D detections and the reprojected skeletons), and
 //! with `--rerun` the whole file as a rerun recording.
 
-use super::args::CalibrationArgs;
 use super::args::DetectionArgs;
+use super::args::RigArgs;
 use super::output::Output;
 use anyhow::bail;
 use std::path::PathBuf;
 use sweeppose_core::pose::Frame;
-use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::read_detections;
 use sweeppose_io::output::jsonl::read_poses;
 use sweeppose_render::{RenderOptions, frame_png};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The rig's calibration file.
-    #[arg(long)]
-    calibration: PathBuf,
     #[command(flatten)]
-    calib: CalibrationArgs,
+    rig: RigArgs,
     /// 3D poses (JSON Lines, as `infer` writes them).
     #[arg(long)]
     poses: PathBuf,
@@ -50,10 +46,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
              cargo build --release --features rerun"
         );
     }
-    let cal = read_calibration(&args.calibration, &args.calib.options())?;
-    for n in &cal.notes {
-        out.note(&format!("note: {n}"));
-    }
+    let cal = args.rig.read(out)?;
     let poses = read_poses(&args.poses)?;
     let Some(frame3d) = poses.iter().find(|f| f.number == args.frame) else {
         let have = match (poses.first(), poses.last()) {

@@ -12,15 +12,14 @@
 //! read to its output flushed; p50 and p99, ms) and the frames per second of
 //! processing (waiting for input not counted).
 
-use super::args::{CalibrationArgs, MethodArgs, TrackArgs};
+use super::args::{MethodArgs, RigArgs, TrackArgs};
 use super::output::{Output, note_planes};
 use anyhow::Context;
 use std::io::BufRead;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::{Duration, Instant};
 use sweeppose_core::Options;
 use sweeppose_core::skeleton::Skeleton;
-use sweeppose_io::calibration::read_calibration;
 use sweeppose_io::detections::DetectionOptions;
 use sweeppose_io::detections::jsonl::LineParser;
 use sweeppose_io::output::PoseWriter;
@@ -36,11 +35,8 @@ pub enum StreamFormat {
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The rig's calibration file.
-    #[arg(long)]
-    calibration: PathBuf,
     #[command(flatten)]
-    calib: CalibrationArgs,
+    rig: RigArgs,
     #[command(flatten)]
     method: MethodArgs,
     /// Detector joint set of the input: coco17, coco18, body25, body25b, halpe26.
@@ -82,10 +78,7 @@ fn percentile(sorted: &[Duration], q: f64) -> Duration {
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
-    let cal = read_calibration(&args.calibration, &args.calib.options())?;
-    for n in &cal.notes {
-        out.note(&format!("note: {n}"));
-    }
+    let cal = args.rig.read(out)?;
     let rig = &cal.rig;
     let options = args.options();
     options.check_stream().map_err(super::args::flag_error)?;

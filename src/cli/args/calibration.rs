@@ -1,7 +1,31 @@
 //! The calibration options of every subcommand that reads a rig.
 
 use super::parse::parse_size;
-use sweeppose_io::calibration::CalibrationOptions;
+use crate::cli::output::Output;
+use std::path::PathBuf;
+use sweeppose_io::calibration::{Calibration, CalibrationOptions, read_calibration};
+
+/// `--calibration FILE` and how to read it: the rig of every subcommand that
+/// reads one file of it.
+#[derive(clap::Args, Debug, Clone)]
+pub struct RigArgs {
+    /// The rig's calibration file (any supported format, decided by content).
+    #[arg(long)]
+    pub calibration: PathBuf,
+    #[command(flatten)]
+    pub calib: CalibrationArgs,
+}
+
+impl RigArgs {
+    /// The calibration, its notes said to the user.
+    pub fn read(&self, out: Output) -> anyhow::Result<Calibration> {
+        let cal = read_calibration(&self.calibration, &self.calib.options())?;
+        for n in &cal.notes {
+            out.note(&format!("note: {n}"));
+        }
+        Ok(cal)
+    }
+}
 
 /// Shared calibration options of every subcommand that reads a rig
 /// (defaults: `sweeppose_io::calibration::CalibrationOptions::default()`).

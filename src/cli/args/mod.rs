@@ -9,7 +9,7 @@ mod method;
 pub mod parse;
 mod scene;
 
-pub use calibration::CalibrationArgs;
+pub use calibration::{CalibrationArgs, RigArgs};
 pub use detections::DetectionArgs;
 pub use method::{MethodArgs, TrackArgs, checkpoint_reader, flag_error, load_model, pipeline};
 pub use scene::{SceneArgs, scene_set};
@@ -28,8 +28,6 @@ mod tests {
         #[command(flatten)]
         input: DetectionArgs,
         #[command(flatten)]
-        method: MethodArgs,
-        #[command(flatten)]
         tracking: TrackArgs,
     }
 
@@ -38,7 +36,7 @@ mod tests {
         let args = Shared::try_parse_from(["x"]).unwrap();
         assert_eq!(args.calib.options(), CalibrationOptions::default());
         assert_eq!(args.input.options(), sweeppose_io::detections::DetectionOptions::default());
-        let options = args.tracking.apply(args.method.apply(sweeppose_core::Options::default()));
+        let options = args.tracking.apply(sweeppose_core::Options::default());
         assert_eq!(options, sweeppose_core::Options::default());
         let help = Shared::command().render_long_help().to_string();
         for shown in ["[default: auto]", "[default: m]", "[default: 500]", "[default: 0.005]"] {

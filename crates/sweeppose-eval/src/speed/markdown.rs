@@ -2,7 +2,7 @@
 
 use std::fmt::Write;
 
-use super::SpeedReport;
+use super::{FrameFigures, SpeedReport};
 use crate::report::Report;
 
 /// One line into `out` (writing to a `String` cannot fail).
@@ -43,41 +43,11 @@ impl Report for SpeedReport {
         );
         row!(out, "|---|---|---:|---:|---:|---:|---:|---:|");
         for f in &report.kernels {
-            for (name, x) in
-                [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
-            {
-                let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
-                row!(
-                    out,
-                    "| {} | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
-                    f.kernel.name(),
-                    x.stream_fps,
-                    x.batched_fps,
-                    s[0],
-                    s[1],
-                    s[2],
-                    s[3]
-                );
-            }
+            scene_rows(&mut out, f.kernel.name(), [&f.shelf, &f.campus]);
         }
         if let Some(f) = &report.fast {
-            for (name, x) in
-                [("Shelf-like (5 cameras, 4 people)", &f.shelf), ("Campus-like (3, 3)", &f.campus)]
-            {
-                let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
-                row!(
-                    out,
-                    "| {}, --fast ({}) | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
-                    report.kernel,
-                    f.model,
-                    x.stream_fps,
-                    x.batched_fps,
-                    s[0],
-                    s[1],
-                    s[2],
-                    s[3]
-                );
-            }
+            let label = format!("{}, --fast ({})", report.kernel, f.model);
+            scene_rows(&mut out, &label, [&f.shelf, &f.campus]);
         }
         if let Some(c) = &report.curves {
             out.push('\n');
@@ -94,5 +64,24 @@ impl Report for SpeedReport {
             }
         }
         out
+    }
+}
+
+/// The rows of the two scenes' frames measured as `label`: frames per second
+/// and where the time goes.
+fn scene_rows(out: &mut String, label: &str, scenes: [&FrameFigures; 2]) {
+    let names = ["Shelf-like (5 cameras, 4 people)", "Campus-like (3, 3)"];
+    for (name, x) in names.iter().zip(scenes) {
+        let s = x.shares.to_array().map(|s| format!("{:.0} %", 100.0 * s));
+        row!(
+            out,
+            "| {label} | {name} | {:.0} | {:.0} | {} | {} | {} | {} |",
+            x.stream_fps,
+            x.batched_fps,
+            s[0],
+            s[1],
+            s[2],
+            s[3]
+        );
     }
 }
