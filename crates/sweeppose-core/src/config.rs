@@ -20,28 +20,11 @@ pub enum ScoreFunction {
     Laplacian,
 }
 
-impl ScoreFunction {
-    pub const ALL: [ScoreFunction; 3] =
-        [ScoreFunction::ReleaseGaussian, ScoreFunction::PaperGaussian, ScoreFunction::Laplacian];
-
-    /// The name options and model files use.
-    pub fn name(self) -> &'static str {
-        match self {
-            ScoreFunction::ReleaseGaussian => "release-gaussian",
-            ScoreFunction::PaperGaussian => "paper-gaussian",
-            ScoreFunction::Laplacian => "laplacian",
-        }
-    }
-}
-
-impl std::str::FromStr for ScoreFunction {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ScoreFunction::ALL.into_iter().find(|f| f.name() == s).ok_or_else(|| {
-            format!("unknown score function '{s}' (release-gaussian, paper-gaussian, laplacian)")
-        })
-    }
-}
+crate::names::named_choices!(ScoreFunction, "score function", {
+    ReleaseGaussian => "release-gaussian",
+    PaperGaussian => "paper-gaussian",
+    Laplacian => "laplacian",
+});
 
 /// The unit the sigmas are in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

@@ -53,6 +53,7 @@ pub mod estimate;
 pub mod full_skeleton;
 pub mod fuse;
 mod joint_views;
+mod names;
 pub mod nets;
 pub mod options;
 pub mod pipeline;

@@ -18,11 +18,11 @@
 //! cannot look ahead.
 
 use std::path::{Path, PathBuf};
-use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
 use crate::config::{ScoreFunction, SweepConfig};
+use crate::names::named_choices;
 use crate::nets::shipped::{FastVariant, fast_variant_of, shipped_model, shipped_names};
 use crate::nets::{Kernel, Model, ModelError};
 use crate::pipeline::{Pipeline, PipelineError};
@@ -49,34 +49,11 @@ pub enum Method {
     Triangulation,
 }
 
-impl Method {
-    pub const ALL: [Method; 3] = [Method::Sweep, Method::LearningFree, Method::Triangulation];
-
-    /// The name options files, Python and error messages use.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Sweep => "sweep",
-            Method::LearningFree => "learning-free",
-            Method::Triangulation => "triangulation",
-        }
-    }
-}
-
-impl std::fmt::Display for Method {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL
-            .into_iter()
-            .find(|m| m.name() == s)
-            .ok_or_else(|| format!("unknown method '{s}' (sweep, learning-free, triangulation)"))
-    }
-}
+named_choices!(Method, "method", {
+    Sweep => "sweep",
+    LearningFree => "learning-free",
+    Triangulation => "triangulation",
+});
 
 /// The joint set written where a run's poses are written to a file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -91,31 +68,7 @@ pub enum OutputSkeleton {
     Coco17,
 }
 
-impl OutputSkeleton {
-    pub fn name(self) -> &'static str {
-        match self {
-            OutputSkeleton::Input => "input",
-            OutputSkeleton::Coco17 => "coco17",
-        }
-    }
-}
-
-impl std::fmt::Display for OutputSkeleton {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for OutputSkeleton {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "input" => Ok(OutputSkeleton::Input),
-            "coco17" => Ok(OutputSkeleton::Coco17),
-            _ => Err(format!("unknown output skeleton '{s}' (input, coco17)")),
-        }
-    }
-}
+named_choices!(OutputSkeleton, "output skeleton", { Input => "input", Coco17 => "coco17" });
 
 /// What a user asks of the method; see the module doc. Field names are the
 /// Python keyword arguments' and (with `-` for `_`) the command line's flags.

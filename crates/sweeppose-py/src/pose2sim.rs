@@ -11,7 +11,7 @@ use sweeppose_io::pose2sim::{
     Settings, Trial, TriangulateError, Written, default_min_track_frames, triangulate, write_trcs,
 };
 
-use crate::errors::{guard, io_error, options_error, pipeline_error, read_error, value_error};
+use crate::errors::{guard, io_error, options_error, read_error, value_error};
 use crate::frames::frames_from_results;
 use crate::options::PyOptions;
 use crate::pipeline::{ModelArg, options_of};
@@ -252,7 +252,6 @@ fn triangulate_error(e: TriangulateError) -> PyErr {
     match e {
         TriangulateError::Read(r) => read_error(r),
         TriangulateError::Options(o) => options_error(o),
-        TriangulateError::Pipeline(p) => pipeline_error(p),
         TriangulateError::Write { source, .. } => io_error(source),
         e @ TriangulateError::NoFrames { .. } => value_error(e.to_string()),
     }

@@ -19,12 +19,16 @@ impl Report for SpeedReport {
 
         row!(out, "CPU: {}", report.cpu.describe());
         row!(out, "default kernel: {}", report.kernel);
-        out.push('\n');
-        row!(
-            out,
-            "| kernel | JointNet poses/s (batch 1 / 15 / 64) | GFLOP/s at 64 | PoseNet poses/s (1 / 15 / 64) |"
+        table_head(
+            &mut out,
+            &[
+                "kernel",
+                "JointNet poses/s (batch 1 / 15 / 64)",
+                "GFLOP/s at 64",
+                "PoseNet poses/s (1 / 15 / 64)",
+            ],
+            1,
         );
-        row!(out, "|---|---:|---:|---:|");
         for f in &report.kernels {
             let triple = |v: &[f64]| format!("{:.0} / {:.0} / {:.0}", v[0], v[1], v[2]);
             row!(
@@ -36,12 +40,9 @@ impl Report for SpeedReport {
                 triple(&f.posenet)
             );
         }
-        out.push('\n');
-        row!(
-            out,
-            "| kernel | frames | stream fps | batched fps | score volumes | PoseNet | JointNet | fusion |"
-        );
-        row!(out, "|---|---|---:|---:|---:|---:|---:|---:|");
+        let frames = ["kernel", "frames", "stream fps", "batched fps"];
+        let stages = ["score volumes", "PoseNet", "JointNet", "fusion"];
+        table_head(&mut out, &[&frames[..], &stages[..]].concat(), 2);
         for f in &report.kernels {
             scene_rows(&mut out, f.kernel.name(), [&f.shelf, &f.campus]);
         }
@@ -50,17 +51,13 @@ impl Report for SpeedReport {
             scene_rows(&mut out, &label, [&f.shelf, &f.campus]);
         }
         if let Some(c) = &report.curves {
-            out.push('\n');
-            row!(out, "| persons (5 cameras) | ms per frame |");
-            row!(out, "|---:|---:|");
-            for (p, ms) in &c.persons {
-                row!(out, "| {p} | {ms:.2} |");
-            }
-            out.push('\n');
-            row!(out, "| cameras (4 persons) | ms per frame |");
-            row!(out, "|---:|---:|");
-            for (n, ms) in &c.cameras {
-                row!(out, "| {n} | {ms:.2} |");
+            for (what, points) in
+                [("persons (5 cameras)", &c.persons), ("cameras (4 persons)", &c.cameras)]
+            {
+                table_head(&mut out, &[what, "ms per frame"], 0);
+                for (n, ms) in points {
+                    row!(out, "| {n} | {ms:.2} |");
+                }
             }
         }
         out
@@ -84,4 +81,12 @@ fn scene_rows(out: &mut String, label: &str, scenes: [&FrameFigures; 2]) {
             s[3]
         );
     }
+}
+
+/// A blank line, then a table's header: `left` columns aligned left, the
+/// rest (figures) right.
+fn table_head(out: &mut String, columns: &[&str], left: usize) {
+    let align: Vec<&str> =
+        (0..columns.len()).map(|i| if i < left { "---" } else { "---:" }).collect();
+    row!(out, "\n| {} |\n|{}|", columns.join(" | "), align.join("|"));
 }

@@ -133,11 +133,7 @@ pub(crate) fn coco_from_body(
 /// a Panoptic frame ([`panoptic::read_motions`]); `.pkl` → the release pool
 /// with its all-visible rule ([`release_pickle::read_motion`]).
 pub fn read_motion(path: &Path) -> Result<Vec<Motion>, ReadError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = lower_extension(path);
     match ext.as_str() {
         "bvh" => Ok(vec![bvh::read(path)?]),
         "amc" => {
@@ -157,16 +153,17 @@ pub fn read_motion(path: &Path) -> Result<Vec<Motion>, ReadError> {
     }
 }
 
+/// The file's extension in lower case ("" for none).
+fn lower_extension(path: &Path) -> String {
+    path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default()
+}
+
 /// Is this a file [`read_motion_dir`] collects? `.json` only when named like
 /// Panoptic's `body3DScene_*.json`, so that manifests and calibrations in the
 /// same tree are left alone; `.asf` is read through its `.amc`.
 fn is_motion_file(path: &Path) -> bool {
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = lower_extension(path);
     match ext.as_str() {
         "bvh" | "amc" | "pkl" => true,
         "json" => name.starts_with("body3DScene_"),

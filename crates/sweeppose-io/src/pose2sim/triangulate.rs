@@ -8,7 +8,6 @@
 use std::path::PathBuf;
 
 use sweeppose_core::options::{CheckpointReader, Options, OptionsError};
-use sweeppose_core::pipeline::PipelineError;
 
 use super::{Trial, Written, default_min_track_frames, write_trcs};
 use crate::ReadError;
@@ -63,10 +62,10 @@ pub struct Triangulated {
 pub enum TriangulateError {
     #[error(transparent)]
     Read(#[from] ReadError),
+    /// Options the method refuses, or a frame it refuses
+    /// ([`OptionsError::Pipeline`]).
     #[error(transparent)]
     Options(#[from] OptionsError),
-    #[error(transparent)]
-    Pipeline(#[from] PipelineError),
     #[error("{}: no frames to triangulate", dir.display())]
     NoFrames { dir: PathBuf },
     #[error("writing the TRC files of {}: {source}", dir.display())]
@@ -106,7 +105,8 @@ pub fn triangulate(
     // Pose2Sim's markers need the input's own joints (heels, toes, neck,
     // head), which the network's COCO-17 poses lack: the output skeleton's
     // default, the input's.
-    let (frames, skeleton) = pipeline.run_detections(&det, &|| progress(Progress::Frame))?;
+    let (frames, skeleton) =
+        pipeline.run_detections(&det, &|| progress(Progress::Frame)).map_err(OptionsError::from)?;
     let seconds = started.elapsed().as_secs_f64();
     let min_track_frames =
         settings.min_track_frames.unwrap_or(default_min_track_frames(frames.len()));
