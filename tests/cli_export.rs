@@ -78,8 +78,8 @@ fn csv_has_a_row_per_frame_pose_and_joint() {
 fn trc_writes_the_best_pose_or_one_file_per_track() {
     let (dir, det) = detections();
     let out_path = dir.path().join("poses.trc");
-    let out =
-        infer(&det, &out_path, &["--per-frame", "--fps", "60", "--trc-units", "m", "--trc-y-up"]);
+    // The defaults: metres, Y up (what OpenSim reads as it is).
+    let out = infer(&det, &out_path, &["--per-frame", "--fps", "60"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&out_path).unwrap();
     let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
@@ -92,7 +92,8 @@ fn trc_writes_the_best_pose_or_one_file_per_track() {
     assert!((1.4..1.8).contains(&y), "nose height {y} m");
 
     let stderr = {
-        let out = infer(&det, &out_path, &["--track", "--track-birth", "1"]);
+        let flags = ["--track-birth", "1", "--trc-units", "mm", "--trc-z-up"];
+        let out = infer(&det, &out_path, &flags);
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         String::from_utf8_lossy(&out.stderr).into_owned()
     };
@@ -102,6 +103,9 @@ fn trc_writes_the_best_pose_or_one_file_per_track() {
         let text = std::fs::read_to_string(&p).unwrap();
         assert_eq!(text.lines().count(), 5 + 4, "{}", p.display());
         assert!(text.lines().nth(2).unwrap().starts_with("30\t30\t4\t17\tmm"));
+        // The world's axes: Z is up, a nose 1400 to 1800 mm up.
+        let nose_z: f64 = text.lines().nth(5).unwrap().split('\t').nth(4).unwrap().parse().unwrap();
+        assert!((1400.0..1800.0).contains(&nose_z), "nose height {nose_z} mm");
     }
     assert!(!dir.path().join("poses_track3.trc").exists());
 }

@@ -62,7 +62,7 @@ class Rig:
     def image_sizes(self) -> List[Tuple[int, int]]:
         """Each camera's (width, height) in pixels, in rig order."""
     @property
-    def centers(self) -> List[Tuple[float, float, float]]:
+    def centers(self) -> List[List[float]]:
         """Each camera's centre in world mm, in rig order."""
     def __len__(self) -> int: ...
     def __contains__(self, name: str) -> bool: ...
@@ -318,9 +318,9 @@ def write(
     path: _Path,
     results: Union[Frame3d, Sequence[Frame3d]],
     *,
-    fps: float = 30.0,
-    trc_units: str = "mm",
-    trc_y_up: bool = False,
+    fps: Optional[float] = None,
+    trc_units: Optional[str] = None,
+    trc_y_up: Optional[bool] = None,
     trc_pose2sim_markers: bool = False,
     per_track: Optional[bool] = None,
 ) -> List[str]:
@@ -328,5 +328,3 @@ def write(
 
 def kernels() -> List[str]:
     """The inference engine's kernels this CPU can run."""
-
-def _panic_for_tests(message: str) -> None: ...

@@ -27,6 +27,8 @@ def test_rig_load_names_cameras_in_order(shelf_rig):
     assert shelf_rig.format == "voxelpose"
     assert "3" in shelf_rig and "cam01" not in shelf_rig
     assert len(shelf_rig.image_sizes) == 5 and len(shelf_rig.centers) == 5
+    # As the stub says: sizes are tuples, centres lists of three floats.
+    assert isinstance(shelf_rig.image_sizes[0], tuple) and isinstance(shelf_rig.centers[0], list)
     assert "5 cameras" in repr(shelf_rig)
 
 

@@ -193,12 +193,13 @@ def test_a_bad_kernel_in_the_environment_is_named(shelf_rig, monkeypatch):
 def test_a_panic_is_a_runtime_error_not_an_abort():
     from sweeppose import _sweeppose
 
+    assert not hasattr(sp, "_panic_for_tests") and "panic" not in dir(_sweeppose)
     with pytest.raises(RuntimeError, match="internal error.*boom"):
-        _sweeppose._panic_for_tests("boom")
+        _sweeppose._testing.panic("boom")
     # The interpreter goes on; and in a fresh one, it exits normally after.
     code = (
         "import sweeppose._sweeppose as m\n"
-        "try:\n    m._panic_for_tests('boom')\nexcept RuntimeError as e:\n    print('caught', e)\n"
+        "try:\n    m._testing.panic('boom')\nexcept RuntimeError as e:\n    print('caught', e)\n"
         "print('alive')\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT.parent)

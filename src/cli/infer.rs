@@ -28,12 +28,16 @@ pub struct Args {
     method: MethodArgs,
     #[command(flatten)]
     tracking: TrackArgs,
-    /// TRC length unit: mm or m.
-    #[arg(long, default_value = "mm")]
+    /// TRC length unit: m (what OpenSim reads) or mm.
+    #[arg(long, default_value_t = TrcOptions::default().units)]
     trc_units: TrcUnits,
-    /// TRC axes as Pose2Sim writes them, Y up: (X, Y, Z) = world (y, z, x).
-    #[arg(long)]
+    /// TRC axes as Pose2Sim and OpenSim take them, Y up: (X, Y, Z) = world
+    /// (y, z, x). The default; kept for the scripts that ask for it.
+    #[arg(long, conflicts_with = "trc_z_up")]
     trc_y_up: bool,
+    /// TRC axes as the world's, Z up, instead of Y up.
+    #[arg(long)]
+    trc_z_up: bool,
     /// TRC marker names and order as Pose2Sim's skeleton of the output's
     /// joint set has them (`RHip`, ..., `LWrist`; BODY_25B: 21 markers, no
     /// eyes or ears) instead of sweeppose's joint names.
@@ -74,7 +78,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let trc = TrcOptions {
         rate_hz: options.fps,
         units: args.trc_units,
-        y_up: args.trc_y_up,
+        y_up: !args.trc_z_up,
         per_track: tracking.is_some(),
         pose2sim_markers: args.trc_pose2sim_markers,
     };

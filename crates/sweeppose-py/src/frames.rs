@@ -324,9 +324,10 @@ pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>
 /// Args:
 ///     path: the output file.
 ///     results: a `Frame3d` or a sequence of them (as `Pipeline.run` returns).
-///     fps: TRC and C3D: the frame rate, Hz (default 30).
-///     trc_units: TRC: "mm" (default) or "m".
-///     trc_y_up: TRC: Pose2Sim's axes, Y up: (X, Y, Z) = world (y, z, x).
+///     fps: TRC and C3D: the frame rate, Hz (default: the writers', 30).
+///     trc_units: TRC: "m" (default: what OpenSim and Pose2Sim read) or "mm".
+///     trc_y_up: TRC: Pose2Sim's and OpenSim's axes, Y up: (X, Y, Z) = world
+///         (y, z, x) (default); False keeps the world's, Z up.
 ///     trc_pose2sim_markers: TRC: Pose2Sim's marker names and order for the
 ///         poses' joint set (`RHip`, ..., `LWrist`) instead of sweeppose's.
 ///     per_track: TRC and C3D: one file per track id (named after `path`); default:
@@ -339,28 +340,30 @@ pub fn frames_from_results(results: &Bound<'_, PyAny>) -> PyResult<(Vec<Frame3d>
 ///     sweeppose.Error: an unknown extension.
 ///     OSError: the file cannot be written.
 #[pyfunction]
-#[pyo3(signature = (path, results, *, fps = 30.0, trc_units = "mm", trc_y_up = false, trc_pose2sim_markers = false, per_track = None))]
+#[pyo3(signature = (path, results, *, fps = None, trc_units = None, trc_y_up = None, trc_pose2sim_markers = false, per_track = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn write(
     py: Python<'_>,
     path: PathBuf,
     results: &Bound<'_, PyAny>,
-    fps: f64,
-    trc_units: &str,
-    trc_y_up: bool,
+    fps: Option<f64>,
+    trc_units: Option<&str>,
+    trc_y_up: Option<bool>,
     trc_pose2sim_markers: bool,
     per_track: Option<bool>,
 ) -> PyResult<Vec<String>> {
     let format = OutputFormat::from_path(&path).map_err(value_error)?;
+    let defaults = TrcOptions::default();
+    let fps = fps.unwrap_or(defaults.rate_hz);
     if !(fps > 0.0 && fps.is_finite()) {
         return Err(value_error(format!("fps {fps}: must be a positive number")));
     }
-    let units = trc_units.parse().map_err(value_error)?;
+    let units = trc_units.map_or(Ok(defaults.units), str::parse).map_err(value_error)?;
     let (frames, skeleton, tracked) = frames_from_results(results)?;
     let trc = TrcOptions {
         rate_hz: fps,
         units,
-        y_up: trc_y_up,
+        y_up: trc_y_up.unwrap_or(defaults.y_up),
         per_track: per_track.unwrap_or(tracked),
         pose2sim_markers: trc_pose2sim_markers,
     };

@@ -39,9 +39,10 @@ fn kernels() -> Vec<&'static str> {
 }
 
 /// Panics inside the guard that every call into the library runs under
-/// (tests only: shows that a panic is a RuntimeError, never an abort).
+/// (tests only: shows that a panic is a RuntimeError, never an abort). In
+/// the private submodule `sweeppose._sweeppose._testing`, not the API.
 #[pyfunction]
-fn _panic_for_tests(py: Python<'_>, message: String) -> PyResult<()> {
+fn panic(py: Python<'_>, message: String) -> PyResult<()> {
     py.detach(|| {
         errors::guard(|| -> Result<(), PyErr> {
             // A panic on a worker thread, as one in the sweep (rayon) would be.
@@ -77,7 +78,9 @@ fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frames::read_poses, m)?)?;
     m.add_function(wrap_pyfunction!(frames::write, m)?)?;
     m.add_function(wrap_pyfunction!(kernels, m)?)?;
-    m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
+    let testing = PyModule::new(py, "_testing")?;
+    testing.add_function(wrap_pyfunction!(panic, &testing)?)?;
+    m.add_submodule(&testing)?;
     m.add("MODELS", sweeppose_core::nets::shipped::shipped_names())?;
     m.add("SKELETONS", convert::detector_skeleton_names())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

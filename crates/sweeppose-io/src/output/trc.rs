@@ -146,11 +146,16 @@ pub fn read_trc(path: &Path) -> Result<Trc, crate::ReadError> {
 }
 
 /// Length unit of a TRC file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TrcUnits {
-    #[default]
     Mm,
     M,
+}
+
+impl std::fmt::Display for TrcUnits {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 impl TrcUnits {
@@ -197,11 +202,12 @@ pub struct TrcOptions {
 }
 
 impl Default for TrcOptions {
+    /// What OpenSim and Pose2Sim read as it is: metres, Y up.
     fn default() -> Self {
         TrcOptions {
             rate_hz: 30.0,
-            units: TrcUnits::Mm,
-            y_up: false,
+            units: TrcUnits::M,
+            y_up: true,
             per_track: false,
             pose2sim_markers: false,
         }
@@ -361,6 +367,18 @@ impl PoseWriter for TrcWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Millimetres in the world's axes: the layout tests read the numbers as
+    /// they are (the default is metres, Y up: `defaults_are_what_opensim_reads`).
+    fn world_mm() -> TrcOptions {
+        TrcOptions { units: TrcUnits::Mm, y_up: false, ..TrcOptions::default() }
+    }
+
+    #[test]
+    fn defaults_are_what_opensim_reads() {
+        let d = TrcOptions::default();
+        assert_eq!((d.units, d.y_up), (TrcUnits::M, true));
+    }
     use sweeppose_core::pose::Keypoint3d;
 
     fn pose(x: f64, score: f64, track_id: Option<u64>) -> Pose3d {
@@ -405,7 +423,7 @@ mod tests {
         let (a, b) = (pose(100.0, 0.5, None), pose(-50.0, 0.9, None));
         let rows = [(0, Some(&a)), (1, None), (2, Some(&b))];
         let mut buf = Vec::new();
-        write_trc(&mut buf, "p.trc", &coco(), &rows, &TrcOptions::default()).unwrap();
+        write_trc(&mut buf, "p.trc", &coco(), &rows, &world_mm()).unwrap();
         let text = String::from_utf8(buf).unwrap();
         let l = lines(&text);
         assert_eq!(l[0], ["PathFileType", "4", "(X/Y/Z)", "p.trc"]);
@@ -430,7 +448,7 @@ mod tests {
         let rows = [(0, Some(&a)), (1, None), (2, Some(&b))];
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.trc");
-        let options = TrcOptions { units: TrcUnits::M, ..Default::default() };
+        let options = TrcOptions { units: TrcUnits::M, ..world_mm() };
         let mut f = std::fs::File::create(&path).unwrap();
         write_trc(&mut f, "p.trc", &coco(), &rows, &options).unwrap();
         drop(f);
@@ -476,7 +494,7 @@ mod tests {
     fn the_writer_names_markers_as_pose2sim_when_asked() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("p.trc");
-        let options = TrcOptions { pose2sim_markers: true, ..Default::default() };
+        let options = TrcOptions { pose2sim_markers: true, ..world_mm() };
         let mut w = TrcWriter::new(&path, options);
         w.write_frame(&Frame3d { number: 0, poses: vec![pose(0.0, 0.5, None)] }, Skeleton::Coco17)
             .unwrap();
@@ -507,7 +525,7 @@ mod tests {
             Frame3d { number: 1, poses: vec![pose(10.0, 0.4, Some(2)), pose(600.0, 0.9, Some(5))] },
         ];
         let path = dir.path().join("poses.trc");
-        let mut w = TrcWriter::new(&path, TrcOptions::default());
+        let mut w = TrcWriter::new(&path, world_mm());
         for f in &frames {
             w.write_frame(f, Skeleton::Coco17).unwrap();
         }
@@ -517,7 +535,7 @@ mod tests {
         let l = lines(&text);
         assert_eq!((l[5][2], l[6][2]), ("500.000", "600.000"), "highest score per frame");
 
-        let mut w = TrcWriter::new(&path, TrcOptions { per_track: true, ..Default::default() });
+        let mut w = TrcWriter::new(&path, TrcOptions { per_track: true, ..world_mm() });
         for f in &frames {
             w.write_frame(f, Skeleton::Coco17).unwrap();
         }
@@ -533,7 +551,7 @@ mod tests {
         assert_eq!((l5[5][2], l5[6][2]), ("", "600.000"), "a row for every frame");
 
         // Tracking on but nobody confirmed: an error, not a silent empty run.
-        let mut w = TrcWriter::new(&path, TrcOptions { per_track: true, ..Default::default() });
+        let mut w = TrcWriter::new(&path, TrcOptions { per_track: true, ..world_mm() });
         w.write_frame(&Frame3d { number: 0, poses: vec![pose(0.0, 0.5, None)] }, Skeleton::Coco17)
             .unwrap();
         assert!(w.finish().unwrap_err().to_string().contains("no track was confirmed"));
