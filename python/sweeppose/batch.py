@@ -10,9 +10,9 @@ A trial is a calibration, its detections and the file to write::
             batch.Trial("s01/Calib.toml", "s01/pose", "s01/poses.jsonl", skeleton="body25b"),
             ("s02/Calib.toml", "s02/pose", "s02/poses.trc"),              # a tuple
             {"calibration": "s03/Calib.toml", "detections": "s03/pose",    # a dict
-             "output": "s03/poses.csv", "options": {"track": True}},
+             "output": "s03/poses.csv", "options": {"track": False}},
         ],
-        model="generic", track=True, smooth=True,     # Pipeline options for every trial
+        model="generic", fusion_threshold=150.0,     # Pipeline options for every trial
     )
     print(summary)            # a table: trial, frames, poses, seconds, files or the error
     summary.failures          # the trials that failed, each with its error message
@@ -359,7 +359,7 @@ def run(
     """Runs every trial as one Ray task and returns a ``Summary`` once all have ended.
 
     trials: ``Trial``s, dicts of their fields, or tuples ``(calibration, detections,
-    output[, skeleton])``. model, pipeline_options: ``Pipeline``'s (``track=True``,
+    output[, skeleton])``. model, pipeline_options: ``Pipeline``'s (``track=False``,
     ``smooth=True``, ``fusion_threshold=50.0``, ...), for every trial; a trial's own
     ``options`` go over them. skeleton: the detector's joint set when a trial names
     none. rig_options, read_options, write_options: keyword options of ``Rig.load``,

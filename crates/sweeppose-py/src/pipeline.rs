@@ -279,7 +279,8 @@ impl PyPipeline {
     }
 
     /// Estimates every frame, in parallel on all cores with the GIL
-    /// released, then tracks them in order (when `track=True`).
+    /// released, then tracks them in order and smooths each track over the
+    /// run (by default; `track=False` leaves each frame on its own).
     ///
     /// Args:
     ///     frames: `Detections` (from `read_detections`), or a sequence of
@@ -345,7 +346,7 @@ impl PyPipeline {
 
     /// A live stream through this pipeline: push frames one at a time, as a
     /// camera delivers them, and get each frame's poses at once, tracked
-    /// over the pushes when the pipeline tracks (`track=True`; smoothed
+    /// over the pushes when the pipeline tracks (the default; smoothed
     /// with `smooth=True`).
     ///
     /// Pushing the frames of a sequence one by one gives what `run` gives

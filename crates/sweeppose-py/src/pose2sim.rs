@@ -120,7 +120,7 @@ impl PyPose2SimTrial {
     /// up to 20 frames, then the last value).
     ///
     /// Args:
-    ///     results: the `Frame3d`s of `Pipeline(..., track=True).run`.
+    ///     results: the `Frame3d`s of `Pipeline(...).run` (tracked, as by default).
     ///     fps: the frame rate, Hz (default: the settings' `frame_rate`; 30
     ///         where that is 'auto').
     ///     min_track_frames: poses a track needs (default: half the frames).
@@ -150,7 +150,7 @@ impl PyPose2SimTrial {
         if !tracked {
             return Err(value_error(
                 "the results are not tracked: Pose2Sim's files hold one person each; run \
-                 Pipeline(..., track=True)",
+                 Pipeline(...) without track=False",
             ));
         }
         if frames.is_empty() {

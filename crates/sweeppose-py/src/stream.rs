@@ -40,10 +40,12 @@ struct State {
 /// A live stream through a `Pipeline` (made by `Pipeline.stream()`): push
 /// each frame of 2D detections as it arrives, get its 3D poses back at once.
 ///
-/// When the pipeline tracks (`track=True`), people keep their track ids
-/// from push to push (and are smoothed with `smooth=True`): pushing the
-/// frames of a sequence one by one gives what `Pipeline.run` gives for the
-/// whole sequence. Each push runs with the GIL released.
+/// When the pipeline tracks (the default; `track=False` does not), people
+/// keep their track ids from push to push (and are smoothed with
+/// `smooth=True`): pushing the frames of a sequence one by one gives what
+/// `Pipeline.run` gives for the whole sequence without its offline smoothing
+/// (`smooth_offline=False`), which needs the frames ahead. Each push runs
+/// with the GIL released.
 ///
 /// Frames go in increasing frame number, as a tracker needs them (a gap in
 /// the numbers counts as frames missed). Without `frame=`, a dict of views
@@ -56,7 +58,7 @@ struct State {
 ///
 /// Example::
 ///
-///     stream = sp.Pipeline(rig, model="generic", track=True).stream()
+///     stream = sp.Pipeline(rig, model="generic").stream()
 ///     for views in camera_frames():          # {camera: (N, K, 3) array}
 ///         out = stream.push(views, skeleton="body25b")
 ///         print(out.number, out.track_ids)
