@@ -2,6 +2,7 @@
 from Python and by `sweeppose pose2sim`, into the same TRC files."""
 
 import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -42,11 +43,16 @@ def test_the_trial_settings_are_merged_as_pose2sim_merges_them(tmp_path):
     assert "BODY_25B" in repr(trial)
 
 
-def test_python_writes_what_the_command_writes(tmp_path, run_cli):
+@pytest.mark.parametrize(
+    "flags, kwargs",
+    [([], {}), (["--no-smooth-offline", "--fusion-threshold", "150"], dict(smooth_offline=False, fusion_threshold=150.0))],
+    ids=["defaults", "options"],
+)
+def test_python_writes_what_the_command_writes(tmp_path, run_cli, flags, kwargs):
     ours = make_trial(tmp_path / "py")
     theirs = make_trial(tmp_path / "cli")
-    out = sp.pose2sim.triangulate(ours, min_track_frames=1)
-    run_cli("pose2sim", str(theirs), "--min-track-frames", "1")
+    out = sp.pose2sim.triangulate(ours, min_track_frames=1, **kwargs)
+    run_cli("pose2sim", str(theirs), "--min-track-frames", "1", *flags)
     py_files = sorted((ours / "pose-3d").glob("*.trc"))
     cli_files = sorted((theirs / "pose-3d").glob("*.trc"))
     assert [f.name for f in py_files] == [f.name for f in cli_files]
@@ -63,6 +69,15 @@ def test_python_writes_what_the_command_writes(tmp_path, run_cli):
     assert (rate, rows, units, first) == ("60", "3", "m", "0")
     assert 13 <= int(markers) <= 21, markers  # BODY_25B's 21, less any never seen
     assert header[3].split("\t")[2] == "RHip"
+
+
+def test_the_step_needs_tracking_and_says_so(tmp_path, cli):
+    trial = make_trial(tmp_path)
+    with pytest.raises(sp.Error, match="without tracking"):
+        sp.pose2sim.triangulate(trial, track=False)
+    proc = subprocess.run([str(cli), "pose2sim", str(trial), "--per-frame"], capture_output=True, text=True)
+    assert proc.returncode == 1 and "without tracking" in proc.stderr, proc.stderr
+    assert not (trial / "pose-3d").exists(), "nothing written"
 
 
 def test_bad_trials_raise_naming_the_file(tmp_path):

@@ -3,7 +3,7 @@
 //! folder, `pose/`) and writes `pose-3d/*.trc` as Pose2Sim names them, so that
 //! Pose2Sim's filtering, marker augmentation and kinematics run on them.
 
-use super::args::{MethodArgs, checkpoint_reader};
+use super::args::{MethodArgs, TrackArgs, checkpoint_reader};
 use super::output::Output;
 use std::path::PathBuf;
 use sweeppose_core::Options;
@@ -16,10 +16,10 @@ pub struct Args {
     trial: PathBuf,
     #[command(flatten)]
     method: MethodArgs,
-    /// Frame rate, Hz, instead of the settings' `frame_rate` (needed where
-    /// that is 'auto': sweeppose does not read the videos).
-    #[arg(long, value_parser = super::args::parse::parse_positive)]
-    fps: Option<f64>,
+    /// `--fps`: the frame rate instead of the settings' `frame_rate`
+    /// (needed where that is 'auto': sweeppose does not read the videos).
+    #[command(flatten)]
+    tracking: TrackArgs,
     /// Poses a track needs to be written as a person (default: half the
     /// trial's frames); shorter tracks are listed, not written.
     #[arg(long)]
@@ -33,7 +33,7 @@ impl Args {
     /// The method's options these flags ask for: a Pose2Sim trial is a
     /// whole recording (tracked and smoothed by default, people from tracks).
     pub fn options(&self) -> Options {
-        self.method.apply(Options::default())
+        self.tracking.apply(self.method.apply(Options::default()))
     }
 }
 
@@ -50,11 +50,11 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         trial.calibration.display()
     ));
     let settings = Settings {
-        fps: args.fps,
+        fps: args.tracking.fps,
         min_track_frames: args.min_track_frames,
         out_dir: args.out_dir.clone(),
     };
-    let (rate_hz, assumed) = trial.rate_hz(args.fps);
+    let (rate_hz, assumed) = trial.rate_hz(args.tracking.fps);
     if assumed {
         out.note(&format!(
             "note: frame_rate is 'auto' (read from the videos by Pose2Sim); {rate_hz} fps \

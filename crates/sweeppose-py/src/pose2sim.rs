@@ -253,6 +253,8 @@ fn triangulate_error(e: TriangulateError) -> PyErr {
         TriangulateError::Read(r) => read_error(r),
         TriangulateError::Options(o) => options_error(o),
         TriangulateError::Write { source, .. } => io_error(source),
-        e @ TriangulateError::NoFrames { .. } => value_error(e.to_string()),
+        e @ (TriangulateError::NoFrames { .. } | TriangulateError::Untracked) => {
+            value_error(e.to_string())
+        }
     }
 }

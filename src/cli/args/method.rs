@@ -162,8 +162,18 @@ pub struct TrackArgs {
     #[arg(long)]
     pub limb_lengths: bool,
     /// Frame rate of the input, Hz (smoothing time steps; TRC DataRate).
-    #[arg(long, default_value_t = Options::default().fps, value_parser = parse_positive)]
-    pub fps: f64,
+    /// `pose2sim`: the trial's `frame_rate` where not given.
+    #[arg(long, value_parser = parse_positive, help = fps_help())]
+    pub fps: Option<f64>,
+}
+
+/// `--fps`'s help, with the library's default (the flag is optional so that
+/// `pose2sim` can tell a rate given from the trial's own).
+fn fps_help() -> String {
+    format!(
+        "Frame rate of the input, Hz (smoothing time steps; TRC DataRate) [default: {}; pose2sim: the trial's frame_rate]",
+        Options::default().fps
+    )
 }
 
 impl TrackArgs {
@@ -189,7 +199,7 @@ impl TrackArgs {
         base.smooth_accel = self.smooth_accel.or(base.smooth_accel);
         base.smooth_noise = self.smooth_noise.or(base.smooth_noise);
         base.limb_lengths |= self.limb_lengths;
-        base.fps = self.fps;
+        base.fps = self.fps.unwrap_or(base.fps);
         base
     }
 }

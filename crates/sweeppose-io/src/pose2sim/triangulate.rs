@@ -66,6 +66,10 @@ pub enum TriangulateError {
     /// ([`OptionsError::Pipeline`]).
     #[error(transparent)]
     Options(#[from] OptionsError),
+    #[error(
+        "options without tracking (--per-frame, track=False): Pose2Sim's files hold one person each, made from tracks"
+    )]
+    Untracked,
     #[error("{}: no frames to triangulate", dir.display())]
     NoFrames { dir: PathBuf },
     #[error("writing the TRC files of {}: {source}", dir.display())]
@@ -76,8 +80,8 @@ pub enum TriangulateError {
 /// rate), writing its TRC files; see the module doc.
 ///
 /// # Errors
-/// The calibration or detections cannot be read, no frames, options the
-/// method refuses, files that cannot be written.
+/// Options without tracking; the calibration or detections cannot be read;
+/// no frames; options the method refuses; files that cannot be written.
 pub fn triangulate(
     trial: &Trial,
     options: &Options,
@@ -85,6 +89,9 @@ pub fn triangulate(
     checkpoint: Option<CheckpointReader<'_>>,
     progress: &(dyn Fn(Progress) + Sync),
 ) -> Result<Triangulated, TriangulateError> {
+    if !options.track {
+        return Err(TriangulateError::Untracked);
+    }
     let (rate_hz, rate_assumed) = trial.rate_hz(settings.fps);
     let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
     let input = DetectionOptions {
