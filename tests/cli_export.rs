@@ -1,6 +1,8 @@
 //! End-to-end tests of `sweeppose infer --out` with CSV and TRC files, with
 //! and without tracking, on a synthetic Shelf scene.
 
+mod common;
+use common::data;
 use nalgebra::Point3;
 use rand::SeedableRng;
 use std::path::{Path, PathBuf};
@@ -8,10 +10,6 @@ use std::process::Command;
 use sweeppose_core::synth::figure::Figure;
 use sweeppose_core::synth::{ObserveParams, observe};
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
-}
 
 fn people(frame: u64) -> Vec<[Point3<f64>; 17]> {
     let t = frame as f64;
@@ -37,6 +35,14 @@ fn detections() -> (tempfile::TempDir, PathBuf) {
     (dir, path)
 }
 
+/// `infer` that must succeed: its stderr.
+fn infer_ok(detections: &Path, out: &Path, extra: &[&str]) -> String {
+    let o = infer(detections, out, extra);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(o.status.success(), "{stderr}");
+    stderr
+}
+
 fn infer(detections: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_sweeppose"))
         .args(["infer", "--no-model", "--calibration"])
@@ -54,8 +60,7 @@ fn infer(detections: &Path, out: &Path, extra: &[&str]) -> std::process::Output 
 fn csv_has_a_row_per_frame_pose_and_joint() {
     let (dir, det) = detections();
     let out_path = dir.path().join("poses.csv");
-    let out = infer(&det, &out_path, &["--track", "--track-birth", "1"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    infer_ok(&det, &out_path, &["--track", "--track-birth", "1"]);
     let text = std::fs::read_to_string(&out_path).unwrap();
     let rows: Vec<Vec<&str>> = text.lines().skip(1).map(|l| l.split(',').collect()).collect();
     assert_eq!(text.lines().next(), Some(sweeppose_io::output::csv::HEADER));
@@ -79,8 +84,7 @@ fn trc_writes_the_best_pose_or_one_file_per_track() {
     let (dir, det) = detections();
     let out_path = dir.path().join("poses.trc");
     // The defaults: metres, Y up (what OpenSim reads as it is).
-    let out = infer(&det, &out_path, &["--per-frame", "--fps", "60"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    infer_ok(&det, &out_path, &["--per-frame", "--fps", "60"]);
     let text = std::fs::read_to_string(&out_path).unwrap();
     let lines: Vec<Vec<&str>> = text.lines().map(|l| l.split('\t').collect()).collect();
     assert_eq!(lines[0], ["PathFileType", "4", "(X/Y/Z)", "poses.trc"]);
@@ -91,12 +95,8 @@ fn trc_writes_the_best_pose_or_one_file_per_track() {
     let y: f64 = lines[5][3].parse().unwrap();
     assert!((1.4..1.8).contains(&y), "nose height {y} m");
 
-    let stderr = {
-        let flags = ["--track-birth", "1", "--trc-units", "mm", "--trc-z-up"];
-        let out = infer(&det, &out_path, &flags);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        String::from_utf8_lossy(&out.stderr).into_owned()
-    };
+    let flags = ["--track-birth", "1", "--trc-units", "mm", "--trc-z-up"];
+    let stderr = infer_ok(&det, &out_path, &flags);
     for id in [1, 2] {
         let p = dir.path().join(format!("poses_track{id}.trc"));
         assert!(stderr.contains(&p.display().to_string()), "{stderr}");
@@ -151,8 +151,7 @@ fn offline_smoothing_keeps_every_track_and_placed_joint() {
     assert!(!out.status.success());
     // Tracked and smoothed is what infer does unasked (the fitted noise).
     let default = dir.path().join("default.jsonl");
-    let out = infer(&det, &default, &["--track-birth", "1"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    infer_ok(&det, &default, &["--track-birth", "1"]);
     let c = sweeppose_io::output::jsonl::read_poses(&default).unwrap();
     assert!(c.iter().flat_map(|f| &f.poses).all(|p| p.track_id.is_some()));
     assert_ne!(a, c, "smoothed by default");

@@ -1,18 +1,15 @@
 //! End-to-end tests of `sweeppose infer`: synthetic scenes on the shipped
 //! Shelf rig, written as detection JSON Lines, run through the binary.
 
+mod common;
+use common::data;
 use nalgebra::Point3;
 use rand::SeedableRng;
-use std::path::{Path, PathBuf};
 use std::process::Command;
 use sweeppose_core::synth::figure::Figure;
 use sweeppose_core::synth::{ObserveParams, observe};
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
 use sweeppose_io::output::jsonl::read_poses;
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
-}
 
 fn people(frame: u64) -> Vec<[Point3<f64>; 17]> {
     // Three people walking slowly through the shelf area.

@@ -1,18 +1,15 @@
 //! End-to-end tests of `sweeppose stream`: synthetic frames on the shipped
 //! Shelf rig piped in as detection JSON Lines, one broken line among them.
 
+mod common;
+use common::data;
 use nalgebra::Point3;
 use rand::SeedableRng;
 use std::io::Write;
-use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use sweeppose_core::synth::figure::Figure;
 use sweeppose_core::synth::{ObserveParams, observe};
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
-
-fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
-}
 
 fn people(frame: u64) -> Vec<[Point3<f64>; 17]> {
     let t = frame as f64;
