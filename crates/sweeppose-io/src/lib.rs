@@ -9,6 +9,7 @@ pub mod calibration;
 pub mod detections;
 pub mod mat;
 pub mod mocap;
+pub mod mvor;
 mod numpy_pickle;
 pub mod output;
 pub mod pose2sim;
