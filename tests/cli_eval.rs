@@ -311,3 +311,31 @@ fn kernel_comparison_is_part_of_the_synthetic_result() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("compares a model's engine kernels"));
 }
+
+#[test]
+fn mvor_scores_the_method_beside_the_triangulation_baseline() {
+    let Some(mvor) = shared("mvor/camma_mvor_2018.json") else {
+        return;
+    };
+    let data = mvor.parent().unwrap().to_str().unwrap().to_string();
+    let o = sweeppose(&["--quiet", "eval", "mvor", "--data", &data, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = json(&o);
+    assert_eq!(r["detections"], "openpose_kps.json");
+    let results = r["results"].as_array().unwrap();
+    let methods: Vec<&str> = results.iter().map(|x| x["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["generic", "triangulation (baseline)"]);
+    for x in results {
+        let rows = x["rows"].as_array().unwrap();
+        let groups: Vec<&str> =
+            rows.iter().map(|g| g["people_in_frame"].as_str().unwrap()).collect();
+        assert_eq!(groups, ["1", "2", "3", "4+", "all"]);
+        let all = &rows[4];
+        // Every frame of the truth is scored, found or not (the reader's counts).
+        assert_eq!((all["frames"].as_u64(), all["people"].as_u64()), (Some(629), Some(1058)));
+        for key in ["mpjpe_mm", "pcp_percent", "recall_percent"] {
+            let v = num(&all[key]);
+            assert!(v > 0.0 && v < if key == "mpjpe_mm" { 500.0 } else { 100.0 }, "{key} {v}");
+        }
+    }
+}

@@ -18,6 +18,7 @@ pub mod demo;
 pub mod depth_recall;
 pub mod detector_fit;
 pub mod kernels;
+pub mod mvor;
 pub mod panoptic;
 pub mod pcp;
 pub mod report;

@@ -1,6 +1,7 @@
 //! `sweeppose eval`: the benchmark tables.
 
 mod depth;
+mod mvor;
 mod panoptic;
 
 use crate::cli::args::{MethodArgs, SceneArgs, pipeline, scene_set};
@@ -43,6 +44,10 @@ enum What {
     /// How often the person depth (the first stage) lands within a threshold
     /// of the truth, per model, on synthetic scenes; a table and a PNG curve.
     DepthRecall(Box<depth::DepthRecallArgs>),
+    /// Run a method on MVOR (a real operating room, 3 cameras; its folder as
+    /// published) beside the triangulation baseline: MPJPE, PCP and recall per
+    /// number of people.
+    Mvor(Box<mvor::MvorArgs>),
 }
 
 #[derive(clap::Args)]
@@ -216,6 +221,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::Synthetic(a) => run_synthetic(*a, json, out),
         What::Panoptic(a) => panoptic::run(*a, json, out),
         What::DepthRecall(a) => depth::run(*a, json, out),
+        What::Mvor(a) => mvor::run(*a, json, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;
