@@ -196,16 +196,11 @@ impl Report for MvorTable {
         );
         for r in &self.results {
             for row in &r.rows {
-                out.push_str(&format!(
-                    "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} |\n",
-                    r.method,
-                    row.people_in_frame,
-                    row.frames,
-                    row.people,
-                    row.mpjpe_mm,
-                    row.pcp_percent,
-                    row.recall_percent
-                ));
+                let MvorRow { people_in_frame: group, frames, people, .. } = row;
+                let (mm, pcp, recall) = (row.mpjpe_mm, row.pcp_percent, row.recall_percent);
+                let line =
+                    format!("| {group} | {frames} | {people} | {mm:.1} | {pcp:.1} | {recall:.1} |");
+                out.push_str(&format!("| {} {line}\n", r.method));
             }
         }
         out
