@@ -157,6 +157,7 @@ def test_frames_of_another_rig_are_refused(tmp_path, shelf_pipeline):
         (dict(track=False, smooth=True), "^smooth: needs track"),
         (dict(fusion_treshold=60.0), "^unknown option 'fusion_treshold'"),
         (dict(fusion_threshold="sixty"), "^fusion_threshold=\"sixty\": invalid type"),
+        (dict(fusion_threshold="é" * 80), "^fusion_threshold=\"é+\\.\\.\\.: invalid type"),
         (dict(depth_range=(5000.0, 1000.0)), "need 0 < lo < hi"),
         (dict(fusion_threshold=-1.0), "positive"),
         (dict(depth_planes=32), "fixed by the model"),

@@ -115,8 +115,13 @@ pub fn with_kwargs(base: Options, kwargs: Option<&Bound<'_, PyDict>>) -> PyResul
 }
 
 fn short(value: &Value) -> String {
+    // By characters, not bytes: a user's string may hold any character.
     let text = value.to_string();
-    if text.len() > 60 { format!("{}...", &text[..57]) } else { text }
+    if text.chars().count() > 60 {
+        format!("{}...", text.chars().take(57).collect::<String>())
+    } else {
+        text
+    }
 }
 
 /// A Python value as the JSON value serde reads.
