@@ -8,12 +8,15 @@
 //!   dataset's own 10-joint upper-body layout ([`MvorJoint`]).
 //! - [`read_detections`]: `openpose_kps.json` / `rtpose_kps.json`, one
 //!   [`Frame`] of COCO-17 poses per multi-view frame, views in rig order.
+//! - [`read_moments`]: when each multi-view frame was taken, as a frame
+//!   number on the cameras' 30 fps clock.
 //!
 //! An image id is day (1 digit), camera (3 digits), frame (7 digits):
 //! `10020000017` = day 1, camera 2, frame 17. MVOR frames are **sampled, not
-//! video**: consecutive numbers are not consecutive moments, so nothing that
-//! tracks or smooths over time should be run on them. Both readers number a
-//! multi-view frame with [`frame_number`], so ground truth and detections meet.
+//! video**: consecutive numbers are not consecutive moments. Both readers
+//! number a multi-view frame with [`frame_number`], so ground truth and
+//! detections meet; a run that tracks renumbers the frames by
+//! [`read_moments`] first, so that the tracker sees the gaps between them.
 //!
 //! The data is CC BY-NC-SA: tests read it from `../shared/data/mvor` only.
 
@@ -312,6 +315,77 @@ pub fn read_ground_truth(path: &Path) -> Result<Vec<MvorFrame>, ReadError> {
     Ok(frames.into_iter().map(|((day, frame), people)| MvorFrame { day, frame, people }).collect())
 }
 
+/// The rate of MVOR's cameras: consecutive captures are 1/30 s apart.
+pub const RATE_HZ: f64 = 30.0;
+
+#[derive(Deserialize)]
+struct MomentsFile {
+    multiview_images: Vec<MultiviewImage>,
+}
+
+#[derive(Deserialize)]
+struct MultiviewImage {
+    id: String,
+    images: Vec<CapturedImage>,
+}
+
+#[derive(Deserialize)]
+struct CapturedImage {
+    date_captured: String,
+}
+
+/// Seconds since midnight of a `"YYYY-MM-DD HH:MM:SS.ffffff"` time stamp, and
+/// its date.
+fn seconds_of_day(stamp: &str) -> Option<(&str, f64)> {
+    let (date, time) = stamp.split_once(' ')?;
+    let mut parts = time.split(':');
+    let (h, m, s) = (parts.next()?, parts.next()?, parts.next()?);
+    if parts.next().is_some() {
+        return None;
+    }
+    let (h, m, s): (f64, f64, f64) = (h.parse().ok()?, m.parse().ok()?, s.parse().ok()?);
+    (h < 24.0 && m < 60.0 && s < 61.0).then_some((date, h * 3600.0 + m * 60.0 + s))
+}
+
+/// Reads when each multi-view frame was taken (`multiview_images`, camera
+/// 1's `date_captured`) and gives each [`frame_number`] its *moment*: `day *
+/// 10_000_000 + round(seconds since midnight × `[`RATE_HZ`]`)`, a frame number
+/// on the cameras' own clock.
+///
+/// MVOR's file numbers are consecutive (0, 1, 2, ...) but its frames were
+/// sampled a median of 75 s apart (a few are 1-3 captures apart): numbered
+/// by moment, the temporal stage sees those gaps and carries no track or
+/// filter across them, while the frames that are consecutive captures keep
+/// their neighbours. A day whose frames carry different dates, or two frames
+/// at the same moment, is an error.
+pub fn read_moments(path: &Path) -> Result<BTreeMap<u64, u64>, ReadError> {
+    let file: MomentsFile = parse_json(path, &read_text(path)?)?;
+    let mut moments = BTreeMap::new();
+    let mut dates: BTreeMap<u8, String> = BTreeMap::new();
+    let mut taken: BTreeMap<u64, u64> = BTreeMap::new();
+    for (i, view) in file.multiview_images.iter().enumerate() {
+        let place = format!("multiview_images[{i}]");
+        let (day, frame) = decode_multiview_id(path, &place, &view.id)?;
+        let stamp = view.images.first().map(|im| im.date_captured.as_str()).unwrap_or_default();
+        let (date, seconds) = seconds_of_day(stamp).ok_or_else(|| {
+            let msg = format!("date_captured \"{stamp}\": not \"YYYY-MM-DD HH:MM:SS.ffffff\"");
+            ReadError::format(path, &place, msg)
+        })?;
+        if dates.entry(day).or_insert_with(|| date.to_string()) != date {
+            let msg = format!("day {day} has frames of {} and of {date}", dates[&day]);
+            return Err(ReadError::format(path, place, msg));
+        }
+        let number = frame_number(day, frame);
+        let moment = frame_number(day, 0) + (seconds * RATE_HZ).round() as u64;
+        if let Some(other) = taken.insert(moment, number).filter(|&o| o != number) {
+            let msg = format!("taken at the same moment as frame number {other}");
+            return Err(ReadError::format(path, place, msg));
+        }
+        moments.insert(number, moment);
+    }
+    Ok(moments)
+}
+
 #[derive(Deserialize)]
 struct DetectedPerson {
     image_id: u64,
@@ -406,6 +480,37 @@ mod tests {
         assert_eq!(MvorJoint::RightWrist.name(), "right_wrist");
         assert_eq!(decode_image_id(10020000017), Some((1, 2, 17)));
         assert_eq!(decode_image_id(20017), None);
+    }
+
+    #[test]
+    fn moments_follow_the_capture_times() {
+        let Some(p) = shared("mvor/camma_mvor_2018.json") else { return };
+        let moments = read_moments(&p).unwrap();
+        assert_eq!(moments.len(), 732);
+        // Day 1's first two frames: 06:47:08.947 and 06:48:23.954, 75 s apart.
+        let (a, b) = (moments[&frame_number(1, 0)], moments[&frame_number(1, 1)]);
+        assert_eq!(a, frame_number(1, 0) + (24_428.947101 * RATE_HZ).round() as u64);
+        assert_eq!(b - a, 2251);
+        // Increasing within a day, and every ground-truth frame has one.
+        let numbers: Vec<u64> = moments.values().copied().collect();
+        assert!(numbers.windows(2).all(|w| w[0] < w[1]));
+        for f in read_ground_truth(&p).unwrap() {
+            assert!(moments.contains_key(&f.number()), "{}", f.number());
+        }
+    }
+
+    #[test]
+    fn a_bad_time_stamp_names_its_frame() {
+        let image = |stamp: &str| format!("{{\"date_captured\": \"{stamp}\"}}");
+        let text = format!(
+            r#"{{"multiview_images": [{{"id": "10010000000_10020000000_10030000000", "images": [{}]}},
+            {{"id": "10010000001_10020000001_10030000001", "images": [{}]}}]}}"#,
+            image("2015-04-01 06:47:08.9"),
+            image("2015-04-01 06h48")
+        );
+        let f = temp_file(&text);
+        let e = read_moments(f.path()).unwrap_err().to_string();
+        assert!(e.contains("multiview_images[1]") && e.contains("06h48"), "{e}");
     }
 
     #[test]

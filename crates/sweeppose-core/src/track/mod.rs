@@ -2,8 +2,12 @@
 //! One-Euro smoothing of each track's joints.
 //!
 //! [`Tracker::update`] labels the poses of one frame in place
-//! (`Pose3d::track_id`); frames must come in increasing frame-number order
-//! (gaps in the numbering count as missed frames). The steps per frame:
+//! (`Pose3d::track_id`); frames must come in increasing frame-number order.
+//! Frame numbers are moments (a reader of sampled frames numbers them by
+//! their time stamps, as `sweeppose_io::mvor` does): numbers missing from the
+//! input count as missed frames, so a gap of more than `max_gap` ends every
+//! track, and no id, birth, velocity or filter is carried across it. The
+//! steps per frame:
 //!
 //! 1. **Prediction.** Each live track predicts its joints with a constant
 //!    velocity model: last seen joints + body velocity × frames since seen.
@@ -196,6 +200,13 @@ impl Tracker {
     /// Labels (and, with smoothing, smooths) the poses of the next frame.
     pub fn update(&mut self, frame: &mut Frame3d) {
         let now = frame.number;
+        // Tracks that can no longer be matched go before matching, not after:
+        // a confirmed track last seen more than `max_gap` frames ago, or a
+        // tentative one that missed a frame. Otherwise a gap in the frame
+        // numbers (sampled frames, a cut in a recording) would be bridged by
+        // a gate grown wide with the gap, and one person's id handed to
+        // whoever stands near their old place.
+        self.retire(now, false);
         // Frames since each track was seen; a frame number that does not
         // advance counts as one step so that nothing divides by zero.
         let gaps: Vec<u64> =
@@ -260,11 +271,8 @@ impl Tracker {
             }
         }
         // Life cycle of the tracks not matched now (before births, whose
-        // `last_frame` is `now` anyway).
-        let max_gap = self.config.max_gap as u64;
-        self.tracks.retain(|t| {
-            t.last_frame == now || (t.id.is_some() && now.saturating_sub(t.last_frame) <= max_gap)
-        });
+        // `last_frame` is `now` anyway): a tentative one missed this frame.
+        self.retire(now, true);
         // Births: unmatched poses start tentative tracks.
         for (p, (pose, _)) in
             frame.poses.iter_mut().zip(&taken).enumerate().filter(|(_, (_, taken))| !**taken)
@@ -305,6 +313,20 @@ pub fn track_run(frames: &mut [Frame3d], config: TrackerConfig) {
                 pose.track_id = Some(e.track_id);
             }
         }
+    }
+}
+
+impl Tracker {
+    /// Drops the tracks that have missed more frames than they may: a
+    /// confirmed one `max_gap`, a tentative one none. The frames missed
+    /// before `now` are those between the last sighting and `now`; once
+    /// `now` has been matched (`now_matched`), `now` counts too.
+    fn retire(&mut self, now: u64, now_matched: bool) {
+        let max_gap = self.config.max_gap as u64;
+        self.tracks.retain(|t| {
+            let missed = now.saturating_sub(t.last_frame).saturating_sub(u64::from(!now_matched));
+            missed <= if t.id.is_some() { max_gap } else { 0 }
+        });
     }
 }
 
@@ -536,6 +558,34 @@ mod tests {
         let back = &seq.frames[31].0.poses[0];
         assert_eq!(back.track_id, None, "tentative again on its first frame back");
         assert_eq!(seq.frames[32].0.poses[0].track_id, Some(2));
+    }
+
+    #[test]
+    fn a_gap_in_the_frame_numbers_is_never_bridged() {
+        // Sampled frames (MVOR's kind) or a cut: no frames at all between
+        // 19 and 100, one person standing where they stood. Nothing may
+        // carry an id, a birth or a filter across the gap.
+        let still = pose_of(&walker(0.0, 0.0, 0.0));
+        let numbers: Vec<u64> = (0..20).chain(100..120).collect();
+        let mut frames: Vec<Frame3d> =
+            numbers.iter().map(|&number| Frame3d { number, poses: vec![still.clone()] }).collect();
+        let config =
+            TrackerConfig { smoothing: Some(OneEuroConfig::default()), ..Default::default() };
+        track_run(&mut frames, config);
+        assert_eq!(frames[19].poses[0].track_id, Some(1));
+        assert_eq!(frames[20].poses[0].track_id, Some(2), "a new person after the gap");
+        assert!(frames[20..].iter().all(|f| f.poses[0].track_id == Some(2)));
+        // A tentative track is not confirmed by a sighting after a gap.
+        let mut sampled: Vec<Frame3d> =
+            [0, 5, 10].map(|number| Frame3d { number, poses: vec![still.clone()] }).to_vec();
+        track_run(&mut sampled, TrackerConfig::default());
+        assert!(sampled.iter().all(|f| f.poses[0].track_id.is_none()), "{sampled:?}");
+        // Within `max_gap` missing frame numbers are missed frames, as
+        // empty frames are.
+        let mut near: Vec<Frame3d> =
+            [0, 1, 5, 6].map(|number| Frame3d { number, poses: vec![still.clone()] }).to_vec();
+        track_run(&mut near, TrackerConfig::default());
+        assert!(near.iter().all(|f| f.poses[0].track_id == Some(1)), "{near:?}");
     }
 
     #[test]
