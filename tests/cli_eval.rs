@@ -324,7 +324,9 @@ fn mvor_scores_the_method_beside_the_triangulation_baseline() {
     assert_eq!(r["detections"], "openpose_kps.json");
     let results = r["results"].as_array().unwrap();
     let methods: Vec<&str> = results.iter().map(|x| x["method"].as_str().unwrap()).collect();
-    assert_eq!(methods, ["generic", "triangulation (baseline)"]);
+    // Tracked (frames numbered by when they were taken), each frame on its
+    // own, and the baseline.
+    assert_eq!(methods, ["generic", "generic, per frame", "triangulation (baseline), per frame"]);
     for x in results {
         let rows = x["rows"].as_array().unwrap();
         let groups: Vec<&str> =
@@ -338,4 +340,63 @@ fn mvor_scores_the_method_beside_the_triangulation_baseline() {
             assert!(v > 0.0 && v < if key == "mpjpe_mm" { 500.0 } else { 100.0 }, "{key} {v}");
         }
     }
+}
+
+#[test]
+fn the_suite_ranks_candidates_by_their_worst_set() {
+    let args = [
+        "eval",
+        "suite",
+        "--data",
+        "/nonexistent",
+        "--only",
+        "synthetic Shelf",
+        "--frames",
+        "6",
+        "--candidate",
+        "--per-frame --no-refine",
+        "--candidate",
+        "",
+        "--json",
+    ];
+    let o = sweeppose(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("Campus left out") && stderr.contains("MVOR left out"), "{stderr}");
+    let r = json(&o);
+    let sets: Vec<&str> =
+        r["sets"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    assert_eq!(sets, ["synthetic Shelf, fitted", "synthetic Shelf, fitted + swaps + wrong person"]);
+    let rows = r["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[1]["label"], "");
+    // Changes are against the first row; the worst set is one of the sets.
+    assert!(r["changes"][0].as_array().unwrap().iter().all(|d| num(d) == 0.0));
+    for (i, row) in rows.iter().enumerate() {
+        for (s, score) in row["scores"].as_array().unwrap().iter().enumerate() {
+            let d = num(&score["pcp_percent"]) - num(&rows[0]["scores"][s]["pcp_percent"]);
+            assert!((num(&r["changes"][i][s]) - d).abs() < 1e-9);
+        }
+    }
+    assert!(sets.contains(&r["worst"][1][0].as_str().unwrap()));
+    let chosen = r["chosen"].as_str().unwrap();
+    assert!(chosen.is_empty() || chosen == "--per-frame --no-refine", "{chosen}");
+
+    // A candidate is parsed as infer's flags, and a bad one is named.
+    let o = sweeppose(&[
+        "--quiet",
+        "eval",
+        "suite",
+        "--data",
+        "/nonexistent",
+        "--candidate",
+        "--fusion-treshold 3",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("--candidate \"--fusion-treshold 3\"")
+            && stderr.contains("fusion-threshold"),
+        "{stderr}"
+    );
 }

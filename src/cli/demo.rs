@@ -5,6 +5,7 @@
 //! demo prints accuracy and speed and writes poses, detections and a picture.
 
 use super::args::load_model;
+use super::builtin;
 use super::output::{Output, print_report};
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -12,18 +13,10 @@ use sweeppose_core::Pipeline;
 use sweeppose_core::pose::Frame3d;
 use sweeppose_core::skeleton::Skeleton;
 use sweeppose_core::track::{TrackerConfig, track_run};
-use sweeppose_eval::demo::{DemoReport, DemoRow, DemoScene, FPS, clip_poses};
-use sweeppose_io::calibration::{CalibrationOptions, voxelpose};
+use sweeppose_eval::demo::{DemoReport, DemoRow, DemoScene, FPS};
 use sweeppose_io::output::PoseWriter;
 use sweeppose_io::output::jsonl::JsonlWriter;
 
-const RIG_NAME: &str = "calibration_shelf.json";
-const RIG: &str = include_str!("../../tests/data/calibration_shelf.json");
-/// Two clips of CMU subject 13, held out of training (assets/demo/README.md).
-const CLIPS: [(&str, &str); 2] = [
-    ("13_11.bvh", include_str!("../../assets/demo/13_11.bvh")),
-    ("13_39.bvh", include_str!("../../assets/demo/13_39.bvh")),
-];
 use sweeppose_eval::demo::DEMO_MODEL as MODEL;
 
 #[derive(clap::Args)]
@@ -69,16 +62,13 @@ fn create(path: &Path) -> anyhow::Result<std::io::BufWriter<std::fs::File>> {
 }
 
 pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
-    let rig = voxelpose::parse(Path::new(RIG_NAME), RIG, &CalibrationOptions::default())?.rig;
+    let rig = builtin::shelf_rig()?;
     let (model, model_name) = match &args.model {
         Some(p) => (load_model(p)?, p.display().to_string()),
         None => (load_model(MODEL.as_ref())?, format!("models/{MODEL}.safetensors (built in)")),
     };
     let frames = args.frames as usize;
-    let mut clips = Vec::with_capacity(CLIPS.len());
-    for (name, text) in CLIPS {
-        clips.push(clip_poses(name, text).with_context(|| format!("built-in clip {name}"))?);
-    }
+    let clips = builtin::clips()?;
     let scene =
         sweeppose_eval::demo::scene(&rig, &clips, frames, args.persons as usize, args.seed)?;
     out.note(&format!(

@@ -5,6 +5,7 @@
 
 mod args;
 mod bench;
+mod builtin;
 mod cameras;
 mod demo;
 mod detections;

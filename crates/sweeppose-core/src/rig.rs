@@ -6,7 +6,7 @@
 //! order of the file; detections refer to cameras by [`Camera::name`].
 
 use crate::camera::Camera;
-use nalgebra::Point3;
+use nalgebra::{Matrix3, Point3, Vector3};
 use serde::Serialize;
 
 /// Camera centres closer than this are "at one spot" ([`Rig::warnings`]).
@@ -43,6 +43,23 @@ pub struct Rig {
 impl Rig {
     /// A rig from cameras; names must be unique (readers check this).
     pub fn new(cameras: Vec<Camera>) -> Self {
+        Rig { cameras }
+    }
+
+    /// The same cameras in another world frame, where a point `X` of this
+    /// one is `rotation * X + translation` (mm): each centre moves with the
+    /// world and each camera's rotation turns with it. `rotation` must be a
+    /// rotation (orthonormal, determinant 1).
+    pub fn moved(&self, rotation: &Matrix3<f64>, translation: &Vector3<f64>) -> Rig {
+        let cameras = self
+            .cameras
+            .iter()
+            .map(|c| Camera {
+                center: Point3::from(rotation * c.center.coords + translation),
+                rotation: c.rotation * rotation.transpose(),
+                ..c.clone()
+            })
+            .collect();
         Rig { cameras }
     }
 
@@ -154,6 +171,20 @@ pub struct CameraSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_moved_rig_sees_the_moved_world_as_before() {
+        let rig = crate::test_support::shelf_rig();
+        let rotation = *nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0).matrix();
+        let translation = Vector3::new(120.0, -3400.0, 980.0);
+        let moved = rig.moved(&rotation, &translation);
+        let x = Point3::new(400.0, -250.0, 1300.0);
+        let x_moved = Point3::from(rotation * x.coords + translation);
+        for (a, b) in rig.cameras.iter().zip(&moved.cameras) {
+            let (p, q) = (a.project(&x), b.project(&x_moved));
+            assert!((p.pixel - q.pixel).norm() < 1e-6 && (p.depth - q.depth).abs() < 1e-6);
+        }
+    }
     use crate::test_support::rig_of;
 
     #[test]

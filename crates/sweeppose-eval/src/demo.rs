@@ -80,14 +80,25 @@ pub fn people_over_time(
     persons: usize,
     rng: &mut StdRng,
 ) -> Result<Vec<Vec<Joints>>, DemoError> {
+    people_from(clips, &STARTS, frames, persons, rng)
+}
+
+/// [`people_over_time`] from `starts` in place of [`STARTS`].
+fn people_from(
+    clips: &[Vec<Joints>],
+    starts: &[(f64, f64, f64)],
+    frames: usize,
+    persons: usize,
+    rng: &mut StdRng,
+) -> Result<Vec<Vec<Joints>>, DemoError> {
     if clips.is_empty() {
         return Err(DemoError::NoClips);
     }
-    if persons == 0 || persons > STARTS.len() {
+    if persons == 0 || persons > starts.len() {
         return Err(DemoError::Persons(persons));
     }
     let mut out = Vec::with_capacity(persons);
-    for (p, &(x, y, yaw)) in STARTS.iter().enumerate().take(persons) {
+    for (p, &(x, y, yaw)) in starts.iter().enumerate().take(persons) {
         let clip = &clips[p % clips.len()];
         let placed = place_motion(clip, yaw + rng.random_range(-0.3..0.3), x, y);
         if placed.len() < 2 {
@@ -126,17 +137,49 @@ pub fn scene(
     persons: usize,
     seed: u64,
 ) -> Result<DemoScene, DemoError> {
+    scene_with(rig, clips, &STARTS, &SceneConfig::default(), frames, persons, seed)
+}
+
+/// [`scene`] with people starting at `starts` (as [`STARTS`]: floor mm and
+/// heading) and seen as `observation` says, for a rig other than Shelf or a
+/// detector other than the training's.
+pub fn scene_with(
+    rig: &Rig,
+    clips: &[Vec<Joints>],
+    starts: &[(f64, f64, f64)],
+    observation: &SceneConfig,
+    frames: usize,
+    persons: usize,
+    seed: u64,
+) -> Result<DemoScene, DemoError> {
     let mut rng = StdRng::seed_from_u64(seed);
-    let tracks = people_over_time(clips, frames, persons, &mut rng)?;
+    let tracks = people_from(clips, starts, frames, persons, &mut rng)?;
     let truth: Vec<Vec<Joints>> =
         (0..frames).map(|t| tracks.iter().map(|p| p[t]).collect()).collect();
-    let observation = SceneConfig::default();
     let detections = truth
         .iter()
         .enumerate()
-        .map(|(t, people)| observe_scene(rig, people, &observation, t as u64, &mut rng).frame)
+        .map(|(t, people)| observe_scene(rig, people, observation, t as u64, &mut rng).frame)
         .collect();
     Ok(DemoScene { truth, detections })
+}
+
+/// The release's Shelf capture area, which [`STARTS`] lie in: x, y ranges, mm.
+const SHELF_AREA: [[f64; 2]; 2] = [[-1000.0, 2000.0], [-1600.0, 1600.0]];
+
+/// [`STARTS`] moved from Shelf's capture area into the middle 60 % of
+/// `region` (each axis scaled to fit), headings kept: the same layout of
+/// people on any rig's floor, with room to walk.
+pub fn starts_in(region: &sweeppose_core::synth::scene::GroundRegion) -> Vec<(f64, f64, f64)> {
+    let map = |v: f64, from: [f64; 2], to: [f64; 2]| {
+        let u = (v - from[0]) / (from[1] - from[0]);
+        let (lo, hi) = (to[0] + 0.2 * (to[1] - to[0]), to[1] - 0.2 * (to[1] - to[0]));
+        lo + u * (hi - lo)
+    };
+    STARTS
+        .iter()
+        .map(|&(x, y, yaw)| (map(x, SHELF_AREA[0], region.x), map(y, SHELF_AREA[1], region.y), yaw))
+        .collect()
 }
 
 /// One method's row of the demo table.

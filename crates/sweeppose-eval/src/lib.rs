@@ -24,6 +24,7 @@ pub mod pcp;
 pub mod report;
 pub mod scenes;
 pub mod speed;
+pub mod suite;
 pub mod synthetic;
 pub mod trc;
 

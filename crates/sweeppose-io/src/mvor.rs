@@ -10,6 +10,8 @@
 //!   [`Frame`] of COCO-17 poses per multi-view frame, views in rig order.
 //! - [`read_moments`]: when each multi-view frame was taken, as a frame
 //!   number on the cameras' 30 fps clock.
+//! - [`read_room_rig`]: the rig in the room's frame, z up, floor at 0 (for
+//!   synthetic people on MVOR's rig).
 //!
 //! An image id is day (1 digit), camera (3 digits), frame (7 digits):
 //! `10020000017` = day 1, camera 2, frame 17. MVOR frames are **sampled, not
@@ -167,6 +169,8 @@ struct CamerasInfo {
 struct CamParams {
     intrinsics: Vec<Intrinsics>,
     extrinsics: Vec<Vec<f64>>,
+    #[serde(rename = "firstCamToRoomRef", default)]
+    first_cam_to_room: Vec<f64>,
 }
 
 #[derive(Deserialize)]
@@ -231,6 +235,59 @@ pub fn read_calibration(path: &Path) -> Result<Rig, ReadError> {
         });
     }
     Ok(Rig::new(cameras))
+}
+
+/// An adult's hip height standing, mm: where [`read_room_rig`] puts the
+/// floor under the annotated people's median hip height.
+pub const STANDING_HIP_HEIGHT_MM: f64 = 950.0;
+
+/// The rig in MVOR's room frame, z up, with the floor at z = 0: the file's
+/// `firstCamToRoomRef` (camera 1 to the room, row-major 4x4) and then a
+/// vertical shift. The room frame's origin is not on the floor (the annotated
+/// hips' median height is near 0) and the file gives no floor, so the floor
+/// is put [`STANDING_HIP_HEIGHT_MM`] below the annotated people's median hip
+/// height: right within a few centimetres for standing people, which is what
+/// placing synthetic people on it needs. [`read_calibration`]'s rig (camera
+/// 1 the world) is the one the ground truth is in.
+pub fn read_room_rig(path: &Path) -> Result<Rig, ReadError> {
+    let rig = read_calibration(path)?;
+    let file: CalibrationFile = parse_json(path, &read_text(path)?)?;
+    let m = &file.cameras_info.cam_params.first_cam_to_room;
+    let place = "cameras_info.camParams.firstCamToRoomRef";
+    if m.len() != 16 {
+        let msg = format!("{} numbers, expected 16 (4x4, row-major)", m.len());
+        return Err(ReadError::format(path, place, msg));
+    }
+    check_finite(path, place, "firstCamToRoomRef", m)?;
+    let e = Matrix4::from_row_slice(m);
+    let rotation: Matrix3<f64> = e.fixed_view::<3, 3>(0, 0).into_owned();
+    let translation: Vector3<f64> = e.fixed_view::<3, 1>(0, 3).into_owned();
+    if (rotation.transpose() * rotation - Matrix3::identity()).abs().max() > 1e-3
+        || rotation.determinant() < 0.0
+    {
+        return Err(ReadError::format(path, place, "not a rigid transform"));
+    }
+    let mut hips: Vec<f64> = read_ground_truth(path)?
+        .iter()
+        .flat_map(|f| &f.people)
+        .filter_map(|p| {
+            let [l, r] = [MvorJoint::LeftHip, MvorJoint::RightHip].map(|j| &p.joints[j as usize]);
+            (l.is_present() && r.is_present()).then(|| {
+                let mid = (l.position.coords + r.position.coords) / 2.0;
+                (rotation * mid + translation).z
+            })
+        })
+        .collect();
+    if hips.is_empty() {
+        return Err(ReadError::format(
+            path,
+            "annotations3D",
+            "no person with both hips to find the floor by",
+        ));
+    }
+    hips.sort_by(f64::total_cmp);
+    let floor = hips[hips.len() / 2] - STANDING_HIP_HEIGHT_MM;
+    Ok(rig.moved(&rotation, &(translation - Vector3::new(0.0, 0.0, floor))))
 }
 
 #[derive(Deserialize)]
@@ -496,6 +553,27 @@ mod tests {
         assert!(numbers.windows(2).all(|w| w[0] < w[1]));
         for f in read_ground_truth(&p).unwrap() {
             assert!(moments.contains_key(&f.number()), "{}", f.number());
+        }
+    }
+
+    #[test]
+    fn the_room_rig_stands_on_the_floor() {
+        let Some(p) = shared("mvor/camma_mvor_2018.json") else { return };
+        let (rig, room) = (read_calibration(&p).unwrap(), read_room_rig(&p).unwrap());
+        // Ceiling cameras, 2-3 m up, and the same views of the same people.
+        for c in &room.cameras {
+            assert!((2000.0..3200.0).contains(&c.center.z), "camera {} at {}", c.name, c.center.z);
+        }
+        let centres = |r: &Rig| -> Vec<f64> {
+            let c = &r.cameras;
+            vec![(c[0].center - c[1].center).norm(), (c[1].center - c[2].center).norm()]
+        };
+        for (a, b) in centres(&rig).iter().zip(centres(&room)) {
+            assert!((a - b).abs() < 1e-6);
+        }
+        // Cameras look down: each optical axis points below the horizon.
+        for c in &room.cameras {
+            assert!(c.rotation.row(2)[2] < -0.3, "camera {} looks up", c.name);
         }
     }
 

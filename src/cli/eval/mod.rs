@@ -3,6 +3,7 @@
 mod depth;
 mod mvor;
 mod panoptic;
+mod suite;
 
 use crate::cli::args::{MethodArgs, SceneArgs, pipeline, scene_set};
 use crate::cli::output::{Output, print_report, run_pipeline};
@@ -48,6 +49,11 @@ enum What {
     /// published) beside the triangulation baseline: MPJPE, PCP and recall per
     /// number of people.
     Mvor(Box<mvor::MvorArgs>),
+    /// Candidate settings on every set with a reference (real Campus, its
+    /// camera pairs, MVOR, the Pose2Sim demo; synthetic people on every rig
+    /// with the fitted detector noise, with and without swaps and wrong-person
+    /// joints): each set's change against the first candidate, and the worst.
+    Suite(Box<suite::SuiteArgs>),
 }
 
 #[derive(clap::Args)]
@@ -222,6 +228,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::Panoptic(a) => panoptic::run(*a, json, out),
         What::DepthRecall(a) => depth::run(*a, json, out),
         What::Mvor(a) => mvor::run(*a, json, out),
+        What::Suite(a) => suite::run(*a, json, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;

@@ -56,6 +56,11 @@ pub struct SceneConfig {
     /// A detector error model fitted on real detections: when set, it stands
     /// in for the five figures above.
     pub detector: Option<Arc<DetectorModel>>,
+    /// Per detected joint: probability that it is another person's, the
+    /// one whose same joint lies nearest in the image (a bottom-up
+    /// detector's limb given to the wrong body where people overlap). Added
+    /// to either kind of noise; 0 by default.
+    pub wrong_person_joint_rate: f64,
 }
 
 impl Default for SceneConfig {
@@ -72,6 +77,7 @@ impl Default for SceneConfig {
             swap_rate: 0.01,
             false_positives: 0.1,
             detector: None,
+            wrong_person_joint_rate: 0.0,
         }
     }
 }
@@ -285,6 +291,16 @@ pub fn observe_scene<R: Rng>(
             frame.views[c].push(Pose2d { keypoints });
             who[c].push(Some(person));
         }
+        if config.wrong_person_joint_rate > 0.0 && people.len() > 1 {
+            give_joints_to_the_wrong_person(
+                cam,
+                people,
+                &mut frame.views[c],
+                &who[c],
+                config.wrong_person_joint_rate.min(1.0),
+                rng,
+            );
+        }
         // False positives: a random person's pose, shifted in the image and
         // cut to a random subset of joints, with low confidences.
         let mut expected = match &config.detector {
@@ -322,6 +338,52 @@ pub fn observe_scene<R: Rng>(
         }
     }
     Scene { people: people.to_vec(), frame, who }
+}
+
+/// Moves each detected joint with probability `rate` onto the same joint of
+/// the other person whose projection lies nearest the detection, keeping
+/// the detection's own error and confidence: the detection now reads another
+/// body's joint, with nothing in 2D to tell.
+fn give_joints_to_the_wrong_person<R: Rng>(
+    cam: &crate::camera::Camera,
+    people: &[Joints],
+    view: &mut [Pose2d],
+    who: &[Option<usize>],
+    rate: f64,
+    rng: &mut R,
+) {
+    let projected: Vec<Vec<Option<Point2<f64>>>> = people
+        .iter()
+        .map(|joints| {
+            joints
+                .iter()
+                .map(|x| {
+                    let p = cam.project(x);
+                    p.in_front.then_some(p.pixel)
+                })
+                .collect()
+        })
+        .collect();
+    for (pose, person) in view.iter_mut().zip(who) {
+        let Some(person) = *person else { continue };
+        for (j, k) in pose.keypoints.iter_mut().enumerate() {
+            if !k.is_present() || !rng.random_bool(rate) {
+                continue;
+            }
+            let Some(own) = projected[person][j] else { continue };
+            let here = Point2::new(k.x, k.y);
+            let nearest = (0..people.len())
+                .filter(|&q| q != person)
+                .filter_map(|q| projected[q][j].map(|p| (q, p)))
+                .min_by(|a, b| (a.1 - here).norm().total_cmp(&(b.1 - here).norm()));
+            if let Some((_, other)) = nearest {
+                let moved = other + (here - own);
+                if cam.contains(&moved) {
+                    (k.x, k.y) = (moved.x, moved.y);
+                }
+            }
+        }
+    }
 }
 
 /// One camera's detection of a person by a fitted model; `None` when the
@@ -391,6 +453,53 @@ mod tests {
             for (view, w) in scene.frame.views.iter().zip(&scene.who) {
                 assert_eq!(view.len(), w.len());
             }
+        }
+    }
+
+    #[test]
+    fn wrong_person_joints_land_on_the_other_persons_joints() {
+        let rig = shelf_rig();
+        let people = vec![
+            Figure::standing(0.0, -400.0, 0.0).joints(),
+            Figure::standing(0.0, 400.0, 0.0).joints(),
+        ];
+        let clean = SceneConfig { persons: [2, 2], ..observation_free() };
+        let wrong = SceneConfig { wrong_person_joint_rate: 0.3, ..clean.clone() };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let scene = observe_scene(&rig, &people, &wrong, 0, &mut rng);
+        let (mut own, mut other) = (0, 0);
+        for (c, (view, who)) in scene.frame.views.iter().zip(&scene.who).enumerate() {
+            let cam = &rig.cameras[c];
+            for (pose, person) in view.iter().zip(who) {
+                let p = person.expect("no false positives here");
+                for (j, k) in pose.keypoints.iter().enumerate().filter(|(_, k)| k.is_present()) {
+                    let at = |q: usize| {
+                        let t = cam.project(&people[q][j]).pixel;
+                        (t.x - k.x).hypot(t.y - k.y)
+                    };
+                    if at(p) < 1e-9 {
+                        own += 1;
+                    } else {
+                        assert!(at(1 - p) < 1e-9, "view {c} joint {j}: on neither person");
+                        other += 1;
+                    }
+                }
+            }
+        }
+        let share = other as f64 / (own + other) as f64;
+        assert!((0.2..0.4).contains(&share), "{other} of {} moved", own + other);
+    }
+
+    /// No noise and no detector failures: every joint exactly where it
+    /// projects.
+    fn observation_free() -> SceneConfig {
+        SceneConfig {
+            noise_px: 0.0,
+            missed_joint_rate: 0.0,
+            missed_person_rate: 0.0,
+            swap_rate: 0.0,
+            false_positives: 0.0,
+            ..SceneConfig::default()
         }
     }
 

@@ -117,6 +117,19 @@ pub(super) fn rts(
     accel_mm_s2: f64,
     noise_mm: f64,
 ) -> Vec<Option<f64>> {
+    let states = rts_states(times, measured, accel_mm_s2, noise_mm);
+    measured.iter().zip(states).map(|(m, x)| m.and(x)).collect()
+}
+
+/// The smoother's estimate at every step from the first measurement on
+/// (`None` before it), measured or not: what a step whose measurement was
+/// set aside is given.
+pub(super) fn rts_states(
+    times: &[f64],
+    measured: &[Option<f64>],
+    accel_mm_s2: f64,
+    noise_mm: f64,
+) -> Vec<Option<f64>> {
     let Some(Forward { first, filtered, predicted, .. }) =
         forward(times, measured, accel_mm_s2, noise_mm, true)
     else {
@@ -131,7 +144,7 @@ pub(super) fn rts(
         let c = pf * f.transpose() * inv;
         smoothed[k].0 = xf + c * (smoothed[k + 1].0 - xp);
     }
-    measured.iter().zip(&smoothed).map(|(m, (x, _))| m.map(|_| x[0])).collect()
+    (0..n).map(|k| (k >= first).then(|| smoothed[k].0[0])).collect()
 }
 
 #[cfg(test)]

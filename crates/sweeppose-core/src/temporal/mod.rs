@@ -13,6 +13,15 @@
 //!   missing, widen the prediction's uncertainty rather than break the
 //!   track. Only joints that were placed are moved: a missing joint stays
 //!   missing (nothing is presented as data that no view saw).
+//! - **Outliers are not motion**: a placed joint further from its smoothed
+//!   track than [`OUTLIER_FACTOR`] times the run's median distance for that
+//!   joint (a left/right swap, another person's wrist, a bad triangulation)
+//!   is set aside: the noise is fitted again and the track smoothed again
+//!   without it, and it takes the smoothed estimate of its frame. Without
+//!   this, a few wrong joints inflate the fitted noise, so that every track
+//!   is smoothed too much, and each wrong joint drags its neighbours'
+//!   frames towards it (measured in docs/results.md: -5.7 PCP on synthetic
+//!   Shelf with swaps and wrong-person joints, +7.6 with it).
 //! - **Noise levels fitted to the run** where not given: per joint, the
 //!   (acceleration, measurement error) pair under which the run's tracks
 //!   are most likely (the Kalman filter's innovations, maximum likelihood
@@ -38,7 +47,7 @@ use crate::pose::Frame3d;
 mod kalman;
 mod limbs;
 
-use kalman::{Series, fit_noise, rts};
+use kalman::{Series, fit_noise, rts, rts_states};
 use limbs::hold_limb_lengths;
 
 /// Settings of [`smooth_tracks`]; see the module doc.
@@ -100,16 +109,42 @@ pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
                 .collect()
         })
         .collect();
+    // A first pass finds the outliers; the second sets them aside (from the
+    // noise fit and from the filter) and gives them the smoothed estimate.
     let levels = noise_levels(&series, config);
-    for ((members, track), levels) in tracks.values().zip(&series).zip(&levels) {
-        for (i, s) in track.iter().enumerate() {
+    let first: Vec<Vec<Vec<Option<f64>>>> = smooth_all(&series, &levels, rts);
+    let outliers = find_outliers(&series, &first);
+    let inliers: Vec<Vec<Series>> = series
+        .iter()
+        .zip(&outliers)
+        .map(|(track, out)| {
+            track
+                .iter()
+                .enumerate()
+                .map(|(i, s)| Series {
+                    times: s.times.clone(),
+                    measured: s
+                        .measured
+                        .iter()
+                        .zip(&out[i / 3])
+                        .map(|(m, &o)| if o { None } else { *m })
+                        .collect(),
+                })
+                .collect()
+        })
+        .collect();
+    let levels = noise_levels(&inliers, config);
+    let smoothed = smooth_all(&inliers, &levels, rts_states);
+    for ((members, track), smoothed) in tracks.values().zip(&series).zip(&smoothed) {
+        for (i, (s, values)) in track.iter().zip(smoothed).enumerate() {
             let (j, axis) = (i / 3, i % 3);
-            let (accel, noise_mm) = levels[j];
-            let smoothed = rts(&s.times, &s.measured, accel, noise_mm);
-            for (&(f, p), v) in members.iter().zip(smoothed) {
-                let k = &mut frames[f].poses[p].keypoints[j];
-                if let Some(v) = v {
-                    *[&mut k.x, &mut k.y, &mut k.z][axis] = v;
+            for ((&(f, p), v), m) in members.iter().zip(values).zip(&s.measured) {
+                // Only a placed joint moves (an outlier too, onto its
+                // track); one before the first inlier has no estimate and
+                // stays as it was.
+                if let (Some(v), Some(_)) = (v, m) {
+                    let k = &mut frames[f].poses[p].keypoints[j];
+                    *[&mut k.x, &mut k.y, &mut k.z][axis] = *v;
                 }
             }
         }
@@ -117,6 +152,94 @@ pub fn smooth_tracks(frames: &mut [Frame3d], config: &OfflineSmoothing) {
             hold_limb_lengths(frames, members);
         }
     }
+}
+
+/// A smoother of one coordinate: times, measurements, acceleration, noise.
+type Smoother = fn(&[f64], &[Option<f64>], f64, f64) -> Vec<Option<f64>>;
+
+/// Every series of every track through `smoother` with its joint's levels.
+fn smooth_all(
+    series: &[Vec<Series>],
+    levels: &[Vec<(f64, f64)>],
+    smoother: Smoother,
+) -> Vec<Vec<Vec<Option<f64>>>> {
+    series
+        .iter()
+        .zip(levels)
+        .map(|(track, levels)| {
+            track
+                .iter()
+                .enumerate()
+                .map(|(i, s)| {
+                    let (accel, noise) = levels[i / 3];
+                    smoother(&s.times, &s.measured, accel, noise)
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// How far beyond the run's median residual of a joint a placed joint must
+/// lie from its smoothed track to be an outlier. A Gaussian error's 3D
+/// residual passes 5 medians (about 7.5 standard deviations) practically
+/// never; a left/right swap or another person's joint, tens of centimetres
+/// off, passes it at once. Chosen by the worst set of `sweeppose eval suite`
+/// among 3, 4, 5, 6 and 8 (docs/results.md, "Outliers are not motion").
+pub const OUTLIER_FACTOR: f64 = 5.0;
+
+/// Per track, joint and member: whether the placed joint is an outlier, its
+/// 3D distance from the first pass's smoothed track more than
+/// [`OUTLIER_FACTOR`] times the median of that distance for the joint over
+/// the run.
+fn find_outliers(
+    series: &[Vec<Series>],
+    smoothed: &[Vec<Vec<Option<f64>>>],
+) -> Vec<Vec<Vec<bool>>> {
+    // Per track and joint, per member: the residual, where placed.
+    let residuals: Vec<Vec<Vec<Option<f64>>>> = series
+        .iter()
+        .zip(smoothed)
+        .map(|(track, smooth)| {
+            (0..track.len() / 3)
+                .map(|j| {
+                    (0..track[3 * j].measured.len())
+                        .map(|m| {
+                            let mut d2 = 0.0;
+                            for axis in 0..3 {
+                                let (z, x) =
+                                    (track[3 * j + axis].measured[m]?, smooth[3 * j + axis][m]?);
+                                d2 += (z - x) * (z - x);
+                            }
+                            Some(d2.sqrt())
+                        })
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    let joints = residuals.iter().map(Vec::len).max().unwrap_or(0);
+    let medians: Vec<Option<f64>> = (0..joints)
+        .map(|j| {
+            let mut all: Vec<f64> =
+                residuals.iter().filter_map(|t| t.get(j)).flatten().flatten().copied().collect();
+            all.sort_by(f64::total_cmp);
+            all.get(all.len() / 2).copied()
+        })
+        .collect();
+    residuals
+        .iter()
+        .map(|track| {
+            track
+                .iter()
+                .zip(&medians)
+                .map(|(r, m)| {
+                    r.iter()
+                        .map(|d| matches!((d, m), (Some(d), Some(m)) if *d > OUTLIER_FACTOR * m))
+                        .collect()
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Per track (as `series`), per joint, the (acceleration mm/s², noise mm)
@@ -300,6 +423,35 @@ mod tests {
         assert_eq!(frames[10].poses[0].keypoints[5], Keypoint3d::default());
         assert!(error(&frames, &truth) < before);
         assert!(frames.iter().flat_map(|f| &f.poses[0].keypoints).all(|k| k.x.is_finite()));
+    }
+
+    #[test]
+    fn a_wrong_joint_is_an_outlier_not_motion() {
+        // A clean walk, then the same walk with the left wrist (joint 9)
+        // put 400 mm off in one frame in ten: a joint of the wrong person.
+        let (mut clean, truth) = walk(90, 10.0, 6);
+        let mut wrong = clean.clone();
+        for f in (5..90).step_by(10) {
+            wrong[f].poses[0].keypoints[9].y += 400.0;
+        }
+        smooth_tracks(&mut clean, &OfflineSmoothing::default());
+        smooth_tracks(&mut wrong, &OfflineSmoothing::default());
+        // Each wrong joint is put back on the track, and its neighbours are
+        // not dragged towards it: the run reads as the clean one does.
+        let wrist = |frames: &[Frame3d]| -> f64 {
+            frames
+                .iter()
+                .zip(&truth)
+                .map(|(f, t)| {
+                    let k = &f.poses[0].keypoints[9];
+                    (Point3::new(k.x, k.y, k.z) - t[9]).norm()
+                })
+                .fold(0.0, f64::max)
+        };
+        // (Measured: 9.0 mm against the clean run's 8.4; without setting
+        // outliers aside, 44.3, and a mean error of 5.9 mm against 3.8.)
+        assert!(wrist(&wrong) < 2.0 * wrist(&clean), "worst wrist {:.1} mm", wrist(&wrong));
+        assert!((error(&wrong, &truth) - error(&clean, &truth)).abs() < 0.5);
     }
 
     #[test]
