@@ -37,7 +37,14 @@ pub struct Score {
     /// MPJPE against the truth of the people found, or the distance to the
     /// reference, mm.
     pub mm: f64,
+    /// Poses per frame that match no true person, where the set can tell
+    /// (PCP cannot see them: it scores the people, not the poses).
+    pub ghosts_per_frame: Option<f64>,
 }
+
+/// Ghosts per frame a candidate may add over the baseline on any set and
+/// still count as no worse there: one more ghost every ten frames.
+pub const GHOST_TOLERANCE: f64 = 0.1;
 
 /// Why the suite cannot run.
 #[derive(Debug, thiserror::Error)]
@@ -127,6 +134,13 @@ pub fn run(
     Ok(SuiteTable::new(info, rows))
 }
 
+/// `x` at the tables' precision (0.1): the rule decides on what the table
+/// shows, so that a difference of a few hundredths (one limb in a
+/// thousand) neither rules a row out nor chooses it.
+fn shown(x: f64) -> f64 {
+    (x * 10.0).round() / 10.0
+}
+
 /// The change from `base` to `row`, better positive: PCP points where
 /// there is truth, else mm closer to the reference.
 fn change(base: &Score, row: &Score) -> f64 {
@@ -160,9 +174,18 @@ impl SuiteTable {
         table
     }
 
-    /// Whether row `r` is no worse than the baseline on any set.
+    /// Whether row `r` is no worse than the baseline on any set: no loss
+    /// of PCP (or distance to the reference) that the table shows, and no
+    /// more than
+    /// [`GHOST_TOLERANCE`] ghosts per frame added.
     pub fn never_worse(&self, r: usize) -> bool {
-        self.changes[r].iter().all(|&d| d >= 0.0)
+        let ghosts = self.rows[r].scores.iter().zip(&self.rows[0].scores).all(|(s, b)| {
+            match (s.ghosts_per_frame, b.ghosts_per_frame) {
+                (Some(g), Some(b)) => g <= b + GHOST_TOLERANCE,
+                _ => true,
+            }
+        });
+        ghosts && self.changes[r].iter().all(|&d| shown(d) >= 0.0)
     }
 
     /// The rule: among the rows no worse than the baseline on any set (the
@@ -178,14 +201,14 @@ impl SuiteTable {
                 .iter()
                 .zip(&self.changes[r])
                 .filter(|(s, _)| s.truth)
-                .map(|(_, &d)| d)
+                .map(|(_, &d)| shown(d))
                 .collect();
             c.sort_by(f64::total_cmp);
             c
         };
         let better = |a: &[f64], b: &[f64]| {
             for (x, y) in a.iter().zip(b) {
-                if (x - y).abs() > 1e-9 {
+                if (x - y).abs() > 1e-6 {
                     return x > y;
                 }
             }
@@ -242,8 +265,28 @@ impl crate::report::Report for SuiteTable {
             }
             s.push('\n');
         }
+        s.push_str("\nGhosts per frame (poses that match no true person; - where the set cannot tell):\n\n| candidate |");
+        for set in &self.sets {
+            s.push_str(&format!(" {} |", set.name));
+        }
+        s.push_str("\n|---|");
+        s.push_str(&"---:|".repeat(self.sets.len()));
+        s.push('\n');
+        for row in &self.rows {
+            s.push_str(&format!(
+                "| {} |",
+                if row.label.is_empty() { "(defaults)" } else { &row.label }
+            ));
+            for score in &row.scores {
+                match score.ghosts_per_frame {
+                    Some(g) => s.push_str(&format!(" {g:.2} |")),
+                    None => s.push_str(" - |"),
+                }
+            }
+            s.push('\n');
+        }
         s.push_str(&format!(
-            "\nChosen by the worst set (among candidates no worse than the baseline on any set, the one whose worst set gains most; ties go to the second-worst, and so on): {}\n",
+            "\nChosen by the worst set (among candidates no worse than the baseline on any set, in PCP and in ghosts, the one whose worst set gains most; ties go to the second-worst, and so on): {}\n",
             match &self.chosen {
                 Some(l) if l.is_empty() => "(defaults)".to_string(),
                 Some(l) => l.clone(),
@@ -263,7 +306,10 @@ mod tests {
     }
 
     fn row(label: &str, scores: &[(Option<f64>, f64)]) -> SuiteRow {
-        let scores = scores.iter().map(|&(pcp_percent, mm)| Score { pcp_percent, mm }).collect();
+        let scores = scores
+            .iter()
+            .map(|&(pcp_percent, mm)| Score { pcp_percent, mm, ghosts_per_frame: None })
+            .collect();
         SuiteRow { label: label.into(), scores }
     }
 
@@ -303,7 +349,36 @@ mod tests {
         ];
         let t = SuiteTable::new(sets, rows);
         assert_eq!(t.worst[1], Some(("still".into(), 0.0)));
-        assert_eq!(t.chosen.as_deref(), Some("y"), "x has the larger total, y the better worst case");
+        assert_eq!(
+            t.chosen.as_deref(),
+            Some("y"),
+            "x has the larger total, y the better worst case"
+        );
+    }
+
+    #[test]
+    fn ghosts_rule_a_row_out_that_pcp_cannot_see() {
+        let sets = vec![info("a", true)];
+        let mut rows =
+            vec![row("base", &[(Some(90.0), 9.0)]), row("more people", &[(Some(92.0), 9.0)])];
+        rows[0].scores[0].ghosts_per_frame = Some(0.7);
+        rows[1].scores[0].ghosts_per_frame = Some(0.7 + GHOST_TOLERANCE + 0.01);
+        assert_eq!(SuiteTable::new(sets.clone(), rows.clone()).chosen.as_deref(), Some("base"));
+        rows[1].scores[0].ghosts_per_frame = Some(0.75);
+        assert_eq!(SuiteTable::new(sets, rows).chosen.as_deref(), Some("more people"));
+    }
+
+    #[test]
+    fn hundredths_decide_nothing() {
+        let sets = vec![info("still", true), info("a", true)];
+        let rows = vec![
+            row("base", &[(Some(44.54), 9.0), (Some(90.0), 9.0)]),
+            row("x", &[(Some(44.53), 9.0), (Some(92.0), 9.0)]),
+            row("y", &[(Some(44.57), 9.0), (Some(91.0), 9.0)]),
+        ];
+        let t = SuiteTable::new(sets, rows);
+        assert!(t.never_worse(1), "-0.01 shows as 0.0");
+        assert_eq!(t.chosen.as_deref(), Some("x"), "+0.03 on 'still' is a tie");
     }
 
     #[test]

@@ -216,7 +216,11 @@ impl SuiteSet {
                     .actors
                     .iter()
                     .fold((0.0, 0), |(s, n), a| (s + a.mpjpe_sum, n + a.mpjpe_count));
-                Score { pcp_percent: Some(100.0 * report.average()), mm: sum / n.max(1) as f64 }
+                Score {
+                    pcp_percent: Some(100.0 * report.average()),
+                    mm: sum / n.max(1) as f64,
+                    ghosts_per_frame: None,
+                }
             }
             Scorer::Mvor { truth, numbers } => {
                 for f in &mut poses {
@@ -224,7 +228,19 @@ impl SuiteSet {
                 }
                 let result = crate::mvor::score("", truth, &poses);
                 let all = result.rows.last().ok_or(SuiteError::Empty(self.name.clone()))?;
-                Score { pcp_percent: Some(all.pcp_percent), mm: all.mpjpe_mm }
+                // Poses in the frames with truth that no annotated person took.
+                let by_number: HashMap<u64, usize> =
+                    poses.iter().map(|f| (f.number, f.poses.len())).collect();
+                let predicted: usize =
+                    truth.iter().filter_map(|f| by_number.get(&f.number())).sum();
+                let matched = (all.recall_percent / 100.0 * all.people as f64).round() as usize;
+                Score {
+                    pcp_percent: Some(all.pcp_percent),
+                    mm: all.mpjpe_mm,
+                    ghosts_per_frame: Some(
+                        predicted.saturating_sub(matched) as f64 / all.frames.max(1) as f64,
+                    ),
+                }
             }
             Scorer::Reference { references, options } => {
                 let mut sum = 0.0;
@@ -233,7 +249,11 @@ impl SuiteSet {
                         .map_err(|e| SuiteError::Reference(name.clone(), e))?
                         .median_mm;
                 }
-                Score { pcp_percent: None, mm: sum / references.len().max(1) as f64 }
+                Score {
+                    pcp_percent: None,
+                    mm: sum / references.len().max(1) as f64,
+                    ghosts_per_frame: None,
+                }
             }
             Scorer::Synthetic { truth } => {
                 let by_number: HashMap<u64, &Frame3d> =
@@ -243,7 +263,11 @@ impl SuiteSet {
                     let found = by_number.get(&(t as u64)).map_or(&[][..], |f| &f.poses[..]);
                     score.add_frame(people, found);
                 }
-                Score { pcp_percent: Some(score.pcp_percent()), mm: score.mpjpe_mm() }
+                Score {
+                    pcp_percent: Some(score.pcp_percent()),
+                    mm: score.mpjpe_mm(),
+                    ghosts_per_frame: Some(score.ghosts_per_frame()),
+                }
             }
         })
     }
