@@ -8,7 +8,10 @@
 //! When no range is configured, [`derive_depth_range`] derives one per target
 //! camera from the rig: the depths at which rays of the target image are also
 //! seen by at least one other camera, up to a little beyond the farthest other
-//! camera (people stand inside the rig, not behind its cameras).
+//! camera (people stand inside the rig, not behind its cameras). A rig whose
+//! cameras do not stand around the point they look at (two cameras, a row,
+//! an arc) has no inside: there the range reaches [`FOCUS_FACTOR`] times that
+//! point's depth where that is farther.
 //!
 //! [`person_planes`] makes every camera's person-level planes: the one
 //! constructor that inference (`Estimator`) and training share.
@@ -95,8 +98,16 @@ pub fn derive_depth_range(rig: &Rig, target: usize) -> Option<DerivedRange> {
     if others.is_empty() || farthest <= 0.0 {
         return None;
     }
-    // A margin beyond the farthest camera for people standing near it.
-    let far = farthest * 1.1;
+    // A margin beyond the farthest camera for people standing near it; and
+    // where the cameras do not surround the scene (two of them, a row, an
+    // arc), no camera stands beyond the people: they stand around the point
+    // the optical axes meet, up to `FOCUS_FACTOR` times its depth.
+    let far = match rig_focus(rig) {
+        Some(focus) if !surrounds(rig, &focus) => {
+            (farthest * 1.1).max(FOCUS_FACTOR * (focus - cam.center).dot(&axis(cam)))
+        }
+        _ => farthest * 1.1,
+    };
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for gy in 0..RAY_GRID {
         for gx in 0..RAY_GRID {
@@ -120,6 +131,93 @@ pub fn derive_depth_range(rig: &Rig, target: usize) -> Option<DerivedRange> {
         }
     }
     if lo.is_finite() { Some(DerivedRange { min_mm: lo, max_mm: hi }) } else { None }
+}
+
+/// How far beyond the point a rig looks at ([`rig_focus`]) people may
+/// stand, as a multiple of its depth, where the cameras do not surround it.
+/// Chosen by the worst set of `sweeppose eval suite` among 1.25, 1.5, 1.75
+/// and 2 (docs/results.md, "Two cameras"): 1.25 is the only one that loses
+/// on no set; it takes real Campus cameras 0+2 from 76.3 to 83.5 PCP.
+pub const FOCUS_FACTOR: f64 = 1.25;
+
+/// A camera's optical axis, a unit vector in the world.
+fn axis(c: &Camera) -> nalgebra::Vector3<f64> {
+    c.rotation.row(2).transpose()
+}
+
+/// The point nearest every optical axis of the rig (least squares): where
+/// the rig looks. `None` where the axes are too near parallel to meet.
+fn rig_focus(rig: &Rig) -> Option<nalgebra::Point3<f64>> {
+    let mut m = nalgebra::Matrix3::zeros();
+    let mut b = nalgebra::Vector3::zeros();
+    for c in &rig.cameras {
+        let d = axis(c);
+        let p = nalgebra::Matrix3::identity() - d * d.transpose();
+        m += p;
+        b += p * c.center.coords;
+    }
+    // Parallel axes leave the system singular: no meeting point.
+    if m.determinant().abs() < 1e-6 {
+        return None;
+    }
+    m.try_inverse().map(|inv| nalgebra::Point3::from(inv * b))
+}
+
+/// Whether the cameras stand around `focus`: it lies inside the convex hull
+/// of the camera centres, seen in the plane that fits them best. Two cameras
+/// have no inside; neither has a row or an arc of cameras on one side.
+fn surrounds(rig: &Rig, focus: &nalgebra::Point3<f64>) -> bool {
+    if rig.len() < 3 {
+        return false;
+    }
+    let n = rig.len() as f64;
+    let centroid = rig.cameras.iter().map(|c| c.center.coords).sum::<nalgebra::Vector3<f64>>() / n;
+    let mut cov = nalgebra::Matrix3::zeros();
+    for c in &rig.cameras {
+        let d = c.center.coords - centroid;
+        cov += d * d.transpose();
+    }
+    // The plane's axes: the two directions the centres spread most along.
+    let eig = cov.symmetric_eigen();
+    let mut order = [0, 1, 2];
+    order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+    let (u, v) = (eig.eigenvectors.column(order[0]), eig.eigenvectors.column(order[1]));
+    let flat = |p: &nalgebra::Vector3<f64>| ((p - centroid).dot(&u), (p - centroid).dot(&v));
+    let mut points: Vec<(f64, f64)> = rig.cameras.iter().map(|c| flat(&c.center.coords)).collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let hull = convex_hull(&points);
+    if hull.len() < 3 {
+        return false;
+    }
+    let q = flat(&focus.coords);
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    (0..hull.len()).all(|i| cross(hull[i], hull[(i + 1) % hull.len()], q) >= 0.0)
+}
+
+/// The convex hull of `points` (sorted by x, then y), counter-clockwise
+/// (Andrew's monotone chain).
+fn convex_hull(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * points.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> =
+            if pass == 0 { Box::new(points.iter()) } else { Box::new(points.iter().rev()) };
+        for &p in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// Checks a person-level depth range, mm: `0 < dmin < dmax`.
@@ -159,6 +257,60 @@ pub fn person_planes(rig: &Rig, config: &SweepConfig) -> Result<Vec<Planes>, Est
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A camera at `at` looking at `target` (z up), 1920x1080, 60° wide.
+    fn looking(name: &str, at: [f64; 3], target: [f64; 3]) -> Camera {
+        let c = nalgebra::Point3::from(at);
+        let z = (nalgebra::Point3::from(target) - c).normalize();
+        let x = z.cross(&nalgebra::Vector3::z()).normalize();
+        let y = z.cross(&x);
+        let rotation = nalgebra::Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+        let f = 960.0 / (30f64).to_radians().tan();
+        Camera {
+            name: name.into(),
+            width: 1920,
+            height: 1080,
+            fx: f,
+            fy: f,
+            cx: 960.0,
+            cy: 540.0,
+            skew: 0.0,
+            distortion: crate::camera::Distortion::NONE,
+            rotation,
+            center: c,
+        }
+    }
+
+    #[test]
+    fn two_cameras_side_by_side_reach_the_people_they_look_at() {
+        // 2 m apart, both on a person 10 m ahead: "beyond the farthest
+        // camera" would stop at 2.2 m.
+        let rig = Rig::new(vec![
+            looking("a", [-1000.0, 0.0, 1500.0], [0.0, 10_000.0, 1000.0]),
+            looking("b", [1000.0, 0.0, 1500.0], [0.0, 10_000.0, 1000.0]),
+        ]);
+        for c in 0..2 {
+            let r = derive_depth_range(&rig, c).unwrap();
+            assert!(r.max_mm >= 10_000.0 * FOCUS_FACTOR * 0.99, "camera {c}: {r:?}");
+        }
+        // Cameras around the scene keep their range: at most a little
+        // beyond the farthest other camera.
+        let ring: Vec<Camera> = (0..4)
+            .map(|i| {
+                let a = std::f64::consts::FRAC_PI_2 * i as f64;
+                looking(
+                    &i.to_string(),
+                    [4000.0 * a.cos(), 4000.0 * a.sin(), 2000.0],
+                    [0.0, 0.0, 1000.0],
+                )
+            })
+            .collect();
+        let ring = Rig::new(ring);
+        for c in 0..4 {
+            let r = derive_depth_range(&ring, c).unwrap();
+            assert!(r.max_mm <= 8000.0 * 1.1 + 1.0, "camera {c}: {r:?}");
+        }
+    }
 
     #[test]
     fn planes_include_both_ends() {
