@@ -221,6 +221,32 @@ impl SuiteTable {
     }
 }
 
+/// A candidate's name in the tables: its flags, or "(defaults)".
+fn label(flags: &str) -> &str {
+    if flags.is_empty() { "(defaults)" } else { flags }
+}
+
+impl SuiteTable {
+    /// One table of a figure per row and set, headed by `title`.
+    fn figure_table(&self, title: &str, cell: impl Fn(&Score) -> String) -> String {
+        let mut s = format!("\n{title}\n\n| candidate |");
+        for set in &self.sets {
+            s.push_str(&format!(" {} |", set.name));
+        }
+        s.push_str("\n|---|");
+        s.push_str(&"---:|".repeat(self.sets.len()));
+        s.push('\n');
+        for row in &self.rows {
+            s.push_str(&format!("| {} |", label(&row.label)));
+            for score in &row.scores {
+                s.push_str(&format!(" {} |", cell(score)));
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
 impl crate::report::Report for SuiteTable {
     fn to_markdown(&self) -> String {
         let mut s = String::from("| candidate |");
@@ -231,10 +257,7 @@ impl crate::report::Report for SuiteTable {
         s.push_str(&"---:|".repeat(self.sets.len()));
         s.push_str("---|\n");
         for (r, row) in self.rows.iter().enumerate() {
-            s.push_str(&format!(
-                "| {} |",
-                if row.label.is_empty() { "(defaults)" } else { &row.label }
-            ));
+            s.push_str(&format!("| {} |", label(&row.label)));
             for (set, (score, d)) in self.sets.iter().zip(row.scores.iter().zip(&self.changes[r])) {
                 let sign = if r == 0 { String::new() } else { format!(" ({d:+.1})") };
                 match score.pcp_percent {
@@ -248,50 +271,17 @@ impl crate::report::Report for SuiteTable {
                 (None, _) => s.push_str(" - |\n"),
             }
         }
-        s.push_str("\nMPJPE of the people found (mm; the reference's distance where no truth):\n\n| candidate |");
-        for set in &self.sets {
-            s.push_str(&format!(" {} |", set.name));
-        }
-        s.push_str("\n|---|");
-        s.push_str(&"---:|".repeat(self.sets.len()));
-        s.push('\n');
-        for row in &self.rows {
-            s.push_str(&format!(
-                "| {} |",
-                if row.label.is_empty() { "(defaults)" } else { &row.label }
-            ));
-            for score in &row.scores {
-                s.push_str(&format!(" {:.1} |", score.mm));
-            }
-            s.push('\n');
-        }
-        s.push_str("\nGhosts per frame (poses that match no true person; - where the set cannot tell):\n\n| candidate |");
-        for set in &self.sets {
-            s.push_str(&format!(" {} |", set.name));
-        }
-        s.push_str("\n|---|");
-        s.push_str(&"---:|".repeat(self.sets.len()));
-        s.push('\n');
-        for row in &self.rows {
-            s.push_str(&format!(
-                "| {} |",
-                if row.label.is_empty() { "(defaults)" } else { &row.label }
-            ));
-            for score in &row.scores {
-                match score.ghosts_per_frame {
-                    Some(g) => s.push_str(&format!(" {g:.2} |")),
-                    None => s.push_str(" - |"),
-                }
-            }
-            s.push('\n');
-        }
+        s.push_str(&self.figure_table(
+            "MPJPE of the people found (mm; the reference's distance where no truth):",
+            |score| format!("{:.1}", score.mm),
+        ));
+        s.push_str(&self.figure_table(
+            "Ghosts per frame (poses that match no true person; - where the set cannot tell):",
+            |score| score.ghosts_per_frame.map_or_else(|| "-".to_string(), |g| format!("{g:.2}")),
+        ));
         s.push_str(&format!(
             "\nChosen by the worst set (among candidates no worse than the baseline on any set, in PCP and in ghosts, the one whose worst set gains most; ties go to the second-worst, and so on): {}\n",
-            match &self.chosen {
-                Some(l) if l.is_empty() => "(defaults)".to_string(),
-                Some(l) => l.clone(),
-                None => "none".into(),
-            }
+            self.chosen.as_deref().map_or("none", label)
         ));
         s
     }
