@@ -272,3 +272,49 @@ impl SuiteSet {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sweeppose_core::Method;
+    use sweeppose_core::test_support::{repo_root, shared};
+
+    /// The triangulation baseline each frame on its own: the loaders and
+    /// scorers run without the networks' cost.
+    fn baseline() -> Options {
+        Options { method: Method::Triangulation, ..Options::default().per_frame() }
+    }
+
+    #[test]
+    fn the_real_sets_load_and_score_where_the_data_is() {
+        if let Some(campus) = shared("campus/actorsGT.mat") {
+            let calibration = repo_root().join("tests/data/calibration_campus.json");
+            let set = SuiteSet::campus(campus.parent().unwrap(), &calibration, &[0, 2]).unwrap();
+            assert_eq!(
+                (set.name.as_str(), set.frames(), set.cameras()),
+                ("Campus HRNet [0,2]", 222, 2)
+            );
+            let score = set.score(&baseline(), None).unwrap();
+            let pcp = score.pcp_percent.unwrap();
+            assert!((50.0..100.0).contains(&pcp) && score.mm > 0.0, "{score:?}");
+            assert!(matches!(
+                SuiteSet::campus(campus.parent().unwrap(), &calibration, &[0, 3]),
+                Err(SuiteError::Camera { camera: 3, cameras: 3 })
+            ));
+        }
+        if let Some(mvor) = shared("mvor/camma_mvor_2018.json") {
+            let set = SuiteSet::mvor(mvor.parent().unwrap()).unwrap();
+            let score = set.score(&baseline(), None).unwrap();
+            // The baseline's figures of `eval mvor` (docs/results.md).
+            assert!((score.pcp_percent.unwrap() - 40.0).abs() < 0.1, "{score:?}");
+            assert!((score.mm - 146.1).abs() < 0.1, "{score:?}");
+            assert!(score.ghosts_per_frame.is_some_and(|g| g >= 0.0));
+        }
+        if let Some(session) = shared("real/pose2sim_S00_Demo_Session/Pose2Sim/S00_Demo_Session") {
+            let set = SuiteSet::pose2sim_demo(&session).unwrap();
+            assert!(!set.has_truth());
+            let score = set.score(&baseline(), None).unwrap();
+            assert!(score.pcp_percent.is_none() && score.mm > 0.0 && score.mm < 100.0, "{score:?}");
+        }
+    }
+}
