@@ -36,6 +36,26 @@ pub struct Args {
     /// and print the process's peak memory (run it alone to read that).
     #[arg(long, value_name = "CAMERAS,PERSONS", value_parser = parse_frame)]
     frame: Option<(usize, usize)>,
+    /// Only the scaling table: synthetic scenes on 2 to 31 cameras of the CMU
+    /// Panoptic dome with 1 to 16 people, the default settings, frames per
+    /// second one at a time and batched, memory and accuracy per cell.
+    #[arg(long)]
+    scale: bool,
+    /// The rig the scaling table takes its cameras from (all its HD cameras).
+    #[arg(
+        long,
+        default_value = "../shared/data/panoptic/160906_band1/calibration_160906_band1.json"
+    )]
+    scale_calibration: PathBuf,
+    /// Frames per cell of the scaling table.
+    #[arg(long, default_value_t = 20)]
+    scale_frames: usize,
+    /// Draw the scaling table's cost against cameras and people as this PNG.
+    #[arg(long)]
+    scale_png: Option<PathBuf>,
+    /// The fitted detector model the scaling table's scenes are seen with.
+    #[arg(long, default_value = "models/detector-noise.json")]
+    detector: PathBuf,
 }
 
 fn parse_frame(s: &str) -> Result<(usize, usize), String> {
@@ -49,12 +69,56 @@ fn parse_frame(s: &str) -> Result<(usize, usize), String> {
     }
 }
 
-/// Peak resident memory of this process, MiB (Linux; None elsewhere).
-fn peak_rss_mib() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib / 1024.0)
+use sweeppose_eval::speed::scale::peak_rss_mib;
+
+/// `--scale`: every cell of cameras x people on the Panoptic dome, with the
+/// library's default options.
+fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
+    use sweeppose_eval::speed::scale::{SCALE_CAMERAS, SCALE_PEOPLE, scale};
+    use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+    anyhow::ensure!(args.scale_frames > 0, "--scale-frames must be at least 1");
+    let all_hd: Vec<String> = (0..31).map(|i| format!("00_{i:02}")).collect();
+    let options = CalibrationOptions { panoptic_cameras: all_hd, ..CalibrationOptions::default() };
+    let rig = read_calibration(&args.scale_calibration, &options)?.rig;
+    let model = sweeppose_eval::detector_fit::read_model(&args.detector)?;
+    let observation = sweeppose_core::synth::scene::SceneConfig {
+        detector: Some(std::sync::Arc::new(model)),
+        ..Default::default()
+    };
+    let clips = super::builtin::clips()?;
+    let name = args.scale_calibration.file_name().map_or_else(
+        || args.scale_calibration.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let cells = (SCALE_CAMERAS.len() * SCALE_PEOPLE.len()) as u64;
+    let bar = out.progress(cells, "scale");
+    let report = scale(
+        &rig,
+        &name,
+        &clips,
+        &observation,
+        &Options::default(),
+        args.scale_frames,
+        &SCALE_CAMERAS,
+        &SCALE_PEOPLE,
+        1,
+        &mut |_| bar.inc(1),
+    )?;
+    bar.finish_and_clear();
+    if let Some(path) = &args.scale_png {
+        let points: Vec<_> = report
+            .cells
+            .iter()
+            .map(|c| sweeppose_render::curves::ScalePoint {
+                cameras: c.cameras,
+                people: c.people,
+                ms: 1000.0 / c.fps_stream,
+            })
+            .collect();
+        sweeppose_render::curves::scale_png(&points, &report.cpu.describe(), path)?;
+        out.note(&format!("wrote {}", path.display()));
+    }
+    print_report(&report, args.json)
 }
 
 fn kernels(args: &Args) -> anyhow::Result<Vec<Kernel>> {
@@ -84,6 +148,9 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     };
     check_model(&model)?;
     let default = Options::default().resolve_kernel()?;
+    if args.scale {
+        return run_scale(&args, out);
+    }
     if let Some((cameras, persons)) = args.frame {
         let before = peak_rss_mib();
         let ms = frame_ms(&Engine::new(&model, default)?, &model, cameras, persons, args.seconds)?;

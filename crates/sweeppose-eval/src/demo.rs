@@ -84,7 +84,7 @@ pub fn people_over_time(
 }
 
 /// [`people_over_time`] from `starts` in place of [`STARTS`].
-fn people_from(
+pub fn people_from(
     clips: &[Vec<Joints>],
     starts: &[(f64, f64, f64)],
     frames: usize,

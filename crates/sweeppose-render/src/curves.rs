@@ -256,8 +256,14 @@ pub struct CostSeries<'a> {
 }
 
 /// The colours of successive series.
-const PALETTE: [RGBColor; 4] =
-    [RGBColor(31, 119, 180), RGBColor(214, 39, 40), RGBColor(44, 160, 44), RGBColor(148, 103, 189)];
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(23, 190, 207),
+];
 
 /// Cost scaling as a 1100 x 450 PNG: milliseconds per frame against persons
 /// (left) and against cameras (right), one line per series.
@@ -313,6 +319,79 @@ pub fn cost_curves_png<'a>(
             if series.len() > 1 {
                 draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 12)?;
             }
+        }
+        Ok(())
+    })
+}
+
+/// One cell of the scaling table: cameras, people, milliseconds per frame
+/// one frame at a time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScalePoint {
+    pub cameras: usize,
+    pub people: usize,
+    pub ms: f64,
+}
+
+/// The scaling table as a 1100 x 450 PNG, both axes logarithmic: ms per
+/// frame against cameras (left, one line per number of people) and against
+/// people (right, one line per number of cameras), `cpu` named in the title.
+pub fn scale_png(points: &[ScalePoint], cpu: &str, path: &Path) -> Result<(), RenderError> {
+    let (w, h) = (1100u32, 450u32);
+    let mut cameras: Vec<usize> = points.iter().map(|p| p.cameras).collect();
+    let mut people: Vec<usize> = points.iter().map(|p| p.people).collect();
+    for v in [&mut cameras, &mut people] {
+        v.sort_unstable();
+        v.dedup();
+    }
+    let ms = points.iter().map(|p| p.ms).filter(|m| *m > 0.0);
+    let (lo, hi) = ms.fold((f64::INFINITY, 0.0f64), |(a, b), m| (a.min(m), b.max(m)));
+    let (lo, hi) = if lo.is_finite() { (lo / 1.5, hi * 1.5) } else { (0.1, 10.0) };
+    png(path, (w, h), |root| {
+        let (left, right) = root.split_horizontally(w / 2);
+        // (x axis: cameras?, the lines' values, the area)
+        let panels = [(true, &people, &left), (false, &cameras, &right)];
+        for (by_cameras, lines, area) in panels {
+            let xs = if by_cameras { &cameras } else { &people };
+            let (x_lo, x_hi) =
+                (*xs.first().unwrap_or(&1) as f64 / 1.2, *xs.last().unwrap_or(&2) as f64 * 1.2);
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    format!("ms per frame, one frame at a time ({cpu})"),
+                    ("sans-serif", 14).into_font(),
+                )
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(56)
+                .build_cartesian_2d((x_lo..x_hi).log_scale(), (lo..hi).log_scale())
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(if by_cameras { "cameras" } else { "people" })
+                .y_desc("ms per frame")
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+            for (&n, colour) in lines.iter().zip(PALETTE.iter().cycle()) {
+                let line: Vec<(f64, f64)> = points
+                    .iter()
+                    .filter(|p| if by_cameras { p.people == n } else { p.cameras == n })
+                    .map(|p| ((if by_cameras { p.cameras } else { p.people }) as f64, p.ms))
+                    .collect();
+                let label = if by_cameras { format!("{n} people") } else { format!("{n} cameras") };
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        line.clone(),
+                        colour.stroke_width(2),
+                    )))
+                    .map_err(err)?
+                    .label(label)
+                    .legend(legend_line(*colour));
+                chart
+                    .draw_series(line.into_iter().map(|p| Circle::new(p, 4, colour.filled())))
+                    .map_err(err)?;
+            }
+            draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 11)?;
         }
         Ok(())
     })

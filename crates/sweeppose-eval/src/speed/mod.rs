@@ -16,6 +16,7 @@
 //! whole numbers, by batch size as a string key).
 
 mod markdown;
+pub mod scale;
 
 use rand::SeedableRng;
 use rand::rngs::StdRng;
