@@ -369,6 +369,9 @@ pub fn scale_png(points: &[ScalePoint], cpu: &str, path: &Path) -> Result<(), Re
                 .configure_mesh()
                 .x_desc(if by_cameras { "cameras" } else { "people" })
                 .y_desc("ms per frame")
+                .x_labels(6)
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .y_label_formatter(&|y| format!("{y}"))
                 .label_style(("sans-serif", 12))
                 .draw()
                 .map_err(err)?;
