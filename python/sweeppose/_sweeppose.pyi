@@ -133,6 +133,7 @@ class _PipelineOptions(TypedDict, total=False):
     min_views: Optional[int]
     refine: Optional[bool]
     joint_views: Optional[int]
+    reference_views: Optional[int]
     kernel: Optional[str]
     track: bool
     track_max_distance: float

@@ -53,6 +53,9 @@ pub struct Args {
     /// Draw the scaling table's cost against cameras and people as this PNG.
     #[arg(long)]
     scale_png: Option<PathBuf>,
+    /// The scaling table with `--reference-views K` on top of the defaults.
+    #[arg(long, value_name = "K")]
+    scale_reference_views: Option<usize>,
     /// The fitted detector model the scaling table's scenes are seen with.
     #[arg(long, default_value = "models/detector-noise.json")]
     detector: PathBuf,
@@ -97,7 +100,7 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         &name,
         &clips,
         &observation,
-        &Options::default(),
+        &Options { reference_views: args.scale_reference_views, ..Options::default() },
         args.scale_frames,
         &SCALE_CAMERAS,
         &SCALE_PEOPLE,

@@ -148,6 +148,11 @@ pub struct SweepConfig {
     /// model file never holds it. See `estimate::best_views`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub joint_views: Option<usize>,
+    /// Sweep each target view against at most this many reference views,
+    /// chosen once per rig (`reference_views`); `None`: every other view
+    /// (the paper). A setting of the run, as `joint_views` is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reference_views: Option<usize>,
 }
 
 impl Default for SweepConfig {
@@ -168,6 +173,7 @@ impl Default for SweepConfig {
             joint_softargmax: SoftArgmax::Plain,
             fusion: FusionConfig::default(),
             joint_views: None,
+            reference_views: None,
         }
     }
 }

@@ -119,6 +119,9 @@ pub struct Estimator<R: DepthReader> {
     config: SweepConfig,
     reader: R,
     person_planes: Vec<Planes>,
+    /// Per target camera, the cameras it sweeps against
+    /// ([`crate::reference_views::reference_views`]).
+    references: Vec<Vec<bool>>,
     undistortion: Undistortion,
     simd: Simd,
 }
@@ -153,11 +156,13 @@ impl<R: DepthReader> Estimator<R> {
     /// [`Estimator::new`] on a rig shared with its caller.
     pub fn shared(rig: Arc<Rig>, config: SweepConfig, reader: R) -> Result<Self, EstimateError> {
         let person_planes = person_planes(&rig, &config)?;
+        let references = crate::reference_views::reference_views(&rig, config.reference_views);
         Ok(Estimator {
             rig,
             config,
             reader,
             person_planes,
+            references,
             undistortion: Undistortion::Exact,
             simd: Simd::best(),
         })
@@ -324,6 +329,7 @@ impl<R: DepthReader> Estimator<R> {
         let joints = 17;
         let volume = joints * planes;
         let (targets, rig, views) = (&ws.targets, &*self.rig, self.rig_views(frame));
+        let kept = &self.references;
         ws.volumes.clear();
         ws.volumes.resize(targets.len() * volume, 0.0);
         let chunks = rayon::current_num_threads().clamp(1, targets.len().max(1));
@@ -344,7 +350,7 @@ impl<R: DepthReader> Estimator<R> {
                     views
                         .iter()
                         .enumerate()
-                        .filter(|(v, _)| *v != t)
+                        .filter(|(v, _)| kept[t][*v])
                         .map(|(v, poses)| ReferenceView { camera: &rig.cameras[v], poses }),
                 );
                 sweeper.score_volume(

@@ -58,6 +58,7 @@ pub mod nets;
 pub mod options;
 pub mod pipeline;
 pub mod pose;
+pub mod reference_views;
 pub mod retriangulate;
 pub mod rig;
 pub mod skeleton;

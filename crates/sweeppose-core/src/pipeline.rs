@@ -124,6 +124,7 @@ struct Overrides {
     min_views: Option<usize>,
     refine: Option<bool>,
     joint_views: Option<usize>,
+    reference_views: Option<usize>,
 }
 
 /// Builds a [`Pipeline`]; see the module doc.
@@ -188,6 +189,13 @@ impl PipelineBuilder {
         self
     }
 
+    /// Sweep each target view against at most `k` reference views
+    /// ([`SweepConfig::reference_views`]): less work on a rig of many cameras.
+    pub fn reference_views(mut self, k: usize) -> Self {
+        self.overrides.reference_views = Some(k);
+        self
+    }
+
     /// The engine's kernel, and the sweep's vector width with it (default:
     /// [`Kernel::best`]).
     pub fn kernel(mut self, kernel: Kernel) -> Self {
@@ -248,16 +256,20 @@ impl PipelineBuilder {
             if let Some(k) = o.joint_views {
                 config.joint_views = Some(k);
             }
+            if let Some(k) = o.reference_views {
+                config.reference_views = Some(k);
+            }
             config
         };
         let method = match self.source {
             Source::Triangulation(config) => {
-                let set: [(&'static str, bool); 5] = [
+                let set: [(&'static str, bool); 6] = [
                     ("depth_range_mm", o.depth_range_mm.is_some()),
                     ("fusion_threshold_mm", o.fusion_threshold_mm.is_some()),
                     ("min_views", o.min_views.is_some()),
                     ("refine", o.refine.is_some()),
                     ("joint_views", o.joint_views.is_some()),
+                    ("reference_views", o.reference_views.is_some()),
                 ];
                 if let Some((setting, _)) = set.iter().find(|(_, on)| *on) {
                     return Err(PipelineError::NotForTriangulation { setting });

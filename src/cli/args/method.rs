@@ -54,6 +54,11 @@ pub struct MethodArgs {
     /// the best by 2D confidence: less work per frame (beyond the paper).
     #[arg(long, value_name = "K")]
     pub joint_views: Option<usize>,
+    /// Sweep each target view against at most K reference views, those whose
+    /// optical axes are nearest perpendicular to its own: less work on a rig
+    /// of many cameras (beyond the paper; default: every other view).
+    #[arg(long, value_name = "K")]
+    pub reference_views: Option<usize>,
     /// The engine's kernel: portable, avx2, avx512, avx512bf16, avx2int8
     /// (default: SWEEPPOSE_KERNEL where set, else the fastest fp32 kernel of
     /// this CPU).
@@ -94,6 +99,7 @@ impl MethodArgs {
         set(&mut base.fusion_threshold, &self.fusion_threshold);
         set(&mut base.min_views, &self.min_views);
         set(&mut base.joint_views, &self.joint_views);
+        set(&mut base.reference_views, &self.reference_views);
         set(&mut base.depth_planes, &self.depth_planes);
         set(&mut base.relative_planes, &self.relative_planes);
         set(&mut base.sigmas, &self.sigmas);

@@ -144,6 +144,9 @@ impl Options {
         if let Some(k) = self.joint_views {
             builder = builder.joint_views(k);
         }
+        if let Some(k) = self.reference_views {
+            builder = builder.reference_views(k);
+        }
         if let Some(t) = self.tracker() {
             builder = builder.tracking(t);
         }

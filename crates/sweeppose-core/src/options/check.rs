@@ -32,7 +32,7 @@ impl Options {
                 }
             }
             Method::Triangulation => {
-                let sweep_only: [(&'static str, bool); 8] = [
+                let sweep_only: [(&'static str, bool); 9] = [
                     ("model", self.model.is_some()),
                     ("fast", self.fast),
                     ("depth_range", self.depth_range.is_some()),
@@ -40,6 +40,7 @@ impl Options {
                     ("min_views", self.min_views.is_some()),
                     ("refine", self.refine.is_some()),
                     ("joint_views", self.joint_views.is_some()),
+                    ("reference_views", self.reference_views.is_some()),
                     ("kernel", self.kernel.is_some()),
                 ];
                 if let Some((option, _)) = shape.iter().chain(&sweep_only).find(|(_, set)| *set) {
@@ -87,6 +88,15 @@ impl Options {
         if self.min_views == Some(0) {
             return Err(OptionsError::Invalid {
                 option: "min_views",
+                value: "0".into(),
+                why: "must be at least 1",
+            });
+        }
+        if let Some(k) = self.reference_views
+            && k == 0
+        {
+            return Err(OptionsError::Invalid {
+                option: "reference_views",
                 value: "0".into(),
                 why: "must be at least 1",
             });

@@ -114,6 +114,11 @@ pub struct Options {
     /// person, the best by 2D confidence: less work per frame (beyond the
     /// paper; `None`: every view).
     pub joint_views: Option<usize>,
+    /// Sweep each target view against at most this many reference views,
+    /// those whose optical axes are nearest perpendicular to its own: less
+    /// work on a rig of many cameras (beyond the paper; `None`: every other
+    /// view).
+    pub reference_views: Option<usize>,
     /// The inference engine's kernel (portable, avx2, avx512, avx512bf16,
     /// avx2int8). `None`: `SWEEPPOSE_KERNEL` where set, else the fastest fp32
     /// kernel this CPU has ([`Kernel::best`]).
@@ -174,6 +179,7 @@ impl Default for Options {
             min_views: None,
             refine: None,
             joint_views: None,
+            reference_views: None,
             kernel: None,
             // Tracked and smoothed: measured better than each frame on its
             // own on every real set with a ground truth (docs/results.md,
