@@ -1,0 +1,209 @@
+//! Calibrating a rig from the people in it: every camera's pose (and, later,
+//! its time offset) from multi-person 2D detections, with no board.
+//!
+//! The intrinsics (K, distortion) come from a starting calibration; what is
+//! solved is each camera's rotation and centre. The data flows one way:
+//!
+//! detections -> [`observations`] (undistorted rays per camera, frame, pose)
+//! -> [`essential`] and [`pairs`] (relative pose of camera pairs, by RANSAC
+//! over person pairs, so that several people need no identities)
+//! -> [`place`] (all cameras in one frame, incrementally)
+//! -> [`adjust`] (bundle adjustment with a robust loss; people re-associated
+//! with the rig found, then adjusted again)
+//! -> [`world`] (metric scale from human proportions, z up from the floor)
+//! -> [`report`] (per camera residuals and warnings; too large is an error).
+//!
+//! [`align`] compares a rig found with a reference one (similarity alignment,
+//! rotation and centre errors), for the acceptance figures and `--reference`.
+
+pub mod adjust;
+pub mod align;
+pub mod error;
+pub mod essential;
+pub mod geometry;
+pub mod observations;
+pub mod pairs;
+pub mod place;
+pub mod report;
+pub mod world;
+
+pub use error::CalibError;
+
+use nalgebra::Point3;
+use sweeppose_core::camera::Camera;
+use sweeppose_core::pose::Frame;
+use sweeppose_core::rig::Rig;
+
+use crate::adjust::AdjustOptions;
+use crate::observations::Observations;
+use crate::pairs::PairOptions;
+use crate::place::{MIN_PAIR_INLIERS, assign_camera, retriangulate};
+use crate::report::{PairReport, Report};
+use crate::world::ScaleSource;
+
+/// One person's COCO-17 joints triangulated in some frame (`None`: not seen).
+pub type Joints3 = [Option<Point3<f64>>; 17];
+
+/// Everything `calibrate` can be told; `Default` is the command's defaults.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrateOptions {
+    /// Joints below this detector confidence are not used.
+    pub min_confidence: f64,
+    /// Where the metric scale comes from.
+    pub scale: ScaleSource,
+    /// RANSAC hypotheses per camera pair.
+    pub hypotheses: usize,
+    /// Frames that score each hypothesis, at most.
+    pub scored_frames: usize,
+    /// Inlier threshold as a fraction of each camera's image diagonal: noise
+    /// of a detector grows with the people's size in pixels, which grows
+    /// with the image.
+    pub inlier_fraction: f64,
+    /// A camera whose median reprojection error passes this fraction of its
+    /// image diagonal fails the calibration.
+    pub max_median_fraction: f64,
+    /// Re-associate people with the adjusted rig and adjust again, this many times.
+    pub reassociations: usize,
+    pub adjust: AdjustOptions,
+    /// Seed of the RANSAC draws (the result is deterministic for a seed).
+    pub seed: u64,
+}
+
+impl Default for CalibrateOptions {
+    fn default() -> Self {
+        CalibrateOptions {
+            min_confidence: 0.3,
+            scale: ScaleSource::Proportions { height_mm: world::DEFAULT_PERSON_HEIGHT_MM },
+            hypotheses: 500,
+            scored_frames: 150,
+            inlier_fraction: 0.01,
+            max_median_fraction: 0.01,
+            reassociations: 2,
+            adjust: AdjustOptions::default(),
+            seed: 0,
+        }
+    }
+}
+
+/// A calibration: the rig (intrinsics of the start, poses solved, world mm,
+/// z up), the people it rests on, and the report.
+#[derive(Debug, Clone)]
+pub struct Calibrated {
+    pub rig: Rig,
+    /// `(frame number, joints in world mm)` of every person triangulated.
+    pub people: Vec<(u64, Joints3)>,
+    pub report: Report,
+}
+
+/// Solves every camera's pose of `start` (whose intrinsics are used and whose
+/// extrinsics are ignored) from `frames` of COCO-17 detections in rig order.
+///
+/// A result whose residuals pass the limit is still returned, so that its
+/// report can be kept: call [`Report::check`] before trusting it.
+pub fn calibrate(
+    start: &Rig,
+    frames: &[Frame],
+    options: &CalibrateOptions,
+) -> Result<Calibrated, CalibError> {
+    let obs = Observations::new(start, frames, options.min_confidence)?;
+    if frames.is_empty() {
+        return Err(CalibError::Input("no frames of detections".into()));
+    }
+    let thr: Vec<f64> = obs.diagonal_px.iter().map(|d| d * options.inlier_fraction).collect();
+    let pairs = pairs::solve_pairs(&obs, &|a, b| PairOptions {
+        hypotheses: options.hypotheses,
+        scored_frames: options.scored_frames,
+        inlier_px: 0.5 * (thr[a] + thr[b]),
+        seed: options.seed,
+    });
+    let Some(mut placement) = place::place(&obs, &pairs, &thr) else {
+        let best = pairs.iter().map(|p| p.inlier_joints).max().unwrap_or(0);
+        return Err(CalibError::Input(format!(
+            "no pair of cameras shares enough sightings of the people: the best pair has \
+             {best} inlier joints, {MIN_PAIR_INLIERS} are needed"
+        )));
+    };
+    if let Some(c) = placement.cameras.iter().position(Option::is_none) {
+        let best = pairs
+            .iter()
+            .filter(|p| p.a == c || p.b == c)
+            .map(|p| p.inlier_joints)
+            .max()
+            .unwrap_or(0);
+        return Err(CalibError::Camera {
+            camera: obs.camera_names[c].clone(),
+            reason: format!(
+                "too few sightings shared with the other cameras to place it ({} poses seen, \
+                 best pair {best} inlier joints, {MIN_PAIR_INLIERS} needed)",
+                obs.poses_per_camera()[c]
+            ),
+        });
+    }
+    let mut rounds = adjust::adjust(&obs, &mut placement, &options.adjust);
+    for _ in 0..options.reassociations {
+        for c in 0..obs.cameras() {
+            assign_camera(&obs, &mut placement, c, thr[c], true);
+        }
+        placement.people.retain(|p| p.views() >= 2);
+        let cams = placement.cameras.clone();
+        let loose = thr.iter().cloned().fold(0.0, f64::max) * 2.0;
+        for person in &mut placement.people {
+            retriangulate(&obs, &cams, person, loose);
+        }
+        rounds += adjust::adjust(&obs, &mut placement, &options.adjust);
+    }
+
+    // The solver's frame -> metric, z-up world.
+    let solved = Rig::new(
+        start
+            .cameras
+            .iter()
+            .zip(&placement.cameras)
+            .map(|(camera, pose)| {
+                let pose = pose.unwrap_or(geometry::CamPose::ORIGIN);
+                Camera { rotation: pose.rotation, center: pose.center, ..camera.clone() }
+            })
+            .collect(),
+    );
+    let joints: Vec<Joints3> = placement.people.iter().map(|p| p.joints).collect();
+    let fix = world::to_world(&solved, &joints, options.scale)?;
+    let rig = align::transform_rig(&solved, &fix.similarity);
+    for person in &mut placement.people {
+        for x in person.joints.iter_mut().flatten() {
+            *x = fix.similarity.apply(x);
+        }
+    }
+
+    let cameras = report::camera_reports(&rig, frames, &obs, &placement.people, options.min_confidence, &thr);
+    let mut warnings = fix.warnings.clone();
+    for c in &cameras {
+        if c.frames < 10 {
+            warnings.push(format!("camera '{}' rests on only {} frames", c.name, c.frames));
+        }
+    }
+    let limit_px = obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
+    let report = Report {
+        cameras,
+        pairs: pairs
+            .iter()
+            .map(|p| PairReport {
+                cameras: [obs.camera_names[p.a].clone(), obs.camera_names[p.b].clone()],
+                inlier_joints: p.inlier_joints,
+                person_matches: p.matches.len(),
+                median_px: p.median_px,
+            })
+            .collect(),
+        seed: [obs.camera_names[placement.seed.0].clone(), obs.camera_names[placement.seed.1].clone()],
+        people: placement.people.len(),
+        frames: frames.len(),
+        scale_from: fix.scale_from.clone(),
+        world_frame: "z up from the floor under the people's ankles, origin on the floor under them, \
+                      x toward the first camera"
+            .into(),
+        adjustment_rounds: rounds,
+        limit_px,
+        warnings,
+    };
+    let people = placement.people.iter().map(|p| (obs.frame_numbers[p.frame], p.joints)).collect();
+    Ok(Calibrated { rig, people, report })
+}

@@ -1,0 +1,126 @@
+//! What a calibration tells its user: per camera the reprojection error in
+//! pixels of the image (median and 90th percentile), the joints and frames it
+//! rests on, where the scale and the world frame came from, and warnings.
+//! A rig whose residuals pass the limit is never reported as success
+//! ([`Report::check`]).
+
+use nalgebra::Point2;
+use serde::Serialize;
+use sweeppose_core::pose::Frame;
+use sweeppose_core::rig::Rig;
+
+use crate::CalibError;
+use crate::observations::Observations;
+use crate::place::Person;
+
+/// One camera's figures.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct CameraReport {
+    pub name: String,
+    /// Median reprojection error of its joints, px.
+    pub median_px: f64,
+    /// 90th percentile, px.
+    pub p90_px: f64,
+    /// Joints within the inlier threshold / all joints its people give it.
+    pub inlier_joints: usize,
+    pub joints: usize,
+    /// Frames in which it sees at least one of the people.
+    pub frames: usize,
+    /// Frame offset against the first camera (0 until `--sync` solves it).
+    pub time_offset_frames: i64,
+}
+
+/// One camera pair's relative pose as RANSAC found it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct PairReport {
+    pub cameras: [String; 2],
+    pub inlier_joints: usize,
+    pub person_matches: usize,
+    pub median_px: f64,
+}
+
+/// The whole calibration's report (written as JSON by `--report`).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Report {
+    pub cameras: Vec<CameraReport>,
+    pub pairs: Vec<PairReport>,
+    /// The first camera placed (the gauge) and its partner.
+    pub seed: [String; 2],
+    /// Person-frames triangulated (people summed over frames).
+    pub people: usize,
+    pub frames: usize,
+    pub scale_from: String,
+    pub world_frame: String,
+    pub adjustment_rounds: usize,
+    /// The median reprojection error above which a camera fails, px.
+    pub limit_px: f64,
+    pub warnings: Vec<String>,
+}
+
+impl Report {
+    /// `Err` naming the worst camera when its median error passes the limit.
+    pub fn check(&self) -> Result<(), CalibError> {
+        let worst = self.cameras.iter().max_by(|a, b| a.median_px.total_cmp(&b.median_px));
+        match worst {
+            Some(c) if !(c.median_px <= self.limit_px) => Err(CalibError::Residuals {
+                camera: c.name.clone(),
+                median_px: c.median_px,
+                limit_px: self.limit_px,
+            }),
+            _ => Ok(()),
+        }
+    }
+}
+
+fn percentile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// Per camera figures of the final rig and people (world frame), measured in
+/// the detections' own pixels (distortion included).
+pub fn camera_reports(
+    rig: &Rig,
+    frames: &[Frame],
+    obs: &Observations,
+    people: &[Person],
+    min_confidence: f64,
+    inlier_px: &[f64],
+) -> Vec<CameraReport> {
+    rig.cameras
+        .iter()
+        .enumerate()
+        .map(|(c, camera)| {
+            let mut errors = Vec::new();
+            let mut seen_frames = std::collections::HashSet::new();
+            for person in people {
+                let Some(m) = person.members[c] else { continue };
+                let index = obs.poses[person.frame][c][m].index;
+                let pose = &frames[person.frame].views[c][index];
+                seen_frames.insert(person.frame);
+                for (j, k) in pose.keypoints.iter().enumerate() {
+                    let Some(x) = person.joints[j] else { continue };
+                    if !(k.is_present() && k.confidence >= min_confidence) {
+                        continue;
+                    }
+                    let q = camera.project(&x);
+                    if q.in_front {
+                        errors.push((q.pixel - Point2::new(k.x, k.y)).norm());
+                    }
+                }
+            }
+            errors.sort_by(f64::total_cmp);
+            CameraReport {
+                name: camera.name.clone(),
+                median_px: percentile(&errors, 0.5),
+                p90_px: percentile(&errors, 0.9),
+                inlier_joints: errors.iter().filter(|&&e| e < inlier_px[c]).count(),
+                joints: errors.len(),
+                frames: seen_frames.len(),
+                time_offset_frames: 0,
+            }
+        })
+        .collect()
+}
