@@ -28,6 +28,17 @@ __version__: str
 class Error(ValueError):
     """A bad value, argument or file content; the message is the Rust library's (file and place)."""
 
+class _RigArrays(TypedDict):
+    """What Rig.to_arrays gives: Rig.from_arrays's arguments."""
+
+    names: List[str]
+    K: npt.NDArray[np.float64]
+    dist: npt.NDArray[np.float64]
+    R: npt.NDArray[np.float64]
+    t: npt.NDArray[np.float64]
+    image_size: npt.NDArray[np.int64]
+    fisheye: List[bool]
+
 class Rig:
     """A calibrated camera rig: the cameras' names, intrinsics, distortion and poses in world mm."""
 
@@ -46,12 +57,57 @@ class Rig:
 
         Raises OSError when the file cannot be read, sweeppose.Error when its content is wrong.
         """
+    @staticmethod
+    def from_arrays(
+        names: Sequence[str],
+        K: npt.ArrayLike,
+        dist: Union[npt.ArrayLike, Sequence[Sequence[float]]],
+        R: npt.ArrayLike,
+        t: npt.ArrayLike,
+        image_size: npt.ArrayLike,
+        *,
+        fisheye: Optional[Sequence[bool]] = None,
+    ) -> "Rig":
+        """A rig from arrays in OpenCV's convention x_cam = R X + t (t in mm), n cameras.
+
+        K (n, 3, 3) px; dist (n, 5) [k1, k2, p1, p2, k3], (n, 4), or a list of n rows of
+        4 or 5 (a fisheye camera's: [k1, k2, k3, k4], a fifth must be 0); R (n, 3, 3)
+        camera from world (a rotation to 1e-3, snapped to the nearest); t (n, 3) mm;
+        image_size (n, 2) (width, height); fisheye: n flags (default all False).
+        Raises sweeppose.Error naming the argument and camera for a bad shape or value.
+        """
+    def save(self, path: _Path, *, format: Optional[str] = None) -> str:
+        """Writes the calibration; returns the format written ("pose2sim", "voxelpose", "opencv-yaml").
+
+        By extension: .toml Pose2Sim TOML (metres), .json VoxelPose JSON (mm), a folder, a
+        path without extension or .yml/.yaml EasyMocap intri.yml + extri.yml (a .yml path:
+        in its folder). Raises OSError when a file cannot be written, sweeppose.Error when
+        the format cannot hold a camera (fisheye outside TOML, skew in JSON); then nothing
+        is written.
+        """
+    def to_arrays(self) -> "_RigArrays":
+        """The arguments of from_arrays: Rig.from_arrays(**rig.to_arrays()) is the same rig."""
+    @property
+    def K(self) -> npt.NDArray[np.float64]:
+        """(n, 3, 3) camera matrices [[fx, s, cx], [0, fy, cy], [0, 0, 1]], px."""
+    @property
+    def dist(self) -> npt.NDArray[np.float64]:
+        """(n, 5) distortion [k1, k2, p1, p2, k3]; a fisheye camera's [k1, k2, k3, k4, 0]."""
+    @property
+    def fisheye(self) -> List[bool]:
+        """Per camera, whether its lens is OpenCV's fisheye model."""
+    @property
+    def R(self) -> npt.NDArray[np.float64]:
+        """(n, 3, 3) rotations, camera from world (x_cam = R X + t)."""
+    @property
+    def t(self) -> npt.NDArray[np.float64]:
+        """(n, 3) translations in mm (t = -R C)."""
     @property
     def cameras(self) -> List[str]:
         """The camera names, in rig order."""
     @property
-    def format(self) -> str:
-        """The format the file was read as ("voxelpose", "panoptic", "opencv-yaml", "pose2sim")."""
+    def format(self) -> Optional[str]:
+        """The format the file was read as ("voxelpose", "panoptic", "opencv-yaml", "pose2sim"); None from arrays."""
     @property
     def notes(self) -> List[str]:
         """What the reader had to decide (e.g. an estimated image size)."""

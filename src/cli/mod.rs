@@ -6,6 +6,7 @@
 mod args;
 mod bench;
 mod builtin;
+mod calibrate;
 mod cameras;
 mod demo;
 mod detections;
@@ -41,6 +42,8 @@ enum Command {
     Demo(demo::Args),
     /// Print a calibration as JSON (mm) so it can be checked.
     Cameras(cameras::Args),
+    /// Solve every camera's pose from the people in the detections (no board).
+    Calibrate(calibrate::Args),
     /// Read 2D detections for a rig, print a summary, optionally convert to JSON Lines.
     Detections(detections::Args),
     /// Estimate 3D poses from calibrated 2D detections.
@@ -71,6 +74,7 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         Command::Demo(args) => demo::run(args, out),
         Command::Cameras(args) => cameras::run(args, out),
+        Command::Calibrate(args) => calibrate::run(args, out),
         Command::Detections(args) => detections::run(args, out),
         Command::Infer(args) => infer::run(args, out),
         Command::Eval(args) => eval::run(args, out),

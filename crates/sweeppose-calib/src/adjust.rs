@@ -180,7 +180,9 @@ fn resect(
     }
     if points.len() > options.max_observations {
         let n = points.len();
-        points = (0..options.max_observations).map(|i| points[i * n / options.max_observations]).collect();
+        points = (0..options.max_observations)
+            .map(|i| points[i * n / options.max_observations])
+            .collect();
     }
     let problem = Resection {
         r0: cam.rotation,

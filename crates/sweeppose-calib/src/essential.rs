@@ -187,6 +187,95 @@ pub fn sampson(e: &Matrix3<f64>, xa: &Vector2<f64>, xb: &Vector2<f64>) -> f64 {
     if d <= 0.0 { f64::INFINITY } else { r.abs() / d.sqrt() }
 }
 
+/// The signed Sampson residual: `sampson` with the epipolar constraint's sign.
+#[inline]
+fn signed_sampson(e: &Matrix3<f64>, xa: &Vector2<f64>, xb: &Vector2<f64>) -> f64 {
+    let a = Vector3::new(xa.x, xa.y, 1.0);
+    let b = Vector3::new(xb.x, xb.y, 1.0);
+    let ea = e * a;
+    let etb = e.transpose() * b;
+    let d = ea.x * ea.x + ea.y * ea.y + etb.x * etb.x + etb.y * etb.y;
+    if d <= 0.0 { 0.0 } else { b.dot(&ea) / d.sqrt() }
+}
+
+/// The pose minimising the weighted Sampson distances of `pairs`
+/// (Levenberg-Marquardt over the five degrees of freedom: a rotation
+/// increment and the translation direction in its tangent plane), started
+/// from `start`. The linear fit minimises an algebraic error that weighs
+/// far points more; this is the geometric fit. Returns `start` if the solve
+/// does not improve it.
+pub fn refine_pose(
+    start: &RelativePose,
+    pairs: &[(Vector2<f64>, Vector2<f64>, f64)],
+) -> RelativePose {
+    use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
+    use nalgebra34 as na;
+
+    struct Problem<'a> {
+        r0: Matrix3<f64>,
+        t0: Vector3<f64>,
+        u: Vector3<f64>,
+        v: Vector3<f64>,
+        x: [f64; 5],
+        pairs: &'a [(Vector2<f64>, Vector2<f64>, f64)],
+    }
+    impl Problem<'_> {
+        fn pose(&self, x: &[f64; 5]) -> RelativePose {
+            let w = Vector3::new(x[0], x[1], x[2]);
+            RelativePose {
+                rotation: *nalgebra::Rotation3::new(w).matrix() * self.r0,
+                translation: (self.t0 + self.u * x[3] + self.v * x[4]).normalize(),
+            }
+        }
+        fn residuals_at(&self, x: &[f64; 5]) -> Vec<f64> {
+            let e = self.pose(x).essential();
+            self.pairs.iter().map(|(a, b, w)| w.sqrt() * signed_sampson(&e, a, b)).collect()
+        }
+    }
+    impl LeastSquaresProblem<f64, na::Dyn, na::U5> for Problem<'_> {
+        type ResidualStorage = na::VecStorage<f64, na::Dyn, na::U1>;
+        type JacobianStorage = na::VecStorage<f64, na::Dyn, na::U5>;
+        type ParameterStorage = na::ArrayStorage<f64, 5, 1>;
+        fn set_params(&mut self, p: &na::Vector5<f64>) {
+            self.x = [p[0], p[1], p[2], p[3], p[4]];
+        }
+        fn params(&self) -> na::Vector5<f64> {
+            na::Vector5::from_column_slice(&self.x)
+        }
+        fn residuals(&self) -> Option<na::DVector<f64>> {
+            let r = self.residuals_at(&self.x);
+            r.iter().all(|v| v.is_finite()).then(|| na::DVector::from_vec(r))
+        }
+        fn jacobian(&self) -> Option<na::OMatrix<f64, na::Dyn, na::U5>> {
+            let mut jac = na::OMatrix::<f64, na::Dyn, na::U5>::zeros(self.pairs.len());
+            for k in 0..5 {
+                let h = 1e-7;
+                let (mut xp, mut xm) = (self.x, self.x);
+                xp[k] += h;
+                xm[k] -= h;
+                let (rp, rm) = (self.residuals_at(&xp), self.residuals_at(&xm));
+                for i in 0..self.pairs.len() {
+                    jac[(i, k)] = (rp[i] - rm[i]) / (2.0 * h);
+                }
+            }
+            jac.iter().all(|v| v.is_finite()).then_some(jac)
+        }
+    }
+
+    if pairs.len() < 6 {
+        return *start;
+    }
+    let t0 = start.translation.normalize();
+    let helper = if t0.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let u = t0.cross(&helper).normalize();
+    let v = t0.cross(&u);
+    let problem = Problem { r0: start.rotation, t0, u, v, x: [0.0; 5], pairs };
+    let before: f64 = problem.residuals_at(&[0.0; 5]).iter().map(|r| r * r).sum();
+    let (solved, report) = LevenbergMarquardt::new().with_patience(30).minimize(problem);
+    let after = 2.0 * report.objective_function;
+    if after.is_finite() && after <= before { solved.pose(&solved.x) } else { *start }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

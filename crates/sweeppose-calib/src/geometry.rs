@@ -131,11 +131,8 @@ mod tests {
                 let look = (Point3::new(0.0, 0.0, 900.0) - center).normalize();
                 let right = look.cross(&Vector3::z()).normalize();
                 let down = look.cross(&right);
-                let rotation = Matrix3::from_rows(&[
-                    right.transpose(),
-                    down.transpose(),
-                    look.transpose(),
-                ]);
+                let rotation =
+                    Matrix3::from_rows(&[right.transpose(), down.transpose(), look.transpose()]);
                 CamPose { rotation, center }
             })
             .collect()

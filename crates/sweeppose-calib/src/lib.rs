@@ -74,7 +74,7 @@ impl Default for CalibrateOptions {
         CalibrateOptions {
             min_confidence: 0.3,
             scale: ScaleSource::Proportions { height_mm: world::DEFAULT_PERSON_HEIGHT_MM },
-            hypotheses: 500,
+            hypotheses: 1000,
             scored_frames: 150,
             inlier_fraction: 0.01,
             max_median_fraction: 0.01,
@@ -174,14 +174,16 @@ pub fn calibrate(
         }
     }
 
-    let cameras = report::camera_reports(&rig, frames, &obs, &placement.people, options.min_confidence, &thr);
+    let cameras =
+        report::camera_reports(&rig, frames, &obs, &placement.people, options.min_confidence, &thr);
     let mut warnings = fix.warnings.clone();
     for c in &cameras {
         if c.frames < 10 {
             warnings.push(format!("camera '{}' rests on only {} frames", c.name, c.frames));
         }
     }
-    let limit_px = obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
+    let limit_px =
+        obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
     let report = Report {
         cameras,
         pairs: pairs
@@ -193,13 +195,17 @@ pub fn calibrate(
                 median_px: p.median_px,
             })
             .collect(),
-        seed: [obs.camera_names[placement.seed.0].clone(), obs.camera_names[placement.seed.1].clone()],
+        seed: [
+            obs.camera_names[placement.seed.0].clone(),
+            obs.camera_names[placement.seed.1].clone(),
+        ],
         people: placement.people.len(),
         frames: frames.len(),
         scale_from: fix.scale_from.clone(),
-        world_frame: "z up from the floor under the people's ankles, origin on the floor under them, \
+        world_frame:
+            "z up from the floor under the people's ankles, origin on the floor under them, \
                       x toward the first camera"
-            .into(),
+                .into(),
         adjustment_rounds: rounds,
         limit_px,
         warnings,

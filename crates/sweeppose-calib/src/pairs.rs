@@ -18,8 +18,10 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
-use crate::essential::{RelativePose, eight_point, pose_by_cheirality, sampson};
-use crate::observations::{Observations, PoseRays};
+use crate::essential::{
+    RelativePose, eight_point, pose_by_cheirality, refine_pose, sampson, triangulate_depths,
+};
+use crate::observations::{JOINTS, Observations, PoseRays};
 
 /// Two poses are compared only on at least this many shared joints.
 pub const MIN_SHARED_JOINTS: usize = 5;
@@ -59,16 +61,47 @@ pub struct PairModel {
     pub median_px: f64,
 }
 
-/// Per-joint distances (px) of two poses under `e`, or `None` with too few shared joints.
+/// A person's joints lie within this fraction of their median depth (median
+/// absolute deviation): bodies are shallow next to their distance. A wrong
+/// geometry that puts the epipole amid the people fits their joints' rays
+/// well but triangulates them at wildly varying depths, which this rejects.
+pub const MAX_DEPTH_SPREAD: f64 = 0.25;
+
+/// Per-joint `(joint, distance px, weight)` of two poses under `pose` (with `e`
+/// its essential matrix): the Sampson distance, or infinity for a joint that
+/// triangulates behind a camera or a person implausibly deep. `None` with
+/// too few shared joints.
 fn joint_distances(
+    pose: &RelativePose,
     e: &nalgebra::Matrix3<f64>,
     pa: &PoseRays,
     pb: &PoseRays,
     focal: f64,
 ) -> Option<Vec<(usize, f64, f64)>> {
-    let d: Vec<(usize, f64, f64)> =
-        pa.shared(pb).map(|(j, w)| (j, sampson(e, &pa.rays[j], &pb.rays[j]) * focal, w)).collect();
-    (d.len() >= MIN_SHARED_JOINTS).then_some(d)
+    let mut d = Vec::with_capacity(JOINTS);
+    let mut depths = Vec::with_capacity(JOINTS);
+    for (j, w) in pa.shared(pb) {
+        let (xa, xb) = (&pa.rays[j], &pb.rays[j]);
+        match triangulate_depths(pose, xa, xb) {
+            Some((za, zb)) if za > 0.0 && zb > 0.0 => {
+                depths.push(za);
+                d.push((j, sampson(e, xa, xb) * focal, w));
+            }
+            _ => d.push((j, f64::INFINITY, w)),
+        }
+    }
+    if d.len() < MIN_SHARED_JOINTS {
+        return None;
+    }
+    let plausible = depths.len() >= 3 && {
+        let m = median(&mut depths);
+        let mut dev: Vec<f64> = depths.iter().map(|z| (z - m).abs()).collect();
+        median(&mut dev) <= MAX_DEPTH_SPREAD * m
+    };
+    if !plausible {
+        d.iter_mut().for_each(|x| x.1 = f64::INFINITY);
+    }
+    Some(d)
 }
 
 fn median(values: &mut [f64]) -> f64 {
@@ -93,7 +126,8 @@ impl PairData<'_> {
 
     /// MSAC cost of `e`: per pose of `a`, its best partner's mean truncated
     /// squared distance (a pose without a partner costs the truncation).
-    fn score(&self, e: &nalgebra::Matrix3<f64>, frames: &[usize]) -> f64 {
+    fn score(&self, pose: &RelativePose, frames: &[usize]) -> f64 {
+        let e = pose.essential();
         let t2 = self.options.inlier_px * self.options.inlier_px;
         let mut cost = 0.0;
         for &f in frames {
@@ -102,7 +136,7 @@ impl PairData<'_> {
                 let best = vb
                     .iter()
                     .filter_map(|pb| {
-                        let d = joint_distances(e, pa, pb, self.focal)?;
+                        let d = joint_distances(pose, &e, pa, pb, self.focal)?;
                         Some(d.iter().map(|x| (x.1 * x.1).min(t2)).sum::<f64>() / d.len() as f64)
                     })
                     .fold(t2, f64::min);
@@ -141,9 +175,10 @@ impl PairData<'_> {
     #[allow(clippy::type_complexity)]
     fn matches(
         &self,
-        e: &nalgebra::Matrix3<f64>,
+        pose: &RelativePose,
+        thr: f64,
     ) -> (Vec<PersonMatch>, Vec<(Vector2<f64>, Vector2<f64>, f64)>, Vec<f64>) {
-        let thr = self.options.inlier_px;
+        let e = pose.essential();
         let mut matches = Vec::new();
         let mut inliers = Vec::new();
         let mut distances = Vec::new();
@@ -152,7 +187,7 @@ impl PairData<'_> {
             let mut candidates = Vec::new();
             for (ia, pa) in va.iter().enumerate() {
                 for (ib, pb) in vb.iter().enumerate() {
-                    if let Some(mut d) = joint_distances(e, pa, pb, self.focal) {
+                    if let Some(mut d) = joint_distances(pose, &e, pa, pb, self.focal) {
                         let mut ds: Vec<f64> = d.iter().map(|x| x.1).collect();
                         let m = median(&mut ds);
                         if m < thr {
@@ -190,22 +225,37 @@ fn spread(frames: &[usize], n: usize) -> Vec<usize> {
     (0..n).map(|i| frames[i * frames.len() / n]).collect()
 }
 
-/// Solves cameras `a < b`; `None` when they share too little to say.
-pub fn solve_pair(obs: &Observations, a: usize, b: usize, options: PairOptions) -> Option<PairModel> {
+/// The MSAC cost of a given relative pose of cameras `a < b` over every frame
+/// both see (what RANSAC minimises; for diagnostics and tests).
+pub fn cost_of(
+    obs: &Observations,
+    a: usize,
+    b: usize,
+    options: PairOptions,
+    pose: &RelativePose,
+) -> f64 {
+    let data = pair_data(obs, a, b, options);
+    data.score(pose, &data.frames)
+}
+
+fn pair_data(obs: &Observations, a: usize, b: usize, options: PairOptions) -> PairData<'_> {
     let frames: Vec<usize> = (0..obs.poses.len())
         .filter(|&f| !obs.poses[f][a].is_empty() && !obs.poses[f][b].is_empty())
         .collect();
-    if frames.is_empty() {
+    PairData { obs, a, b, focal: (obs.focal_px[a] * obs.focal_px[b]).sqrt(), frames, options }
+}
+
+/// Solves cameras `a < b`; `None` when they share too little to say.
+pub fn solve_pair(
+    obs: &Observations,
+    a: usize,
+    b: usize,
+    options: PairOptions,
+) -> Option<PairModel> {
+    let data = pair_data(obs, a, b, options);
+    if data.frames.is_empty() {
         return None;
     }
-    let data = PairData {
-        obs,
-        a,
-        b,
-        focal: (obs.focal_px[a] * obs.focal_px[b]).sqrt(),
-        frames,
-        options,
-    };
     let weights: Vec<f64> = data
         .frames
         .iter()
@@ -218,30 +268,59 @@ pub fn solve_pair(obs: &Observations, a: usize, b: usize, options: PairOptions) 
     let scored = spread(&data.frames, options.scored_frames);
     let seed = options.seed ^ ((a as u64) << 32 | b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
     let mut rng = StdRng::seed_from_u64(seed);
-    let mut best: Option<(f64, nalgebra::Matrix3<f64>)> = None;
+    let mut best: Option<(f64, RelativePose)> = None;
+    // Refits a pose on the joints it explains within `thr`: linear, then the
+    // Sampson distance minimised; `None` when they are too few.
+    // Two starts, the pose itself and a linear fit on its inliers (which can
+    // leave a shallow valley the pose sits in); the better scoring wins.
+    let refit = |pose: &RelativePose, thr: f64| -> Option<RelativePose> {
+        let (_, inliers, _) = data.matches(pose, thr);
+        if inliers.len() < 8 {
+            return None;
+        }
+        let near = refine_pose(pose, &inliers);
+        let linear = eight_point(&inliers)
+            .and_then(|e| pose_by_cheirality(&e, &inliers))
+            .map(|(p, _)| refine_pose(&p, &inliers));
+        match linear {
+            Some(l) if data.score(&l, &scored) < data.score(&near, &scored) => Some(l),
+            _ => Some(near),
+        }
+    };
     for _ in 0..options.hypotheses {
         let Some(sample) = data.sample(&mut rng, &pick) else { continue };
         let Some(e) = eight_point(&sample) else { continue };
-        let cost = data.score(&e, &scored);
+        let Some((pose, _)) = pose_by_cheirality(&e, &sample) else { continue };
+        let cost = data.score(&pose, &scored);
         if best.as_ref().is_none_or(|b| cost < b.0) {
-            best = Some((cost, e));
+            best = Some((cost, pose));
+            // Local optimisation (Chum et al. 2003): a hypothesis from a few
+            // noisy joints is only near the truth; refitting it on the
+            // joints it explains (with a looser threshold) lands on it.
+            let mut local = pose;
+            for round in 0..4 {
+                let loose = if round < 2 { 2.0 } else { 1.0 };
+                let Some(next) = refit(&local, loose * options.inlier_px) else { break };
+                local = next;
+                let c = data.score(&local, &scored);
+                if best.as_ref().is_none_or(|b| c < b.0) {
+                    best = Some((c, local));
+                }
+            }
         }
     }
-    let (_, mut e) = best?;
-    // Refit on every inlier joint; the matches sharpen as the model does.
-    let mut result = None;
-    for _ in 0..4 {
-        let (matches, inliers, mut distances) = data.matches(&e);
-        let Some(refit) = eight_point(&inliers) else { break };
-        e = refit;
-        if distances.is_empty() {
+    // The final refit over every frame, kept only where it scores better.
+    let (_, mut pose) = best?;
+    let mut cost = data.score(&pose, &data.frames);
+    for _ in 0..3 {
+        let Some(next) = refit(&pose, options.inlier_px) else { break };
+        let c = data.score(&next, &data.frames);
+        if c >= cost {
             break;
         }
-        result = Some((matches, inliers, median(&mut distances)));
+        (pose, cost) = (next, c);
     }
-    let (_, inliers, _) = result.as_ref()?;
-    let (pose, _) = pose_by_cheirality(&e, inliers)?;
-    let (matches, inliers, mut distances) = data.matches(&e);
+    let (matches, inliers, mut distances) = data.matches(&pose, options.inlier_px);
     if distances.is_empty() {
         return None;
     }
@@ -256,10 +335,12 @@ pub fn solve_pair(obs: &Observations, a: usize, b: usize, options: PairOptions) 
 }
 
 /// Every pair of cameras, in parallel; pairs with nothing in common are absent.
-pub fn solve_pairs(obs: &Observations, options: &dyn Fn(usize, usize) -> PairOptions) -> Vec<PairModel> {
+pub fn solve_pairs(
+    obs: &Observations,
+    options: &dyn Fn(usize, usize) -> PairOptions,
+) -> Vec<PairModel> {
     let n = obs.cameras();
-    let pairs: Vec<(usize, usize)> =
-        (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
+    let pairs: Vec<(usize, usize)> = (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
     let opts: Vec<PairOptions> = pairs.iter().map(|&(a, b)| options(a, b)).collect();
     pairs
         .par_iter()

@@ -74,7 +74,12 @@ fn triangulate_joint(
 }
 
 /// Re-triangulates every joint of `person`.
-pub fn retriangulate(obs: &Observations, cams: &[Option<CamPose>], person: &mut Person, thr_px: f64) {
+pub fn retriangulate(
+    obs: &Observations,
+    cams: &[Option<CamPose>],
+    person: &mut Person,
+    thr_px: f64,
+) {
     for j in 0..JOINTS {
         person.joints[j] = triangulate_joint(obs, cams, person, j, thr_px);
     }
@@ -82,7 +87,13 @@ pub fn retriangulate(obs: &Observations, cams: &[Option<CamPose>], person: &mut 
 
 /// Median reprojection error (px) of `person` in pose `pose` of camera `c`,
 /// over at least [`MIN_SHARED_JOINTS`] joints.
-pub fn pose_error(obs: &Observations, cam: &CamPose, c: usize, person: &Person, pose: usize) -> Option<f64> {
+pub fn pose_error(
+    obs: &Observations,
+    cam: &CamPose,
+    c: usize,
+    person: &Person,
+    pose: usize,
+) -> Option<f64> {
     let p = &obs.poses[person.frame][c][pose];
     let mut e: Vec<f64> = (0..JOINTS)
         .filter_map(|j| {
@@ -100,7 +111,13 @@ pub fn pose_error(obs: &Observations, cam: &CamPose, c: usize, person: &Person, 
 /// Gives camera `c`'s poses to the people they reproject onto (median within
 /// `thr_px`), one pose per person and person per pose, best first; poses
 /// already given stay unless `reset`.
-pub fn assign_camera(obs: &Observations, placement: &mut Placement, c: usize, thr_px: f64, reset: bool) {
+pub fn assign_camera(
+    obs: &Observations,
+    placement: &mut Placement,
+    c: usize,
+    thr_px: f64,
+    reset: bool,
+) {
     let Some(cam) = placement.cameras[c] else { return };
     let mut by_frame: Vec<Vec<usize>> = vec![Vec::new(); obs.poses.len()];
     for (i, p) in placement.people.iter_mut().enumerate() {
@@ -160,8 +177,10 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
     let mut cameras = vec![None; n];
     cameras[seed.a] = Some(CamPose::ORIGIN);
     let rb = seed.pose.rotation;
-    cameras[seed.b] =
-        Some(CamPose { rotation: rb, center: Point3::from(-(rb.transpose() * seed.pose.translation)) });
+    cameras[seed.b] = Some(CamPose {
+        rotation: rb,
+        center: Point3::from(-(rb.transpose() * seed.pose.translation)),
+    });
     let mut placement = Placement { cameras, people: Vec::new(), seed: (seed.a, seed.b) };
     add_pair_people(obs, &mut placement, seed, thr_px);
     loop {
@@ -169,7 +188,8 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
         let next = pairs
             .iter()
             .filter_map(|pair| {
-                let (pa, pb) = (placement.cameras[pair.a].is_some(), placement.cameras[pair.b].is_some());
+                let (pa, pb) =
+                    (placement.cameras[pair.a].is_some(), placement.cameras[pair.b].is_some());
                 match (pa, pb) {
                     (true, false) => Some((pair.b, pair.a, pair)),
                     (false, true) => Some((pair.a, pair.b, pair)),
@@ -212,7 +232,12 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
 }
 
 /// New people from a pair's matches whose poses belong to no one yet.
-fn add_pair_people(obs: &Observations, placement: &mut Placement, pair: &PairModel, thr_px: &[f64]) {
+fn add_pair_people(
+    obs: &Observations,
+    placement: &mut Placement,
+    pair: &PairModel,
+    thr_px: &[f64],
+) {
     let n = obs.cameras();
     let mut owned: HashSet<(usize, usize, usize)> = HashSet::new();
     for p in &placement.people {
@@ -224,7 +249,9 @@ fn add_pair_people(obs: &Observations, placement: &mut Placement, pair: &PairMod
     }
     let thr = thr_px[pair.a].max(thr_px[pair.b]);
     for m in &pair.matches {
-        if owned.contains(&(m.frame, pair.a, m.pose_a)) || owned.contains(&(m.frame, pair.b, m.pose_b)) {
+        if owned.contains(&(m.frame, pair.a, m.pose_a))
+            || owned.contains(&(m.frame, pair.b, m.pose_b))
+        {
             continue;
         }
         let mut members = vec![None; n];
@@ -260,7 +287,8 @@ fn locate_center(
         .matches
         .iter()
         .filter_map(|m| {
-            let (pose_p, pose_c) = if pair.a == p { (m.pose_a, m.pose_b) } else { (m.pose_b, m.pose_a) };
+            let (pose_p, pose_c) =
+                if pair.a == p { (m.pose_a, m.pose_b) } else { (m.pose_b, m.pose_a) };
             owner.get(&(m.frame, pose_p)).map(|&i| (i, pose_c))
         })
         .collect();
@@ -296,7 +324,8 @@ fn locate_center(
     let stride = (guesses.len() / 300).max(1);
     let mut best: Option<(f64, Point3<f64>, Vec<(usize, usize)>)> = None;
     for g in guesses.iter().step_by(stride) {
-        let Some(center) = center_from_rays(rotation, &correspondences(std::slice::from_ref(g))) else {
+        let Some(center) = center_from_rays(rotation, &correspondences(std::slice::from_ref(g)))
+        else {
             continue;
         };
         let (score, inliers) = cost(&center);

@@ -16,7 +16,8 @@ fn walking(frames: usize, people: usize) -> Vec<Vec<[Point3<f64>; 17]>> {
             (0..people)
                 .map(|i| {
                     let t = k as f64 * 0.13 + i as f64 * 1.7;
-                    let (x0, y0) = [(-500.0, -800.0), (800.0, 700.0), (1600.0, -1000.0), (0.0, 300.0)][i % 4];
+                    let (x0, y0) =
+                        [(-500.0, -800.0), (800.0, 700.0), (1600.0, -1000.0), (0.0, 300.0)][i % 4];
                     Figure {
                         arm_raise: 0.3 + 0.5 * (t * 1.3).sin().abs(),
                         stride: 0.3 * (t * 2.0).sin(),
@@ -52,7 +53,8 @@ fn scrambled(rig: &Rig) -> Rig {
 fn a_known_rig_comes_back_from_exact_detections() {
     let truth = shelf_rig();
     let frames = frames_of(&truth, &walking(60, 4));
-    let found = calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default()).expect("calibrated");
+    let found =
+        calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default()).expect("calibrated");
     found.report.check().expect("residuals within the limit");
     let cmp = compare_rigs(&found.rig, &truth).expect("comparison");
     eprintln!("{cmp:?}");
@@ -94,7 +96,8 @@ fn a_camera_nobody_reaches_is_named_not_misplaced() {
     for f in &mut frames {
         f.views[2].clear();
     }
-    let err = calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default()).expect_err("camera 2 unseen");
+    let err = calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default())
+        .expect_err("camera 2 unseen");
     match err {
         CalibError::Camera { camera, .. } => assert_eq!(camera, truth.cameras[2].name),
         other => panic!("expected a camera error, got {other}"),

@@ -19,6 +19,7 @@ use pyo3::exceptions::{
 use sweeppose_core::nets::ModelError;
 use sweeppose_core::pipeline::PipelineError;
 use sweeppose_io::ReadError;
+use sweeppose_io::calibration::WriteError;
 
 pyo3::create_exception!(
     sweeppose,
@@ -79,6 +80,16 @@ pub fn read_error(e: ReadError) -> PyErr {
     match &e {
         ReadError::Io { source, .. } => os_error(source, e.to_string()),
         ReadError::Format { .. } => value_error(e.to_string()),
+    }
+}
+
+/// A calibration writer's error: `OSError` when a file could not be
+/// written, else `sweeppose.Error` (what the format cannot hold, naming the
+/// camera).
+pub fn write_error(e: WriteError) -> PyErr {
+    match &e {
+        WriteError::Io { source, .. } => os_error(source, e.to_string()),
+        _ => value_error(e.to_string()),
     }
 }
 

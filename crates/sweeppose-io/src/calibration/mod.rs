@@ -8,11 +8,16 @@
 //! | `pose2sim` | Pose2Sim / Anipose `.toml` | `x_cam = R X + t`, metres | as the file |
 //!
 //! [`CalibrationFormat::Auto`] decides by content, never by file name alone.
+//!
+//! The other way, [`write_calibration`] writes a rig as Pose2Sim TOML,
+//! VoxelPose JSON or an EasyMocap YAML pair (not Panoptic), choosing by the
+//! path's extension; see [`write`](mod@write).
 
 pub mod opencv_yaml;
 pub mod panoptic;
 pub mod pose2sim_toml;
 pub mod voxelpose;
+pub mod write;
 
 use super::{ReadError, check_finite};
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -20,6 +25,8 @@ use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 use sweeppose_core::rig::Rig;
+
+pub use write::{WriteError, write_calibration};
 
 /// A calibration format, or `Auto` to decide by content.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -171,19 +178,8 @@ fn snap_rotations(calibration: &mut Calibration) {
         if err <= 1e-12 {
             continue;
         }
-        let svd = r.svd(true, true);
-        let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
-            continue;
-        };
-        let mut snapped = u * v_t;
-        if snapped.determinant() < 0.0 {
-            // Unreachable after check_rig's det test; kept so the result is a rotation.
-            let mut u = u;
-            u.column_mut(2).neg_mut();
-            snapped = u * v_t;
-        }
         // The centre is the file's (or derived from t with the file's R); keep it.
-        cam.rotation = snapped;
+        cam.rotation = nearest_rotation(&r);
         if err > 1e-5 {
             calibration.notes.push(format!(
                 "camera \"{}\": rotation was orthonormal only to {err:.1e}; replaced by the \
@@ -192,6 +188,24 @@ fn snap_rotations(calibration: &mut Calibration) {
             ));
         }
     }
+}
+
+/// The rotation nearest to `r` (in the Frobenius norm), by SVD; `r` itself
+/// where the SVD fails (never for a finite matrix).
+pub fn nearest_rotation(r: &Matrix3<f64>) -> Matrix3<f64> {
+    let svd = r.svd(true, true);
+    let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+        return *r;
+    };
+    let mut snapped = u * v_t;
+    if snapped.determinant() < 0.0 {
+        // A reflection is nearest: flip the weakest direction. Unreachable for
+        // what check_rig passes (det near 1); kept so the result is a rotation.
+        let mut u = u;
+        u.column_mut(2).neg_mut();
+        snapped = u * v_t;
+    }
+    snapped
 }
 
 /// Decides the format of a calibration by its content.
@@ -283,6 +297,36 @@ fn check_rig(path: &Path, rig: &Rig) -> Result<(), ReadError> {
 /// A rotation matrix from a Rodrigues (axis-angle) vector.
 pub fn rotation_from_rodrigues(v: &Vector3<f64>) -> Matrix3<f64> {
     *Rotation3::new(*v).matrix()
+}
+
+/// The Rodrigues (axis-angle) vector of a rotation matrix, the inverse of
+/// [`rotation_from_rodrigues`], for the writers.
+///
+/// The angle comes from `atan2(sin, cos)` rather than `acos` of the trace,
+/// which loses half the digits near 0 and π; near π, where the antisymmetric
+/// part vanishes, the axis comes from the symmetric part instead. Either way
+/// a written rotation reads back to ~1e-16.
+pub fn rodrigues_from_rotation(r: &Matrix3<f64>) -> Vector3<f64> {
+    // `sin θ · axis`, from the antisymmetric part.
+    let v = Vector3::new(r[(2, 1)] - r[(1, 2)], r[(0, 2)] - r[(2, 0)], r[(1, 0)] - r[(0, 1)]) * 0.5;
+    let s = v.norm();
+    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let theta = s.atan2(c);
+    if c > 0.0 {
+        // θ < π/2: `v` is well conditioned, and θ / sin θ tends to 1 at 0.
+        return if s == 0.0 { Vector3::zeros() } else { v * (theta / s) };
+    }
+    // (R + Rᵀ)/2 - cos θ I = (1 - cos θ) a aᵀ: its column with the largest
+    // diagonal (at least a third of 1 - cos θ >= 1) is the axis up to sign,
+    // and `v` (sin θ >= 0) gives the sign.
+    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
+    let i = (0..3).fold(0, |best, j| if b[(j, j)] > b[(best, best)] { j } else { best });
+    let column = b.column(i).into_owned();
+    let mut axis = column / column.norm();
+    if axis.dot(&v) < 0.0 {
+        axis = -axis;
+    }
+    axis * theta
 }
 
 /// `place` narrowed to one field: `camera "00_03", field "K"`.

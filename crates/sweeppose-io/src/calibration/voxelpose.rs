@@ -6,11 +6,13 @@
 //! distortion. `x_cam = R (X - T)`. Cameras keep the file's key order.
 //!
 //! The format has no image size. [`CalibrationOptions::image_size`] gives it;
+//! else an optional `resolution: [w, h]` per camera (Panoptic's name for it;
+//! sweeppose's writer adds it, and VoxelPose's loaders pass extra keys by);
 //! otherwise the benchmark files are known by name (`calibration_shelf.json`:
 //! 1032x776, `calibration_campus.json`: 360x288), and anything else gets
 //! `(2 cx, 2 cy)` rounded up, with a note saying so.
 
-use super::{Calibration, CalibrationFormat, CalibrationOptions};
+use super::{Calibration, CalibrationFormat, CalibrationOptions, image_side};
 use crate::{ReadError, check_finite, parse_json, read_text};
 use nalgebra::{Matrix3, Point3};
 use serde::Deserialize;
@@ -32,6 +34,9 @@ struct FileCamera {
     k: Option<Vec<Vec<f64>>>,
     #[serde(default)]
     p: Option<Vec<Vec<f64>>>,
+    /// `[width, height]` px; not in the benchmark files.
+    #[serde(default)]
+    resolution: Option<Vec<f64>>,
 }
 
 /// Image sizes of the benchmark calibrations, known by file name.
@@ -73,9 +78,7 @@ pub fn parse(
     let entries: serde_json::Map<String, serde_json::Value> = parse_json(path, text)?;
     let mut notes = Vec::new();
     let file_name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
-    let size = options
-        .image_size
-        .or_else(|| KNOWN_SIZES.iter().find(|(n, _)| *n == file_name).map(|(_, s)| *s));
+    let known_size = KNOWN_SIZES.iter().find(|(n, _)| *n == file_name).map(|(_, s)| *s);
     let mut cameras = Vec::with_capacity(entries.len());
     for (name, value) in &entries {
         let place = format!("camera \"{name}\"");
@@ -92,7 +95,22 @@ pub fn parse(
             None => vec![0.0; 2],
         };
         check_finite(path, &place, "fx, fy, cx, cy", &[fc.fx, fc.fy, fc.cx, fc.cy])?;
-        let (width, height) = match size {
+        let resolution = match &fc.resolution {
+            Some(r) if r.len() == 2 => Some((
+                image_side(path, &place, "resolution", r[0])?,
+                image_side(path, &place, "resolution", r[1])?,
+            )),
+            Some(r) => {
+                return Err(ReadError::format(
+                    path,
+                    place,
+                    format!("field \"resolution\" has {} numbers, expected 2", r.len()),
+                ));
+            }
+            None => None,
+        };
+        // The caller's size wins over the file's, which wins over a known name.
+        let (width, height) = match options.image_size.or(resolution).or(known_size) {
             Some(s) => s,
             None => {
                 let s =
