@@ -8,6 +8,10 @@
 
 use nalgebra::{Matrix3, SMatrix, SymmetricEigen, Vector2, Vector3};
 
+/// One joint seen by both cameras: normalised image points in camera a and
+/// camera b, and its weight (the detector confidences).
+pub type Correspondence = (Vector2<f64>, Vector2<f64>, f64);
+
 /// A relative pose `X_b = rotation * X_a + translation`, `|translation| = 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RelativePose {
@@ -30,7 +34,7 @@ fn conditioning(points: &[Vector2<f64>]) -> Option<Matrix3<f64>> {
     let n = points.len() as f64;
     let centroid = points.iter().sum::<Vector2<f64>>() / n;
     let mean = points.iter().map(|p| (p - centroid).norm()).sum::<f64>() / n;
-    if !(mean > 1e-12) {
+    if mean.is_nan() || mean <= 1e-12 {
         return None;
     }
     let s = std::f64::consts::SQRT_2 / mean;
@@ -44,7 +48,7 @@ fn apply(t: &Matrix3<f64>, p: &Vector2<f64>) -> Vector3<f64> {
 /// The essential matrix of weighted correspondences `(x_a, x_b, w)` (at least
 /// 8), least squares on the algebraic error, projected onto the essential
 /// manifold (singular values 1, 1, 0). `None` when degenerate.
-pub fn eight_point(pairs: &[(Vector2<f64>, Vector2<f64>, f64)]) -> Option<Matrix3<f64>> {
+pub fn eight_point(pairs: &[Correspondence]) -> Option<Matrix3<f64>> {
     if pairs.len() < 8 {
         return None;
     }
@@ -85,7 +89,8 @@ pub fn project_essential(e: &Matrix3<f64>) -> Option<Matrix3<f64>> {
     let (u, vt) = (svd.u?, svd.v_t?);
     let mut order = [0usize, 1, 2];
     order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
-    if !(svd.singular_values[order[1]] > 1e-12 * svd.singular_values[order[0]].max(1e-300)) {
+    let (second, first) = (svd.singular_values[order[1]], svd.singular_values[order[0]]);
+    if second.is_nan() || second <= 1e-12 * first.max(1e-300) {
         return None;
     }
     let mut out = Matrix3::zeros();
@@ -153,10 +158,10 @@ pub fn triangulate_depths(
 /// correspondences in front of both cameras, with that weight's share.
 pub fn pose_by_cheirality(
     e: &Matrix3<f64>,
-    pairs: &[(Vector2<f64>, Vector2<f64>, f64)],
+    pairs: &[Correspondence],
 ) -> Option<(RelativePose, f64)> {
     let total: f64 = pairs.iter().map(|p| p.2).sum();
-    if !(total > 0.0) {
+    if total.is_nan() || total <= 0.0 {
         return None;
     }
     decompose(e)?
@@ -204,10 +209,7 @@ fn signed_sampson(e: &Matrix3<f64>, xa: &Vector2<f64>, xb: &Vector2<f64>) -> f64
 /// from `start`. The linear fit minimises an algebraic error that weighs
 /// far points more; this is the geometric fit. Returns `start` if the solve
 /// does not improve it.
-pub fn refine_pose(
-    start: &RelativePose,
-    pairs: &[(Vector2<f64>, Vector2<f64>, f64)],
-) -> RelativePose {
+pub fn refine_pose(start: &RelativePose, pairs: &[Correspondence]) -> RelativePose {
     use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
     use nalgebra34 as na;
 
@@ -217,7 +219,7 @@ pub fn refine_pose(
         u: Vector3<f64>,
         v: Vector3<f64>,
         x: [f64; 5],
-        pairs: &'a [(Vector2<f64>, Vector2<f64>, f64)],
+        pairs: &'a [Correspondence],
     }
     impl Problem<'_> {
         fn pose(&self, x: &[f64; 5]) -> RelativePose {
@@ -281,7 +283,7 @@ mod tests {
     use super::*;
     use nalgebra::Rotation3;
 
-    fn scene() -> (RelativePose, Vec<(Vector2<f64>, Vector2<f64>, f64)>) {
+    fn scene() -> (RelativePose, Vec<Correspondence>) {
         let rotation = *Rotation3::from_euler_angles(0.1, -0.7, 0.2).matrix();
         let translation = Vector3::new(1.0, 0.2, 0.3).normalize();
         let pose = RelativePose { rotation, translation };

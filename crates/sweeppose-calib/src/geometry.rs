@@ -108,7 +108,7 @@ pub fn center_from_rays(
         .eigenvalues
         .iter()
         .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if !(lo > 1e-9 * hi) {
+    if lo.is_nan() || lo <= 1e-9 * hi {
         return None;
     }
     Some(Point3::from(a.try_inverse()? * b))

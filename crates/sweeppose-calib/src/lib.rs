@@ -141,8 +141,8 @@ pub fn calibrate(
     }
     let mut rounds = adjust::adjust(&obs, &mut placement, &options.adjust);
     for _ in 0..options.reassociations {
-        for c in 0..obs.cameras() {
-            assign_camera(&obs, &mut placement, c, thr[c], true);
+        for (c, &t) in thr.iter().enumerate() {
+            assign_camera(&obs, &mut placement, c, t, true);
         }
         placement.people.retain(|p| p.views() >= 2);
         let cams = placement.cameras.clone();

@@ -11,7 +11,6 @@
 //! hypothesis is then refitted on all its inlier joints, and the person
 //! matches it implies are what `place` builds the rig from.
 
-use nalgebra::Vector2;
 use rand::distr::Distribution;
 use rand::distr::weighted::WeightedIndex;
 use rand::rngs::StdRng;
@@ -19,7 +18,8 @@ use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 
 use crate::essential::{
-    RelativePose, eight_point, pose_by_cheirality, refine_pose, sampson, triangulate_depths,
+    Correspondence, RelativePose, eight_point, pose_by_cheirality, refine_pose, sampson,
+    triangulate_depths,
 };
 use crate::observations::{JOINTS, Observations, PoseRays};
 
@@ -147,11 +147,7 @@ impl PairData<'_> {
     }
 
     /// One hypothesis' correspondences, or `None` when too few joints are shared.
-    fn sample(
-        &self,
-        rng: &mut StdRng,
-        pick: &WeightedIndex<f64>,
-    ) -> Option<Vec<(Vector2<f64>, Vector2<f64>, f64)>> {
+    fn sample(&self, rng: &mut StdRng, pick: &WeightedIndex<f64>) -> Option<Vec<Correspondence>> {
         let mut out = Vec::new();
         let first = self.frames[pick.sample(rng)];
         let mut second = self.frames[pick.sample(rng)];
@@ -177,7 +173,7 @@ impl PairData<'_> {
         &self,
         pose: &RelativePose,
         thr: f64,
-    ) -> (Vec<PersonMatch>, Vec<(Vector2<f64>, Vector2<f64>, f64)>, Vec<f64>) {
+    ) -> (Vec<PersonMatch>, Vec<Correspondence>, Vec<f64>) {
         let e = pose.essential();
         let mut matches = Vec::new();
         let mut inliers = Vec::new();

@@ -217,9 +217,9 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
         for other in linked {
             add_pair_people(obs, &mut placement, other, thr_px);
         }
-        for k in 0..n {
+        for (k, &thr) in thr_px.iter().enumerate().take(n) {
             if placement.cameras[k].is_some() && k != c {
-                assign_camera(obs, &mut placement, k, thr_px[k], false);
+                assign_camera(obs, &mut placement, k, thr, false);
             }
         }
         let cams = placement.cameras.clone();
@@ -322,7 +322,9 @@ fn locate_center(
         (total, inliers)
     };
     let stride = (guesses.len() / 300).max(1);
-    let mut best: Option<(f64, Point3<f64>, Vec<(usize, usize)>)> = None;
+    // (score, centre, inlier (pose, joint) pairs)
+    type Best = (f64, Point3<f64>, Vec<(usize, usize)>);
+    let mut best: Option<Best> = None;
     for g in guesses.iter().step_by(stride) {
         let Some(center) = center_from_rays(rotation, &correspondences(std::slice::from_ref(g)))
         else {

@@ -62,11 +62,13 @@ impl Report {
     pub fn check(&self) -> Result<(), CalibError> {
         let worst = self.cameras.iter().max_by(|a, b| a.median_px.total_cmp(&b.median_px));
         match worst {
-            Some(c) if !(c.median_px <= self.limit_px) => Err(CalibError::Residuals {
-                camera: c.name.clone(),
-                median_px: c.median_px,
-                limit_px: self.limit_px,
-            }),
+            Some(c) if c.median_px.is_nan() || c.median_px > self.limit_px => {
+                Err(CalibError::Residuals {
+                    camera: c.name.clone(),
+                    median_px: c.median_px,
+                    limit_px: self.limit_px,
+                })
+            }
             _ => Ok(()),
         }
     }
