@@ -7,15 +7,16 @@ use super::args::{DetectionArgs, RigArgs};
 use super::output::Output;
 use anyhow::{Context, bail};
 use std::path::PathBuf;
-use sweeppose_calib::align::compare_rigs;
+use sweeppose_calib::align::{compare_rigs, transform_rig};
 use sweeppose_calib::world::{DEFAULT_PERSON_HEIGHT_MM, ScaleSource};
-use sweeppose_calib::{CalibrateOptions, calibrate};
+use sweeppose_calib::{CalibrateOptions, calibrate, check};
 use sweeppose_io::calibration::{CalibrationFormat, read_calibration, write_calibration};
 use sweeppose_io::detections::read_detections;
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// The starting calibration: its intrinsics are used, its camera poses are not.
+    /// The starting calibration: its intrinsics are used, its camera poses
+    /// only with --refine.
     #[command(flatten)]
     rig: RigArgs,
     /// The 2D detections (any supported format) of people moving in the scene.
@@ -34,6 +35,11 @@ pub struct Args {
     /// similarity alignment), printed and added to the report.
     #[arg(long)]
     reference: Option<PathBuf>,
+    /// With --reference: also write the rig found moved into the reference's
+    /// frame and scale by the alignment (to score poses against the
+    /// reference's ground truth).
+    #[arg(long, requires = "reference")]
+    aligned_out: Option<PathBuf>,
     /// The people's mean body height, metres: sets the scale (default: adult
     /// proportions of a 1.70 m person).
     #[arg(long, conflicts_with = "distance")]
@@ -47,6 +53,10 @@ pub struct Args {
     /// RANSAC hypotheses drawn per camera pair.
     #[arg(long, default_value_t = CalibrateOptions::default().hypotheses)]
     hypotheses: usize,
+    /// Start from --calibration's camera poses (a roughly right board
+    /// calibration) and keep its world frame and scale.
+    #[arg(long, conflicts_with_all = ["person_height", "distance"])]
+    refine: bool,
     /// Seed of the RANSAC draws.
     #[arg(long, default_value_t = CalibrateOptions::default().seed)]
     seed: u64,
@@ -93,6 +103,7 @@ impl Args {
             min_confidence: self.min_confidence,
             seed: self.seed,
             hypotheses: self.hypotheses,
+            refine: self.refine,
             ..CalibrateOptions::default()
         })
     }
@@ -121,16 +132,35 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         Some(r) => Some(compare_rigs(&found.rig, r)?),
         None => None,
     };
+    // The reference's own residuals on the same detections: a reference that
+    // explains them worse than the rig found is not the truth about them.
+    let reference_check = match &reference {
+        Some(r) => Some(
+            check(r, &det.frames, &options)
+                .with_context(|| "checking the reference on the detections")?,
+        ),
+        None => None,
+    };
     println!(
         "| camera | median px | p90 px | inlier joints | frames |{}",
-        if comparison.is_some() { " rotation error ° | centre error mm |" } else { "" }
+        if comparison.is_some() {
+            " rotation error ° | centre error mm | reference median px | reference p90 px |"
+        } else {
+            ""
+        }
     );
-    println!("|---|---|---|---|---|{}", if comparison.is_some() { "---|---|" } else { "" });
+    println!("|---|---|---|---|---|{}", if comparison.is_some() { "---|---|---|---|" } else { "" });
     for (i, c) in found.report.cameras.iter().enumerate() {
         let extra = comparison
             .as_ref()
             .and_then(|cmp| cmp.cameras.get(i))
-            .map(|e| format!(" {:.3} | {:.1} |", e.rotation_deg, e.center_mm))
+            .zip(reference_check.as_ref().and_then(|r| r.cameras.get(i)))
+            .map(|(e, r)| {
+                format!(
+                    " {:.3} | {:.1} | {:.2} | {:.2} |",
+                    e.rotation_deg, e.center_mm, r.median_px, r.p90_px
+                )
+            })
             .unwrap_or_default();
         println!(
             "| {} | {:.2} | {:.2} | {}/{} | {} |{extra}",
@@ -148,10 +178,16 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         let mut value = serde_json::to_value(&found.report)?;
         if let (Some(cmp), Some(map)) = (&comparison, value.as_object_mut()) {
             map.insert("reference".into(), serde_json::to_value(cmp)?);
+            map.insert("reference_residuals".into(), serde_json::to_value(&reference_check)?);
         }
         let text = serde_json::to_string_pretty(&value)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
         out.note(&format!("wrote {}", path.display()));
+    }
+    if let (Some(path), Some(cmp)) = (&args.aligned_out, &comparison) {
+        let aligned = transform_rig(&found.rig, &cmp.similarity);
+        let format = write_calibration(path, &aligned, CalibrationFormat::Auto)?;
+        out.note(&format!("wrote {} ({format}, in the reference's frame)", path.display()));
     }
     found.report.check()?;
     // The error names the file already.

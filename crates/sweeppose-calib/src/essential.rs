@@ -24,6 +24,20 @@ fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 }
 
 impl RelativePose {
+    /// The pose of camera `b` relative to `a` from their world poses
+    /// (`x_cam = R (X - C)`); `None` when the centres coincide.
+    pub fn between(
+        (rotation_a, center_a): (&Matrix3<f64>, &nalgebra::Point3<f64>),
+        (rotation_b, center_b): (&Matrix3<f64>, &nalgebra::Point3<f64>),
+    ) -> Option<RelativePose> {
+        let t = rotation_b * (center_a - center_b);
+        let norm = t.norm();
+        (norm.is_finite() && norm > 0.0).then(|| RelativePose {
+            rotation: rotation_b * rotation_a.transpose(),
+            translation: t / norm,
+        })
+    }
+
     pub fn essential(&self) -> Matrix3<f64> {
         skew(&self.translation) * self.rotation
     }

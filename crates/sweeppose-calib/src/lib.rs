@@ -35,6 +35,7 @@ use sweeppose_core::pose::Frame;
 use sweeppose_core::rig::Rig;
 
 use crate::adjust::AdjustOptions;
+use crate::essential::RelativePose;
 use crate::observations::Observations;
 use crate::pairs::PairOptions;
 use crate::place::{MIN_PAIR_INLIERS, assign_camera, retriangulate};
@@ -67,6 +68,12 @@ pub struct CalibrateOptions {
     pub adjust: AdjustOptions,
     /// Seed of the RANSAC draws (the result is deterministic for a seed).
     pub seed: u64,
+    /// Start from the starting rig's camera poses (a board calibration that
+    /// is roughly right): each pair's relative pose from them competes with
+    /// the RANSAC hypotheses, and the result is put back in the start's
+    /// world frame and scale (the similarity that best maps the solved
+    /// centres onto the start's) instead of the floor frame. `scale` is not used.
+    pub refine: bool,
 }
 
 impl Default for CalibrateOptions {
@@ -81,6 +88,7 @@ impl Default for CalibrateOptions {
             reassociations: 2,
             adjust: AdjustOptions::default(),
             seed: 0,
+            refine: false,
         }
     }
 }
@@ -115,6 +123,12 @@ pub fn calibrate(
         scored_frames: options.scored_frames,
         inlier_px: 0.5 * (thr[a] + thr[b]),
         seed: options.seed,
+        hint: if options.refine {
+            let (ca, cb) = (&start.cameras[a], &start.cameras[b]);
+            RelativePose::between((&ca.rotation, &ca.center), (&cb.rotation, &cb.center))
+        } else {
+            None
+        },
     });
     let Some(mut placement) = place::place(&obs, &pairs, &thr) else {
         let best = pairs.iter().map(|p| p.inlier_joints).max().unwrap_or(0);
@@ -166,7 +180,11 @@ pub fn calibrate(
             .collect(),
     );
     let joints: Vec<Joints3> = placement.people.iter().map(|p| p.joints).collect();
-    let fix = world::to_world(&solved, &joints, options.scale)?;
+    let fix = if options.refine {
+        in_start_frame(&solved, start)?
+    } else {
+        world::to_world(&solved, &joints, options.scale)?
+    };
     let rig = align::transform_rig(&solved, &fix.similarity);
     for person in &mut placement.people {
         for x in person.joints.iter_mut().flatten() {
@@ -186,15 +204,7 @@ pub fn calibrate(
         obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
     let report = Report {
         cameras,
-        pairs: pairs
-            .iter()
-            .map(|p| PairReport {
-                cameras: [obs.camera_names[p.a].clone(), obs.camera_names[p.b].clone()],
-                inlier_joints: p.inlier_joints,
-                person_matches: p.matches.len(),
-                median_px: p.median_px,
-            })
-            .collect(),
+        pairs: pair_reports(&obs, &pairs),
         seed: [
             obs.camera_names[placement.seed.0].clone(),
             obs.camera_names[placement.seed.1].clone(),
@@ -202,14 +212,103 @@ pub fn calibrate(
         people: placement.people.len(),
         frames: frames.len(),
         scale_from: fix.scale_from.clone(),
-        world_frame:
+        world_frame: if options.refine {
+            "the starting calibration's (the similarity that best maps the solved camera \
+             centres onto its centres)"
+                .into()
+        } else {
             "z up from the floor under the people's ankles, origin on the floor under them, \
-                      x toward the first camera"
-                .into(),
+             x toward the first camera"
+                .into()
+        },
         adjustment_rounds: rounds,
         limit_px,
         warnings,
     };
     let people = placement.people.iter().map(|p| (obs.frame_numbers[p.frame], p.joints)).collect();
     Ok(Calibrated { rig, people, report })
+}
+
+/// How well `rig` as it is (intrinsics and camera poses) explains `frames`:
+/// people associated and triangulated with the cameras held, then the same
+/// per-camera report as [`calibrate`] gives. To judge an existing calibration
+/// on detections, or a reference beside a rig found.
+pub fn check(rig: &Rig, frames: &[Frame], options: &CalibrateOptions) -> Result<Report, CalibError> {
+    let obs = Observations::new(rig, frames, options.min_confidence)?;
+    let thr: Vec<f64> = obs.diagonal_px.iter().map(|d| d * options.inlier_fraction).collect();
+    let n = rig.len();
+    let cameras: Vec<Option<geometry::CamPose>> = rig
+        .cameras
+        .iter()
+        .map(|c| Some(geometry::CamPose { rotation: c.rotation, center: c.center }))
+        .collect();
+    let mut pairs: Vec<pairs::PairModel> = (0..n)
+        .flat_map(|a| (a + 1..n).map(move |b| (a, b)))
+        .filter_map(|(a, b)| {
+            let (ca, cb) = (&rig.cameras[a], &rig.cameras[b]);
+            let pose =
+                RelativePose::between((&ca.rotation, &ca.center), (&cb.rotation, &cb.center))?;
+            let o = PairOptions {
+                hypotheses: 0,
+                scored_frames: options.scored_frames,
+                inlier_px: 0.5 * (thr[a] + thr[b]),
+                seed: options.seed,
+                hint: None,
+            };
+            pairs::pair_at(&obs, a, b, o, pose)
+        })
+        .collect();
+    pairs.sort_by_key(|p| std::cmp::Reverse(p.inlier_joints));
+    let mut placement = place::Placement { cameras, people: Vec::new(), seed: (0, 1.min(n - 1)) };
+    for pair in &pairs {
+        place::add_pair_people(&obs, &mut placement, pair, &thr);
+    }
+    for (c, &t) in thr.iter().enumerate() {
+        assign_camera(&obs, &mut placement, c, t, false);
+    }
+    placement.people.retain(|p| p.views() >= 2);
+    adjust::intersect_all(&obs, &mut placement, options.adjust.cauchy_px);
+    let cameras =
+        report::camera_reports(rig, frames, &obs, &placement.people, options.min_confidence, &thr);
+    let limit_px =
+        obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
+    Ok(Report {
+        cameras,
+        pairs: pair_reports(&obs, &pairs),
+        seed: [rig.cameras[0].name.clone(), rig.cameras[1.min(n - 1)].name.clone()],
+        people: placement.people.len(),
+        frames: frames.len(),
+        scale_from: "the calibration checked".into(),
+        world_frame: "the calibration checked".into(),
+        adjustment_rounds: 0,
+        limit_px,
+        warnings: Vec::new(),
+    })
+}
+
+fn pair_reports(obs: &Observations, pairs: &[pairs::PairModel]) -> Vec<PairReport> {
+    pairs
+        .iter()
+        .map(|p| PairReport {
+            cameras: [obs.camera_names[p.a].clone(), obs.camera_names[p.b].clone()],
+            inlier_joints: p.inlier_joints,
+            person_matches: p.matches.len(),
+            median_px: p.median_px,
+        })
+        .collect()
+}
+
+/// `--refine`'s world frame: the start's, by the similarity that maps the
+/// solved centres onto the starting centres (its scale is the start's too).
+fn in_start_frame(solved: &Rig, start: &Rig) -> Result<world::WorldFix, CalibError> {
+    let cmp = align::compare_rigs(solved, start)?;
+    Ok(world::WorldFix {
+        similarity: cmp.similarity,
+        scale_from: format!(
+            "the starting calibration (its camera centres; {:.1} mm worst centre change)",
+            cmp.worst_center_mm
+        ),
+        floor_points: 0,
+        warnings: Vec::new(),
+    })
 }

@@ -36,6 +36,10 @@ pub struct PairOptions {
     /// Inlier threshold in px (already scaled to the pair's images).
     pub inlier_px: f64,
     pub seed: u64,
+    /// A relative pose to try first (from a starting calibration, for
+    /// `--refine`): it competes with the drawn hypotheses on the same score,
+    /// so a wrong start costs nothing and a right one wins at once.
+    pub hint: Option<RelativePose>,
 }
 
 /// One person seen by both cameras of a pair in one frame.
@@ -283,10 +287,13 @@ pub fn solve_pair(
             _ => Some(near),
         }
     };
-    for _ in 0..options.hypotheses {
-        let Some(sample) = data.sample(&mut rng, &pick) else { continue };
-        let Some(e) = eight_point(&sample) else { continue };
-        let Some((pose, _)) = pose_by_cheirality(&e, &sample) else { continue };
+    let hint = options.hint.into_iter();
+    let drawn = (0..options.hypotheses).filter_map(|_| {
+        let sample = data.sample(&mut rng, &pick)?;
+        let e = eight_point(&sample)?;
+        pose_by_cheirality(&e, &sample).map(|(pose, _)| pose)
+    });
+    for pose in hint.chain(drawn) {
         let cost = data.score(&pose, &scored);
         if best.as_ref().is_none_or(|b| cost < b.0) {
             best = Some((cost, pose));
@@ -316,6 +323,30 @@ pub fn solve_pair(
         }
         (pose, cost) = (next, c);
     }
+    let (matches, inliers, mut distances) = data.matches(&pose, options.inlier_px);
+    if distances.is_empty() {
+        return None;
+    }
+    Some(PairModel {
+        a,
+        b,
+        pose,
+        matches,
+        inlier_joints: inliers.len(),
+        median_px: median(&mut distances),
+    })
+}
+
+/// Cameras `a < b` at a given relative pose (no search): the people it
+/// matches and its inliers, to check a calibration as it is.
+pub fn pair_at(
+    obs: &Observations,
+    a: usize,
+    b: usize,
+    options: PairOptions,
+    pose: RelativePose,
+) -> Option<PairModel> {
+    let data = pair_data(obs, a, b, options);
     let (matches, inliers, mut distances) = data.matches(&pose, options.inlier_px);
     if distances.is_empty() {
         return None;

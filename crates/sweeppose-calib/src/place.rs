@@ -232,7 +232,7 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
 }
 
 /// New people from a pair's matches whose poses belong to no one yet.
-fn add_pair_people(
+pub fn add_pair_people(
     obs: &Observations,
     placement: &mut Placement,
     pair: &PairModel,
