@@ -14,6 +14,7 @@ use nalgebra::{Point3, Vector2, Vector3};
 use nalgebra34 as na34;
 use rayon::prelude::*;
 
+use crate::bundle::{BundleOptions, adjust_jointly};
 use crate::geometry::{CamPose, rotation_from_vector, triangulate};
 use crate::observations::{JOINTS, Observations};
 use crate::place::{Person, Placement};
@@ -28,11 +29,14 @@ pub struct AdjustOptions {
     /// At most this many joint observations per camera in its resection
     /// (evenly spread over the frames), to bound the cost on long takes.
     pub max_observations: usize,
+    /// Iterations of the joint adjustment ([`crate::bundle`]) after the
+    /// alternation (0: none).
+    pub joint_iterations: usize,
 }
 
 impl Default for AdjustOptions {
     fn default() -> Self {
-        AdjustOptions { rounds: 30, cauchy_px: 4.0, max_observations: 6000 }
+        AdjustOptions { rounds: 30, cauchy_px: 4.0, max_observations: 6000, joint_iterations: 100 }
     }
 }
 
@@ -249,10 +253,21 @@ pub fn adjust(obs: &Observations, placement: &mut Placement, options: &AdjustOpt
         placement.cameras = updated;
         let now = median_error(obs, placement);
         if round >= 2 && (last - now).abs() <= 1e-9 * last.max(1e-12) {
+            joint_step(obs, placement, options);
             return round + 1;
         }
         last = now;
     }
     intersect_all(obs, placement, options.cauchy_px);
+    joint_step(obs, placement, options);
     options.rounds
+}
+
+/// The alternation's result taken further by the joint adjustment.
+fn joint_step(obs: &Observations, placement: &mut Placement, options: &AdjustOptions) {
+    if options.joint_iterations > 0 {
+        let bundle =
+            BundleOptions { iterations: options.joint_iterations, cauchy_px: options.cauchy_px };
+        adjust_jointly(obs, placement, &bundle);
+    }
 }

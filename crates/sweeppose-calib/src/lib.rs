@@ -18,6 +18,7 @@
 
 pub mod adjust;
 pub mod align;
+pub mod bundle;
 pub mod error;
 pub mod essential;
 pub mod geometry;
@@ -233,7 +234,11 @@ pub fn calibrate(
 /// people associated and triangulated with the cameras held, then the same
 /// per-camera report as [`calibrate`] gives. To judge an existing calibration
 /// on detections, or a reference beside a rig found.
-pub fn check(rig: &Rig, frames: &[Frame], options: &CalibrateOptions) -> Result<Report, CalibError> {
+pub fn check(
+    rig: &Rig,
+    frames: &[Frame],
+    options: &CalibrateOptions,
+) -> Result<Report, CalibError> {
     let obs = Observations::new(rig, frames, options.min_confidence)?;
     let thr: Vec<f64> = obs.diagonal_px.iter().map(|d| d * options.inlier_fraction).collect();
     let n = rig.len();

@@ -184,8 +184,11 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
     let mut placement = Placement { cameras, people: Vec::new(), seed: (seed.a, seed.b) };
     add_pair_people(obs, &mut placement, seed, thr_px);
     loop {
-        // The unplaced camera with the strongest pair to a placed one.
-        let next = pairs
+        // Unplaced cameras by their pairs to placed ones, strongest first;
+        // the first pair that places its camera wins (a pair whose relative
+        // pose disagrees with the people triangulated so far places nothing,
+        // and the next is tried).
+        let mut links: Vec<(usize, usize, &PairModel)> = pairs
             .iter()
             .filter_map(|pair| {
                 let (pa, pb) =
@@ -197,14 +200,15 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
                 }
             })
             .filter(|(_, _, pair)| pair.inlier_joints >= MIN_PAIR_INLIERS)
-            .max_by_key(|(_, _, pair)| pair.inlier_joints);
-        let Some((c, p, pair)) = next else { break };
-        let Some(p_pose) = placement.cameras[p] else { break };
-        let rotation = rotation_via(pair, &p_pose, c);
-        let Some(center) = locate_center(obs, &placement, c, p, pair, &rotation, thr_px[c]) else {
-            // This pair cannot place it; no other pair is tried, so stop here.
-            break;
-        };
+            .collect();
+        links.sort_by_key(|(_, _, pair)| std::cmp::Reverse(pair.inlier_joints));
+        let next = links.iter().find_map(|&(c, p, pair)| {
+            let p_pose = placement.cameras[p]?;
+            let rotation = rotation_via(pair, &p_pose, c);
+            let center = locate_center(obs, &placement, c, p, pair, &rotation, thr_px[c]);
+            center.map(|center| (c, rotation, center))
+        });
+        let Some((c, rotation, center)) = next else { break };
         placement.cameras[c] = Some(CamPose { rotation, center });
         assign_camera(obs, &mut placement, c, thr_px[c], false);
         let linked: Vec<&PairModel> = pairs

@@ -103,3 +103,153 @@ fn a_camera_nobody_reaches_is_named_not_misplaced() {
         other => panic!("expected a camera error, got {other}"),
     }
 }
+
+/// Turns every camera by `deg` about a fixed tilted axis and moves it by
+/// `mm` along another, each camera by a different sign pattern.
+fn perturbed(rig: &Rig, deg: f64, mm: f64) -> Rig {
+    let mut out = rig.clone();
+    for (i, c) in out.cameras.iter_mut().enumerate() {
+        let s = if i % 2 == 0 { 1.0 } else { -1.0 };
+        let axis = nalgebra::Unit::new_normalize(nalgebra::Vector3::new(1.0, s * 0.5, 0.3));
+        let turn = nalgebra::Rotation3::from_axis_angle(&axis, deg.to_radians());
+        c.rotation = turn.matrix() * c.rotation;
+        c.center += nalgebra::Vector3::new(s * 0.6, 0.8, -s * 0.2).normalize() * mm;
+    }
+    out
+}
+
+#[test]
+fn refine_from_a_rough_board_calibration_comes_back_in_its_frame() {
+    let truth = shelf_rig();
+    let frames = frames_of(&truth, &walking(60, 4));
+    let start = perturbed(&truth, 3.0, 200.0);
+    let options = CalibrateOptions { refine: true, ..CalibrateOptions::default() };
+    let found = calibrate(&start, &frames, &options).expect("refined");
+    found.report.check().expect("residuals within the limit");
+    let shape = compare_rigs(&found.rig, &truth).expect("comparison");
+    assert!(shape.worst_rotation_deg < 1e-6, "rotation error {}°", shape.worst_rotation_deg);
+    assert!(shape.worst_center_mm < 1e-3, "centre error {} mm", shape.worst_center_mm);
+    // The start's frame is kept: the rig found sits where the start put it
+    // (to within the start's own 200 mm per camera), not in a floor frame.
+    let frame = compare_rigs(&found.rig, &start).expect("comparison");
+    assert!((frame.scale - 1.0).abs() < 0.05, "scale against the start {}", frame.scale);
+    for (f, s) in found.rig.cameras.iter().zip(&start.cameras) {
+        let moved = (f.center - s.center).norm();
+        assert!(moved < 400.0, "camera {} moved {moved} mm from the start", f.name);
+    }
+    assert!(
+        found.report.world_frame.contains("starting calibration"),
+        "{}",
+        found.report.world_frame
+    );
+}
+
+#[test]
+fn check_scores_a_rig_as_it_is() {
+    let truth = shelf_rig();
+    let frames = frames_of(&truth, &walking(40, 3));
+    let options = CalibrateOptions::default();
+    let exact = sweeppose_calib::check(&truth, &frames, &options).expect("checked");
+    for c in &exact.cameras {
+        assert!(c.median_px < 1e-6, "camera {}: {} px on its own detections", c.name, c.median_px);
+        assert!(c.frames == 40, "camera {} sees {} frames", c.name, c.frames);
+    }
+    exact.check().expect("the truth passes");
+    let rough =
+        sweeppose_calib::check(&perturbed(&truth, 0.3, 30.0), &frames, &options).expect("checked");
+    let worst = rough.cameras.iter().map(|c| c.median_px).fold(0.0, f64::max);
+    assert!(worst > 1.0, "a rig 0.3° and 30 mm off should reproject worse: {worst} px");
+}
+
+#[test]
+fn detections_of_another_skeleton_are_refused() {
+    let truth = shelf_rig();
+    let mut frames = frames_of(&truth, &walking(10, 2));
+    let extra = frames[3].views[1][0].keypoints[0];
+    for _ in 0..8 {
+        frames[3].views[1][0].keypoints.push(extra); // 25 joints, as BODY_25
+    }
+    let err = calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default())
+        .expect_err("BODY_25 given where COCO-17 is asked");
+    let text = err.to_string();
+    assert!(text.contains("25") && text.contains("17"), "{text}");
+}
+
+#[test]
+fn a_camera_whose_detections_are_noise_fails_the_check_by_name() {
+    use rand::{Rng, SeedableRng};
+    let truth = shelf_rig();
+    let mut frames = frames_of(&truth, &walking(60, 3));
+    let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+    // Camera 4's joints scattered by up to 60 px (its image diagonal is 1292
+    // px, the limit 1 % of it): no pose of the rig explains them.
+    for f in &mut frames {
+        for pose in &mut f.views[4] {
+            for k in &mut pose.keypoints {
+                k.x += rng.random_range(-60.0..60.0);
+                k.y += rng.random_range(-60.0..60.0);
+            }
+        }
+    }
+    let name = truth.cameras[4].name.clone();
+    match calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default()) {
+        Ok(found) => {
+            let err = found.report.check().expect_err("camera 4's residuals pass the limit");
+            match err {
+                CalibError::Residuals { camera, median_px, limit_px } => {
+                    assert_eq!(camera, name);
+                    assert!(median_px > limit_px);
+                }
+                other => panic!("expected a residuals error, got {other}"),
+            }
+        }
+        Err(CalibError::Camera { camera, .. }) => assert_eq!(camera, name),
+        Err(other) => panic!("expected camera {name} named, got {other}"),
+    }
+}
+
+#[test]
+fn calibrate_write_read_infer_round_trip() {
+    use sweeppose_core::pipeline::Pipeline;
+    use sweeppose_core::triangulate::TriangulationConfig;
+    use sweeppose_io::calibration::write_calibration;
+    use sweeppose_io::calibration::{CalibrationFormat, CalibrationOptions, read_calibration};
+
+    let truth = shelf_rig();
+    let scene = walking(40, 3);
+    let frames = frames_of(&truth, &scene);
+    let found =
+        calibrate(&scrambled(&truth), &frames, &CalibrateOptions::default()).expect("calibrated");
+    let dir = tempfile::tempdir().expect("temp dir");
+    for name in ["rig.toml", "rig.json", "rig.yml"] {
+        let path = dir.path().join(name);
+        write_calibration(&path, &found.rig, CalibrationFormat::Auto).expect("written");
+        let back = read_calibration(&path, &CalibrationOptions::default()).expect("read back").rig;
+        let same = compare_rigs(&back, &found.rig).expect("comparison");
+        assert!(same.worst_rotation_deg < 1e-6, "{name}: {}°", same.worst_rotation_deg);
+        assert!((same.scale - 1.0).abs() < 1e-9, "{name}: scale {}", same.scale);
+        for (b, f) in back.cameras.iter().zip(&found.rig.cameras) {
+            assert!((b.center - f.center).norm() < 1e-3, "{name}: camera {} centre", b.name);
+            assert_eq!(b.name, f.name);
+        }
+
+        // Infer with the rig read back: the people come back, up to the
+        // calibration's similarity.
+        let pipeline = Pipeline::builder(back.clone())
+            .triangulation(TriangulationConfig::default())
+            .build()
+            .expect("pipeline");
+        let cmp = compare_rigs(&back, &truth).expect("comparison");
+        let out = pipeline.run(&frames).expect("inferred");
+        for (frame, people) in out.iter().zip(&scene) {
+            assert_eq!(frame.poses.len(), people.len(), "{name}: frame {}", frame.number);
+            for pose in &frame.poses {
+                let head = &pose.keypoints[0];
+                let mapped = cmp.similarity.apply(&Point3::new(head.x, head.y, head.z));
+                let nearest =
+                    people.iter().map(|p| (p[0] - mapped).norm()).fold(f64::INFINITY, f64::min);
+                assert!(nearest < 1e-3, "{name}: frame {} nose {nearest} mm off", frame.number);
+            }
+        }
+    }
+}

@@ -7,12 +7,14 @@
 //! files; `depth_recall` measures the first stage on it; `kernels` compares
 //! two engine kernels on it; `panoptic` has the CMU Panoptic protocol, AP
 //! and MPJPE; `trc` compares poses with a reference TRC file; `demo` makes
-//! and scores the demo's scene; `cpu` names the CPU beside speed figures.
+//! and scores the demo's scene; `calibration` scores the rig calibration on
+//! synthetic scenes; `cpu` names the CPU beside speed figures.
 //!
 //! Every result is data ([`Report`]): a serde struct the CLI prints as a
 //! Markdown table or as JSON.
 
 pub mod benchmark;
+pub mod calibration;
 pub mod cpu;
 pub mod demo;
 pub mod depth_recall;

@@ -14,32 +14,32 @@ use sweeppose_core::pose::{Frame, Frame3d, Pose3d};
 use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::COCO17_LIMBS;
 
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+pub(crate) type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
-const BACKGROUND: RGBColor = RGBColor(255, 255, 255);
-const VIEW_BG: RGBColor = RGBColor(248, 248, 246);
-const IMAGE_BG: RGBColor = RGBColor(238, 238, 238);
-const FRAME_LINE: RGBColor = RGBColor(160, 160, 160);
-const GRID: RGBColor = RGBColor(214, 214, 210);
-const INK: RGBColor = RGBColor(40, 40, 40);
-const CAMERA: RGBColor = RGBColor(90, 90, 90);
+pub(crate) const BACKGROUND: RGBColor = RGBColor(255, 255, 255);
+pub(crate) const VIEW_BG: RGBColor = RGBColor(248, 248, 246);
+pub(crate) const IMAGE_BG: RGBColor = RGBColor(238, 238, 238);
+pub(crate) const FRAME_LINE: RGBColor = RGBColor(160, 160, 160);
+pub(crate) const GRID: RGBColor = RGBColor(214, 214, 210);
+pub(crate) const INK: RGBColor = RGBColor(40, 40, 40);
+pub(crate) const CAMERA: RGBColor = RGBColor(90, 90, 90);
 /// 2D detections: grey and thin, so the coloured reprojection reads on top.
 pub(crate) const DETECTION: RGBColor = RGBColor(125, 125, 125);
 
-fn err<E: std::fmt::Debug>(e: E) -> RenderError {
+pub(crate) fn err<E: std::fmt::Debug>(e: E) -> RenderError {
     RenderError::Draw(format!("{e:?}"))
 }
 
-fn px(p: (f64, f64)) -> (i32, i32) {
+pub(crate) fn px(p: (f64, f64)) -> (i32, i32) {
     (p.0.round() as i32, p.1.round() as i32)
 }
 
-fn rgb(c: [u8; 3]) -> RGBColor {
+pub(crate) fn rgb(c: [u8; 3]) -> RGBColor {
     RGBColor(c[0], c[1], c[2])
 }
 
 /// Liang-Barsky: the part of segment `a`-`b` inside `r`, if any.
-fn clip(a: (f64, f64), b: (f64, f64), r: &Rect) -> Option<((f64, f64), (f64, f64))> {
+pub(crate) fn clip(a: (f64, f64), b: (f64, f64), r: &Rect) -> Option<((f64, f64), (f64, f64))> {
     if ![a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite()) {
         return None;
     }
@@ -64,7 +64,7 @@ fn clip(a: (f64, f64), b: (f64, f64), r: &Rect) -> Option<((f64, f64), (f64, f64
     (t0 <= t1).then_some(((a.0 + t0 * dx, a.1 + t0 * dy), (a.0 + t1 * dx, a.1 + t1 * dy)))
 }
 
-fn line(
+pub(crate) fn line(
     area: &Area,
     a: (f64, f64),
     b: (f64, f64),
@@ -77,7 +77,7 @@ fn line(
     Ok(())
 }
 
-fn dot(
+pub(crate) fn dot(
     area: &Area,
     p: (f64, f64),
     r: i32,
@@ -90,13 +90,13 @@ fn dot(
     Ok(())
 }
 
-fn rect(area: &Area, r: &Rect, style: ShapeStyle) -> Result<(), RenderError> {
+pub(crate) fn rect(area: &Area, r: &Rect, style: ShapeStyle) -> Result<(), RenderError> {
     let (x0, y0) = px((r.x, r.y));
     let (x1, y1) = px((r.right(), r.bottom()));
     area.draw(&Rectangle::new([(x0, y0), (x1, y1)], style)).map_err(err)
 }
 
-fn text(
+pub(crate) fn text(
     area: &Area,
     s: &str,
     at: (f64, f64),
@@ -282,7 +282,7 @@ fn view3d(
 }
 
 /// Limbs between placed joints, then the joints; `None` joints are not drawn.
-fn skeleton(
+pub(crate) fn skeleton(
     area: &Area,
     pts: &[Option<(f64, f64)>],
     clip_to: &Rect,

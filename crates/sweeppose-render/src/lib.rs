@@ -34,6 +34,9 @@
 //! Text uses DejaVu Sans, shipped in `assets/fonts` (licence beside it) and drawn
 //! by plotters' pure-Rust `ab_glyph` path, so no system font library is needed.
 //!
+//! [`rig`] draws a calibrated rig from above and from the side, with people
+//! between the cameras ([`render_rig`], [`rig_png`]), to check a calibration.
+//!
 //! [`curves`] draws a training log's curves.
 //!
 //! With the `rerun` cargo feature, `rerun_export` writes a whole poses file as a
@@ -44,8 +47,10 @@ mod draw;
 pub mod layout;
 #[cfg(feature = "rerun")]
 pub mod rerun_export;
+pub mod rig;
 
 pub use layout::{Layout, Panel, Rect, View3d};
+pub use rig::{RenderedRig, RigLayout, RigOptions, render_rig, rig_png};
 
 use std::path::{Path, PathBuf};
 use sweeppose_core::pose::{Frame, Frame3d};

@@ -1,5 +1,6 @@
 //! `sweeppose eval`: the benchmark tables.
 
+mod calibration;
 mod depth;
 mod mvor;
 mod panoptic;
@@ -54,6 +55,10 @@ enum What {
     /// with the fitted detector noise, with and without swaps and wrong-person
     /// joints): each set's change against the first candidate, and the worst.
     Suite(Box<suite::SuiteArgs>),
+    /// The rig calibration (`sweeppose calibrate`) on synthetic scenes of
+    /// every rig, 2 to 8 cameras, 1 to 6 people, the fitted detector: rotation
+    /// and centre errors against the truth.
+    Calibration(Box<calibration::CalibrationArgs>),
 }
 
 #[derive(clap::Args)]
@@ -229,6 +234,7 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         What::DepthRecall(a) => depth::run(*a, json, out),
         What::Mvor(a) => mvor::run(*a, json, out),
         What::Suite(a) => suite::run(*a, json, out),
+        What::Calibration(a) => calibration::run(*a, json, out),
         What::Pcp(a) => {
             let gt = read_actors_gt(&a.gt)?;
             let pred = read_poses(&a.pred)?;

@@ -87,7 +87,7 @@ fn candidate(flags: &str) -> anyhow::Result<Candidate> {
 
 /// The rigs the synthetic sets are made on: the project's calibrations, and
 /// MVOR's where the data is there.
-fn rigs(data: &Path, out: Output) -> anyhow::Result<Vec<(String, Rig)>> {
+pub(super) fn rigs(data: &Path, out: Output) -> anyhow::Result<Vec<(String, Rig)>> {
     let mut rigs = vec![("Shelf".to_string(), builtin::shelf_rig()?)];
     for (name, file) in [
         ("Campus", "tests/data/calibration_campus.json"),

@@ -569,7 +569,12 @@ fn locate(path: &Path) -> Result<(PathBuf, PathBuf), ReadError> {
     // A renamed file: tell the two apart by content (intrinsics have K_ keys).
     let text = read_text(path)?;
     let doc = parse_document(path, &text)?;
-    if doc.has_prefix("K_") {
+    let intrinsics = doc.has_prefix("K_");
+    if intrinsics && (doc.has_prefix("R_") || doc.has_prefix("Rot_")) {
+        // One file with both key sets (as `write_calibration` writes a
+        // `*.yml` path that is not named intri or extri).
+        Ok((path.to_path_buf(), path.to_path_buf()))
+    } else if intrinsics {
         Ok((path.to_path_buf(), dir.join("extri.yml")))
     } else {
         Ok((dir.join("intri.yml"), path.to_path_buf()))

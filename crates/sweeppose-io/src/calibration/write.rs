@@ -9,10 +9,11 @@
 //!
 //! [`CalibrationFormat::Auto`] picks the format by the path's extension; a
 //! path that is a folder, or has no extension, is an EasyMocap folder
-//! (created if missing). For a `*.yml` / `*.yaml` path the pair is written as
-//! `intri.yml` and `extri.yml` **in that file's folder**, whatever the file
-//! is called, because EasyMocap and [`read_calibration`](super::read_calibration)
-//! look for the pair by those names; read it back from the folder.
+//! (created if missing), and so is a path named `intri.yml` or `extri.yml`
+//! (the pair is written in its folder, as EasyMocap looks for it). Any other
+//! `*.yml` / `*.yaml` path gets one file holding both key sets, which
+//! [`read_calibration`](super::read_calibration) reads back from that path and
+//! EasyMocap takes as its intri and its extri file alike.
 //!
 //! What a format cannot hold is an error naming the camera, never dropped: a
 //! fisheye lens outside Pose2Sim TOML (its `fisheye` flag is the only one of
@@ -75,7 +76,8 @@ impl WriteError {
 /// Writes `rig` to `path` as `format` ([`CalibrationFormat::Auto`]: by the
 /// path's extension, see the [module](self) docs) and returns the format
 /// written. For EasyMocap YAML, `path` is the folder to hold `intri.yml` and
-/// `extri.yml`, or a `*.yml` / `*.yaml` file whose folder holds them.
+/// `extri.yml` (or one of those two files), or any other `*.yml` / `*.yaml`
+/// file, which gets both key sets in one.
 /// Existing files are replaced.
 pub fn write_calibration(
     path: &Path,
@@ -98,12 +100,20 @@ pub fn write_calibration(
         CalibrationFormat::Pose2SimToml => write_file(path, &pose2sim_toml(path, rig)?)?,
         CalibrationFormat::VoxelPose => write_file(path, &voxelpose_json(path, rig)?)?,
         CalibrationFormat::OpencvYaml => {
-            let (intri, extri) = opencv_yaml(path, rig)?;
-            let folder = yaml_folder(path);
-            std::fs::create_dir_all(&folder)
-                .map_err(|source| WriteError::Io { path: folder.clone(), source })?;
-            write_file(&folder.join("intri.yml"), &intri)?;
-            write_file(&folder.join("extri.yml"), &extri)?;
+            let (header, intri, extri) = opencv_yaml(path, rig)?;
+            match yaml_target(path) {
+                YamlTarget::Pair(folder) => {
+                    std::fs::create_dir_all(&folder)
+                        .map_err(|source| WriteError::Io { path: folder.clone(), source })?;
+                    write_file(&folder.join("intri.yml"), &format!("{header}{intri}"))?;
+                    write_file(&folder.join("extri.yml"), &format!("{header}{extri}"))?;
+                }
+                // One file holding both key sets: it reads back as given,
+                // and EasyMocap takes it as its intri and its extri file.
+                YamlTarget::Single(file) => {
+                    write_file(&file, &format!("{header}{intri}{extri}"))?;
+                }
+            }
         }
         CalibrationFormat::Auto | CalibrationFormat::Panoptic => {
             unreachable!("resolved above")
@@ -135,17 +145,29 @@ fn format_from_path(path: &Path) -> Result<CalibrationFormat, WriteError> {
 }
 
 /// The folder of an EasyMocap pair: the path itself, or a YAML file's folder.
-fn yaml_folder(path: &Path) -> PathBuf {
+/// Where EasyMocap YAML goes: a folder (or a path named `intri.yml` /
+/// `extri.yml`, meaning its folder) gets the usual two files; any other
+/// `*.yml` / `*.yaml` path gets one file with both.
+enum YamlTarget {
+    Pair(PathBuf),
+    Single(PathBuf),
+}
+
+fn yaml_target(path: &Path) -> YamlTarget {
     let is_yaml_file = !path.is_dir()
         && path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("yml") || e.eq_ignore_ascii_case("yaml"));
     if !is_yaml_file {
-        return path.to_path_buf();
+        return YamlTarget::Pair(path.to_path_buf());
+    }
+    let stem = path.file_stem().map(|s| s.to_string_lossy().to_ascii_lowercase());
+    if !matches!(stem.as_deref(), Some("intri" | "extri")) {
+        return YamlTarget::Single(path.to_path_buf());
     }
     match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
+        Some(p) if !p.as_os_str().is_empty() => YamlTarget::Pair(p.to_path_buf()),
+        _ => YamlTarget::Pair(PathBuf::from(".")),
     }
 }
 
@@ -381,7 +403,8 @@ fn yaml_names(out: &mut String, rig: &Rig) {
 }
 
 /// `intri.yml` and `extri.yml`.
-fn opencv_yaml(path: &Path, rig: &Rig) -> Result<(String, String), WriteError> {
+/// The names header, the intrinsics' keys and the extrinsics' keys.
+fn opencv_yaml(path: &Path, rig: &Rig) -> Result<(String, String, String), WriteError> {
     for cam in &rig.cameras {
         if let Some(e) = no_fisheye(path, cam, "EasyMocap YAML") {
             return Err(e);
@@ -397,10 +420,10 @@ fn opencv_yaml(path: &Path, rig: &Rig) -> Result<(String, String), WriteError> {
             ));
         }
     }
+    let mut header = String::new();
+    yaml_names(&mut header, rig);
     let mut intri = String::new();
     let mut extri = String::new();
-    yaml_names(&mut intri, rig);
-    yaml_names(&mut extri, rig);
     for cam in &rig.cameras {
         let Distortion::BrownConrady { k1, k2, k3, p1, p2 } = cam.distortion else {
             unreachable!("fisheye refused above");
@@ -421,7 +444,7 @@ fn opencv_yaml(path: &Path, rig: &Rig) -> Result<(String, String), WriteError> {
         yaml_matrix(&mut extri, &format!("Rot_{n}"), 3, 3, &rows);
         yaml_matrix(&mut extri, &format!("T_{n}"), 3, 1, t_m.as_slice());
     }
-    Ok((intri, extri))
+    Ok((header, intri, extri))
 }
 
 #[cfg(test)]
@@ -652,25 +675,36 @@ mod tests {
     }
 
     #[test]
-    fn yaml_goes_to_the_folder_of_a_yml_path() {
+    fn yaml_pair_goes_to_a_folder_or_intri_path_and_one_file_elsewhere() {
         let dir = tempfile::tempdir().unwrap();
         let sub = dir.path().join("calib");
         std::fs::create_dir(&sub).unwrap();
-        let path = sub.join("whatever.yml");
         let rig = distorted_rig();
+        // Named as EasyMocap names it: the pair, in its folder.
+        let path = sub.join("intri.yml");
         assert_eq!(
             write_calibration(&path, &rig, CalibrationFormat::Auto).unwrap(),
             CalibrationFormat::OpencvYaml
         );
-        assert!(!path.exists());
         assert!(sub.join("intri.yml").is_file() && sub.join("extri.yml").is_file());
         assert_same_rig(&rig, &read_back(&sub));
         assert_same_rig(&rig, &read_back(&sub.join("intri.yml")));
         let intri = std::fs::read_to_string(sub.join("intri.yml")).unwrap();
         assert!(intri.starts_with("%YAML:1.0\n---\nnames:\n   - \"left\"\n"), "{intri}");
         assert!(intri.contains("H_left: 1080\nW_left: 1920\n"), "{intri}");
+        assert!(!intri.contains("Rot_left"), "{intri}");
         let extri = std::fs::read_to_string(sub.join("extri.yml")).unwrap();
         assert!(extri.contains("R_left: !!opencv-matrix\n   rows: 3\n   cols: 1\n"), "{extri}");
+        assert!(!extri.contains("K_left"), "{extri}");
+
+        // Any other name: one file with both, read back from itself.
+        let single = dir.path().join("rig.yml");
+        write_calibration(&single, &rig, CalibrationFormat::Auto).unwrap();
+        assert!(!dir.path().join("intri.yml").exists());
+        let text = std::fs::read_to_string(&single).unwrap();
+        assert!(text.contains("K_left") && text.contains("Rot_left"), "{text}");
+        assert_eq!(text.matches("names:").count(), 1, "{text}");
+        assert_same_rig(&rig, &read_back(&single));
     }
 
     #[test]

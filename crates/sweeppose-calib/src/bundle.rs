@@ -1,0 +1,298 @@
+//! Bundle adjustment of every camera and joint at once: Levenberg-Marquardt
+//! on the reduced camera system (the points eliminated by the Schur
+//! complement, as in Triggs et al., "Bundle Adjustment — A Modern
+//! Synthesis", 2000, §6), with the Cauchy loss by iteratively reweighted
+//! least squares and the detector confidence as a weight.
+//!
+//! Why not only the alternation of [`crate::adjust`]: resection and
+//! intersection in turn move along one block of parameters at a time, and
+//! where the cost's valley couples cameras and points (a rig bent a few
+//! degrees, its people moved to match) they crawl; measured on synthetic
+//! Shelf scenes with the fitted detector noise, 300 rounds moved a rig 5°
+//! off by 0.16°. A joint step follows the valley. Why not a crate: the
+//! solvers on the registry that take sparse problems (tiny-solver,
+//! apex-solver) bring faer and their own manifold and loss types for what is
+//! here a 6N x 6N dense system (N cameras, at most a few dozen) built from
+//! 3x3 point blocks; the dense LM crate used for resection
+//! (levenberg-marquardt) has no Schur elimination, and the points number in
+//! the tens of thousands.
+//!
+//! The gauge: the first seed camera is held, and the scale floats (it is
+//! fixed later from the people); the damping keeps the reduced system
+//! regular along the scale.
+
+use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Point3, SMatrix, Vector2, Vector3};
+
+use crate::geometry::{CamPose, rotation_from_vector};
+use crate::observations::{JOINTS, Observations};
+use crate::place::Placement;
+
+type Matrix6 = SMatrix<f64, 6, 6>;
+type Matrix6x3 = SMatrix<f64, 6, 3>;
+type Vector6 = SMatrix<f64, 6, 1>;
+
+/// How the joint adjustment runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BundleOptions {
+    /// Levenberg-Marquardt iterations at most.
+    pub iterations: usize,
+    /// Scale of the Cauchy loss, px.
+    pub cauchy_px: f64,
+}
+
+/// One observation of a point: camera, its undistorted ray, its weight.
+struct Seen {
+    camera: usize,
+    ray: Vector2<f64>,
+    weight: f64,
+}
+
+/// One joint of one person, seen by two cameras or more.
+struct Point {
+    person: usize,
+    joint: usize,
+    x: Point3<f64>,
+    seen: Vec<Seen>,
+}
+
+/// The residual (px) of `x` seen through `cam` at `ray`; `None` behind it.
+fn residual(
+    cam: &CamPose,
+    x: &Point3<f64>,
+    ray: &Vector2<f64>,
+    focal: f64,
+) -> Option<Vector2<f64>> {
+    let p = cam.rotation * (x - cam.center);
+    (p.z > 1e-9).then(|| focal * Vector2::new(p.x / p.z - ray.x, p.y / p.z - ray.y))
+}
+
+/// The Cauchy cost of a residual of squared length `e2`; behind a camera
+/// counts as a residual of 10^4 px (bounded, like every Cauchy cost).
+fn rho(e2: Option<f64>, s: f64) -> f64 {
+    let e2 = e2.unwrap_or(1e8);
+    s * s * (1.0 + e2 / (s * s)).ln()
+}
+
+fn total_cost(obs: &Observations, cams: &[Option<CamPose>], points: &[Point], s: f64) -> f64 {
+    points
+        .iter()
+        .map(|p| {
+            p.seen
+                .iter()
+                .map(|v| {
+                    let cam = cams[v.camera].as_ref();
+                    let e2 = cam
+                        .and_then(|c| residual(c, &p.x, &v.ray, obs.focal_px[v.camera]))
+                        .map(|r| r.norm_squared());
+                    v.weight * rho(e2, s)
+                })
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The points of `placement`: every triangulated joint with two or more
+/// weighted sightings by placed cameras.
+fn points_of(obs: &Observations, placement: &Placement) -> Vec<Point> {
+    let mut points = Vec::new();
+    for (i, person) in placement.people.iter().enumerate() {
+        for j in 0..JOINTS {
+            let Some(x) = person.joints[j] else { continue };
+            let seen: Vec<Seen> = person
+                .members
+                .iter()
+                .enumerate()
+                .filter_map(|(c, m)| {
+                    placement.cameras[c]?;
+                    let pose = &obs.poses[person.frame][c][(*m)?];
+                    (pose.weight[j] > 0.0).then(|| Seen {
+                        camera: c,
+                        ray: pose.rays[j],
+                        weight: pose.weight[j],
+                    })
+                })
+                .collect();
+            if seen.len() >= 2 {
+                points.push(Point { person: i, joint: j, x, seen });
+            }
+        }
+    }
+    points
+}
+
+/// One point's blocks of the normal equations.
+struct PointBlocks {
+    v: Matrix3<f64>,
+    g: Vector3<f64>,
+    /// Per sighting by a free camera: (its index among the free, W = Jc^T Jp).
+    w: Vec<(usize, Matrix6x3)>,
+}
+
+/// Adjusts every placed camera but the gauge and every point; returns the
+/// iterations run. People's joints not in the adjustment are left as they are.
+pub fn adjust_jointly(
+    obs: &Observations,
+    placement: &mut Placement,
+    options: &BundleOptions,
+) -> usize {
+    let gauge = placement.seed.0;
+    let s = options.cauchy_px;
+    let mut points = points_of(obs, placement);
+    // Free cameras, numbered 0..k.
+    let free: Vec<usize> = (0..placement.cameras.len())
+        .filter(|&c| c != gauge && placement.cameras[c].is_some())
+        .collect();
+    let mut slot = vec![None; placement.cameras.len()];
+    for (k, &c) in free.iter().enumerate() {
+        slot[c] = Some(k);
+    }
+    let k = free.len();
+    if k == 0 || points.is_empty() {
+        return 0;
+    }
+    let mut cams = placement.cameras.clone();
+    let mut cost = total_cost(obs, &cams, &points, s);
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    for _ in 0..options.iterations {
+        iterations += 1;
+        // The normal equations at the current estimate, IRLS weights.
+        let mut u = vec![Matrix6::zeros(); k];
+        let mut gc = vec![Vector6::zeros(); k];
+        let mut blocks: Vec<PointBlocks> = Vec::with_capacity(points.len());
+        for p in &points {
+            let mut b = PointBlocks { v: Matrix3::zeros(), g: Vector3::zeros(), w: Vec::new() };
+            for v in &p.seen {
+                let Some(cam) = cams[v.camera] else { continue };
+                let q = cam.rotation * (p.x - cam.center);
+                if q.z <= 1e-9 {
+                    continue;
+                }
+                let f = obs.focal_px[v.camera];
+                let r = f * Vector2::new(q.x / q.z - v.ray.x, q.y / q.z - v.ray.y);
+                let omega = v.weight / (1.0 + r.norm_squared() / (s * s));
+                let a = Matrix2x3::new(1.0, 0.0, -q.x / q.z, 0.0, 1.0, -q.y / q.z) * (f / q.z);
+                let jp = a * cam.rotation;
+                b.v += omega * jp.transpose() * jp;
+                b.g += omega * jp.transpose() * r;
+                if let Some(c) = slot[v.camera] {
+                    // d q / d ω = -[q]x (left-multiplied update), d q / d C = -R.
+                    let mut jc = SMatrix::<f64, 2, 6>::zeros();
+                    jc.fixed_view_mut::<2, 3>(0, 0).copy_from(&(a * -skew(&q)));
+                    jc.fixed_view_mut::<2, 3>(0, 3).copy_from(&(-jp));
+                    u[c] += omega * jc.transpose() * jc;
+                    gc[c] += omega * jc.transpose() * r;
+                    b.w.push((c, omega * jc.transpose() * jp));
+                }
+            }
+            blocks.push(b);
+        }
+
+        // Damped steps until one lowers the cost.
+        let mut accepted = false;
+        for _ in 0..10 {
+            let mut sys = DMatrix::<f64>::zeros(6 * k, 6 * k);
+            let mut rhs = DVector::<f64>::zeros(6 * k);
+            for c in 0..k {
+                let mut uc = u[c];
+                for d in 0..6 {
+                    uc[(d, d)] += lambda * uc[(d, d)].max(1e-9);
+                }
+                sys.fixed_view_mut::<6, 6>(6 * c, 6 * c).copy_from(&uc);
+                rhs.fixed_rows_mut::<6>(6 * c).copy_from(&(-gc[c]));
+            }
+            let mut v_inv = Vec::with_capacity(blocks.len());
+            for b in &blocks {
+                let mut v = b.v;
+                for d in 0..3 {
+                    v[(d, d)] += lambda * v[(d, d)].max(1e-9);
+                }
+                let inv = v.try_inverse().unwrap_or_else(Matrix3::zeros);
+                for (c1, w1) in &b.w {
+                    let wv = w1 * inv;
+                    let mut r = rhs.fixed_rows_mut::<6>(6 * c1);
+                    r += wv * b.g;
+                    for (c2, w2) in &b.w {
+                        let mut blk = sys.fixed_view_mut::<6, 6>(6 * c1, 6 * c2);
+                        blk -= wv * w2.transpose();
+                    }
+                }
+                v_inv.push(inv);
+            }
+            let Some(chol) = sys.clone().cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let dc = chol.solve(&rhs);
+            // Back-substitute the points and try the step.
+            let mut trial_cams = cams.clone();
+            for (slot_k, &c) in free.iter().enumerate() {
+                let Some(cam) = cams[c] else { continue };
+                let d = dc.fixed_rows::<6>(6 * slot_k);
+                let w = Vector3::new(d[0], d[1], d[2]);
+                trial_cams[c] = Some(CamPose {
+                    rotation: rotation_from_vector(&w) * cam.rotation,
+                    center: cam.center + Vector3::new(d[3], d[4], d[5]),
+                });
+            }
+            let trial_points: Vec<Point3<f64>> = points
+                .iter()
+                .zip(&blocks)
+                .zip(&v_inv)
+                .map(|((p, b), inv)| {
+                    let mut g = b.g;
+                    for (c, w) in &b.w {
+                        g += w.transpose() * dc.fixed_rows::<6>(6 * c);
+                    }
+                    p.x - inv * g
+                })
+                .collect();
+            let mut trial_cost = 0.0;
+            for (p, x) in points.iter().zip(&trial_points) {
+                for v in &p.seen {
+                    let e2 = trial_cams[v.camera]
+                        .as_ref()
+                        .and_then(|c| residual(c, x, &v.ray, obs.focal_px[v.camera]))
+                        .map(|r| r.norm_squared());
+                    trial_cost += v.weight * rho(e2, s);
+                }
+            }
+            if trial_cost.is_finite() && trial_cost < cost {
+                let gain = cost - trial_cost;
+                cams = trial_cams;
+                for (p, x) in points.iter_mut().zip(trial_points) {
+                    p.x = x;
+                }
+                cost = trial_cost;
+                lambda = (lambda / 3.0).max(1e-9);
+                accepted = true;
+                if gain <= 1e-10 * cost.max(1e-300) {
+                    return finish(placement, cams, &points, iterations);
+                }
+                break;
+            }
+            lambda *= 4.0;
+        }
+        if !accepted {
+            break;
+        }
+    }
+    finish(placement, cams, &points, iterations)
+}
+
+fn finish(
+    placement: &mut Placement,
+    cams: Vec<Option<CamPose>>,
+    points: &[Point],
+    iterations: usize,
+) -> usize {
+    placement.cameras = cams;
+    for p in points {
+        placement.people[p.person].joints[p.joint] = Some(p.x);
+    }
+    iterations
+}

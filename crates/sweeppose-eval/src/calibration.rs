@@ -1,0 +1,252 @@
+//! The calibration (`sweeppose_calib`) on synthetic scenes: people moving on a
+//! known rig, seen as a fitted detector sees them (noise, missed joints and
+//! people, swaps, false positives), the rig solved from their detections
+//! with its camera poses thrown away, and the result compared with the truth
+//! (rotation error after the best common rotation, centre error after a
+//! similarity alignment, the alignment's scale).
+//!
+//! The scale comes from human proportions by default, so its error measures
+//! that model against the clips' people; the shape errors do not depend on it.
+
+use serde::Serialize;
+use std::time::Instant;
+use sweeppose_calib::align::compare_rigs;
+use sweeppose_calib::{CalibrateOptions, calibrate};
+use sweeppose_core::pose::Joints;
+use sweeppose_core::rig::Rig;
+use sweeppose_core::synth::scene::{SceneConfig, derive_ground_region};
+
+use crate::demo::{scene_with, starts_in};
+
+/// One rig and crowd to calibrate.
+#[derive(Debug, Clone)]
+pub struct CalibrationCase {
+    /// As the table names the rig.
+    pub rig_name: String,
+    pub rig: Rig,
+    pub persons: usize,
+}
+
+/// What one case gave.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibrationRow {
+    pub rig: String,
+    pub cameras: usize,
+    pub persons: usize,
+    pub frames: usize,
+    /// Largest distance between two camera centres of the true rig, mm.
+    pub rig_span_mm: f64,
+    /// `None` when it failed (then `failure` says why).
+    pub worst_rotation_deg: Option<f64>,
+    pub worst_center_mm: Option<f64>,
+    /// Alignment scale minus one, percent.
+    pub scale_error_percent: Option<f64>,
+    /// Largest per-camera median reprojection error, px.
+    pub worst_median_px: Option<f64>,
+    /// The report's check (residuals within the limit).
+    pub passed: bool,
+    pub seconds: f64,
+    /// The error the calibration returned, or the check's.
+    pub failure: Option<String>,
+}
+
+/// Every case's row.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CalibrationTable {
+    pub cpu: String,
+    pub detector: String,
+    pub rows: Vec<CalibrationRow>,
+}
+
+/// The true rig with its camera poses thrown away (intrinsics kept).
+pub fn scrambled(rig: &Rig) -> Rig {
+    let mut out = rig.clone();
+    for c in &mut out.cameras {
+        c.rotation = nalgebra::Matrix3::identity();
+        c.center = nalgebra::Point3::origin();
+    }
+    out
+}
+
+fn span_mm(rig: &Rig) -> f64 {
+    let mut span: f64 = 0.0;
+    for a in &rig.cameras {
+        for b in &rig.cameras {
+            span = span.max((a.center - b.center).norm());
+        }
+    }
+    span
+}
+
+/// Calibrates `case` from `frames` frames of people moving with `clips`,
+/// seen as `observation` says (seeded), and compares with the truth.
+pub fn calibration_row(
+    case: &CalibrationCase,
+    clips: &[Vec<Joints>],
+    observation: &SceneConfig,
+    frames: usize,
+    seed: u64,
+    options: &CalibrateOptions,
+) -> CalibrationRow {
+    let mut row = CalibrationRow {
+        rig: case.rig_name.clone(),
+        cameras: case.rig.len(),
+        persons: case.persons,
+        frames,
+        rig_span_mm: span_mm(&case.rig),
+        worst_rotation_deg: None,
+        worst_center_mm: None,
+        scale_error_percent: None,
+        worst_median_px: None,
+        passed: false,
+        seconds: 0.0,
+        failure: None,
+    };
+    let Some(region) = derive_ground_region(&case.rig) else {
+        row.failure = Some("no floor area seen by two cameras".into());
+        return row;
+    };
+    let scene = match scene_with(
+        &case.rig,
+        clips,
+        &starts_in(&region),
+        observation,
+        frames,
+        case.persons,
+        seed,
+    ) {
+        Ok(s) => s,
+        Err(e) => {
+            row.failure = Some(e.to_string());
+            return row;
+        }
+    };
+    let started = Instant::now();
+    let found = calibrate(&scrambled(&case.rig), &scene.detections, options);
+    row.seconds = started.elapsed().as_secs_f64();
+    let found = match found {
+        Ok(f) => f,
+        Err(e) => {
+            row.failure = Some(e.to_string());
+            return row;
+        }
+    };
+    row.worst_median_px = found.report.cameras.iter().map(|c| c.median_px).reduce(f64::max);
+    match found.report.check() {
+        Ok(()) => row.passed = true,
+        Err(e) => row.failure = Some(e.to_string()),
+    }
+    match compare_rigs(&found.rig, &case.rig) {
+        Ok(cmp) => {
+            row.worst_rotation_deg = Some(cmp.worst_rotation_deg);
+            row.worst_center_mm = Some(cmp.worst_center_mm);
+            row.scale_error_percent = Some((cmp.scale - 1.0) * 100.0);
+        }
+        Err(e) => row.failure = Some(e.to_string()),
+    }
+    row
+}
+
+/// How every case of a table is seen and solved.
+pub struct CalibrationRun<'a> {
+    pub clips: &'a [Vec<Joints>],
+    pub observation: &'a SceneConfig,
+    /// As the table names the observation model.
+    pub detector: String,
+    pub frames: usize,
+    pub seed: u64,
+    pub options: CalibrateOptions,
+}
+
+/// Every case, one after the other (each calibration is parallel inside).
+pub fn calibration_table(
+    cases: &[CalibrationCase],
+    run: &CalibrationRun<'_>,
+    progress: &mut dyn FnMut(&CalibrationRow),
+) -> CalibrationTable {
+    let rows = cases
+        .iter()
+        .map(|case| {
+            let row = calibration_row(
+                case,
+                run.clips,
+                run.observation,
+                run.frames,
+                run.seed,
+                &run.options,
+            );
+            progress(&row);
+            row
+        })
+        .collect();
+    CalibrationTable {
+        cpu: crate::cpu::Cpu::this_machine().describe(),
+        detector: run.detector.clone(),
+        rows,
+    }
+}
+
+impl CalibrationTable {
+    /// The worst rotation error over the rows that solved, degrees.
+    pub fn worst_rotation_deg(&self) -> Option<f64> {
+        self.rows.iter().filter_map(|r| r.worst_rotation_deg).reduce(f64::max)
+    }
+}
+
+fn cell(x: Option<f64>, digits: usize) -> String {
+    x.map_or_else(|| "-".into(), |v| format!("{v:.digits$}"))
+}
+
+impl crate::Report for CalibrationTable {
+    fn to_markdown(&self) -> String {
+        let mut s = String::from(
+            "| rig | cameras | people | worst rotation ° | worst centre mm | rig span m | \
+             scale error % | worst median px | check | seconds |\n\
+             |---|---:|---:|---:|---:|---:|---:|---:|---|---:|\n",
+        );
+        for r in &self.rows {
+            let check = match (&r.failure, r.passed) {
+                (None, true) => "passed".to_string(),
+                (Some(f), _) => format!("failed: {f}"),
+                (None, false) => "failed".to_string(),
+            };
+            s.push_str(&format!(
+                "| {} | {} | {} | {} | {} | {:.1} | {} | {} | {} | {:.1} |\n",
+                r.rig,
+                r.cameras,
+                r.persons,
+                cell(r.worst_rotation_deg, 3),
+                cell(r.worst_center_mm, 1),
+                r.rig_span_mm / 1000.0,
+                cell(r.scale_error_percent, 1),
+                cell(r.worst_median_px, 2),
+                check.replace('|', "/"),
+                r.seconds
+            ));
+        }
+        s.push_str(&format!(
+            "\n{} frames per case, seen by {}; CPU: {}.\n",
+            self.rows.first().map_or(0, |r| r.frames),
+            self.detector,
+            self.cpu
+        ));
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sweeppose_core::test_support::shelf_rig;
+
+    #[test]
+    fn a_rig_too_small_to_see_a_floor_is_a_failure_row_not_a_panic() {
+        let mut rig = shelf_rig();
+        rig.cameras.truncate(1);
+        let case = CalibrationCase { rig_name: "one".into(), rig, persons: 1 };
+        let row = calibration_row(&case, &[], &SceneConfig::default(), 10, 0, &Default::default());
+        assert!(row.failure.is_some());
+        assert!(!row.passed);
+        assert!(row.worst_rotation_deg.is_none());
+    }
+}
