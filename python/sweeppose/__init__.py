@@ -11,8 +11,11 @@ Calibrated 2D detections in (numpy arrays, or any detections format the
     frames = sp.read_detections("pose/", rig, skeleton="body25")
     sp.write("poses.jsonl", pipe.run(frames))
     sp.pose2sim.triangulate("Session/Participant/Trial")  # pose-3d/*.trc for Pose2Sim
+    cal = sp.calibrate(rig, "pose/", skeleton="body25")  # camera poses from the people
+    cal.rig.save("Calib_found.toml"); cal.report["cameras"]
 
-The work is done by the Rust library (``sweeppose-core``, ``sweeppose-io``)
+The work is done by the Rust library (``sweeppose-core``, ``sweeppose-io``,
+``sweeppose-calib``)
 through the extension module ``sweeppose._sweeppose``. Errors:
 ``sweeppose.Error`` (a ``ValueError``) for bad values and file content,
 ``OSError`` for files that cannot be read or written. See docs/python.md.
@@ -26,6 +29,7 @@ import numpy as _numpy  # noqa: F401  (the extension needs numpy loaded; a clear
 from ._sweeppose import (
     MODELS,
     SKELETONS,
+    Calibration,
     Detections,
     Error,
     Frame,
@@ -36,6 +40,8 @@ from ._sweeppose import (
     Rig,
     Stream,
     __version__,
+    calibrate,
+    check_calibration,
     kernels,
     read_detections,
     read_poses,
@@ -46,6 +52,7 @@ from . import pose2sim  # noqa: F401  (sp.pose2sim without a separate import)
 __all__ = [
     "MODELS",
     "SKELETONS",
+    "Calibration",
     "Detections",
     "Error",
     "Frame",
@@ -56,6 +63,8 @@ __all__ = [
     "Rig",
     "Stream",
     "__version__",
+    "calibrate",
+    "check_calibration",
     "kernels",
     "read_detections",
     "read_poses",

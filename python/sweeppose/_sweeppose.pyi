@@ -80,8 +80,8 @@ class Rig:
         """Writes the calibration; returns the format written ("pose2sim", "voxelpose", "opencv-yaml").
 
         By extension: .toml Pose2Sim TOML (metres), .json VoxelPose JSON (mm), a folder, a
-        path without extension or .yml/.yaml EasyMocap intri.yml + extri.yml (a .yml path:
-        in its folder). Raises OSError when a file cannot be written, sweeppose.Error when
+        path without extension or a path named intri.yml/extri.yml: EasyMocap intri.yml +
+        extri.yml in that folder; any other .yml/.yaml path: one file with both key sets. Raises OSError when a file cannot be written, sweeppose.Error when
         the format cannot hold a camera (fisheye outside TOML, skew in JSON); then nothing
         is written.
         """
@@ -382,6 +382,111 @@ def write(
     per_track: Optional[bool] = None,
 ) -> List[str]:
     """Writes 3D poses by the extension of `path` (.jsonl, .csv, .trc, .c3d); returns the files written."""
+
+class _CameraReport(TypedDict):
+    """One camera's figures in a calibration report."""
+
+    name: str
+    median_px: Optional[float]
+    """Median reprojection error of its joints, px (None: no joints)."""
+    p90_px: Optional[float]
+    inlier_joints: int
+    joints: int
+    frames: int
+    time_offset_frames: int
+
+class _PairReport(TypedDict):
+    """One camera pair's relative pose as RANSAC found it."""
+
+    cameras: List[str]
+    inlier_joints: int
+    person_matches: int
+    median_px: Optional[float]
+
+class _CalibrationReport(TypedDict):
+    """A calibration's report: `sweeppose calibrate --report`'s JSON."""
+
+    cameras: List[_CameraReport]
+    pairs: List[_PairReport]
+    seed: List[str]
+    people: int
+    frames: int
+    scale_from: str
+    world_frame: str
+    adjustment_rounds: int
+    limit_px: float
+    """The median reprojection error (px) above which a camera fails."""
+    warnings: List[str]
+
+class _CalibrationOptions(TypedDict):
+    """Calibration.options: calibrate's keywords as used, defaults filled in."""
+
+    person_height: Optional[float]
+    distance: Optional[Tuple[str, str, float]]
+    min_confidence: float
+    hypotheses: int
+    seed: int
+    refine: bool
+
+_DetectionsArg = Union[_Path, Detections, Sequence[Union[Frame, _Views]]]
+
+class Calibration:
+    """What calibrate found: the rig (the start's cameras, poses solved, world mm) and its report.
+
+    ok: every camera's median reprojection error within report["limit_px"]; only
+    calibrate(..., check=False) returns one that is not (error then says why).
+    """
+
+    @property
+    def rig(self) -> Rig:
+        """The rig found: the starting rig's names and intrinsics, the camera poses solved."""
+    @property
+    def report(self) -> _CalibrationReport:
+        """The report as a dict (a new one each access), as `sweeppose calibrate --report` writes it."""
+    @property
+    def ok(self) -> bool:
+        """Whether every camera's median error is within the report's limit_px."""
+    @property
+    def error(self) -> Optional[str]:
+        """Why the calibration is not trusted (naming the worst camera), or None when ok."""
+    @property
+    def options(self) -> "_CalibrationOptions":
+        """The keywords it was made with, defaults filled in (the library's)."""
+
+def calibrate(
+    rig: Rig,
+    detections: _DetectionsArg,
+    *,
+    person_height: Optional[float] = None,
+    distance: Optional[Tuple[str, str, float]] = None,
+    min_confidence: Optional[float] = None,
+    hypotheses: Optional[int] = None,
+    seed: Optional[int] = None,
+    refine: bool = False,
+    check: bool = True,
+    skeleton: Optional[str] = None,
+) -> Calibration:
+    """Every camera's pose from the people in the detections, no board (`sweeppose calibrate`).
+
+    The rig gives the intrinsics; its poses are used only with refine=True. Keywords and
+    defaults are the command's; None is the library's default (CalibrateOptions::default(),
+    not restated here; Calibration.options lists the values used): person_height
+    (metres, 0.5 to 2.5) or distance=(cam_a, cam_b, metres) set the scale; refine goes with
+    neither. The same request gives the same rig as the command. Raises sweeppose.Error for
+    a bad argument (named), input that cannot give a rig, and, with check=True (default),
+    residuals past the limit naming the worst camera; check=False returns the Calibration
+    with ok False instead. detections: a path, Detections, or Frames / dicts as Pipeline.run.
+    """
+
+def check_calibration(
+    rig: Rig,
+    detections: _DetectionsArg,
+    *,
+    min_confidence: Optional[float] = None,
+    skeleton: Optional[str] = None,
+) -> _CalibrationReport:
+    """How well `rig` as it is explains the detections: the report calibrate gives, for these
+    poses held (large residuals do not raise; compare median_px with limit_px)."""
 
 def kernels() -> List[str]:
     """The inference engine's kernels this CPU can run."""

@@ -87,6 +87,7 @@ def test_from_arrays_gives_the_arrays_back():
         ("calibration.json", "voxelpose"),
         ("easymocap", "opencv-yaml"),
         ("yml/any_name.yml", "opencv-yaml"),
+        ("pair/intri.yml", "opencv-yaml"),
     ],
 )
 def test_save_then_load_gives_the_same_arrays(tmp_path, name, fmt):
@@ -94,9 +95,11 @@ def test_save_then_load_gives_the_same_arrays(tmp_path, name, fmt):
     path = tmp_path / name
     path.parent.mkdir(exist_ok=True)
     assert sp.Rig.from_arrays(**a).save(path) == fmt
-    # A .yml path names the folder of the pair intri.yml + extri.yml.
-    where = path.parent if name.endswith(".yml") else path
-    back = sp.Rig.load(where)
+    # intri.yml names the pair in its folder (read back from either); any
+    # other .yml name is one file with both key sets, read back from itself.
+    back = sp.Rig.load(path)
+    if name.endswith("intri.yml"):
+        assert (path.parent / "extri.yml").is_file()
     assert back.format == fmt and back.notes == []
     assert_same_arrays(back.to_arrays(), a)
 

@@ -6,6 +6,8 @@
 //!   with the Rust message (the file's path first);
 //! - anything wrong with a value, a file's content or an argument:
 //!   `sweeppose.Error`, a `ValueError`, with the Rust message (file and place);
+//! - a calibration that cannot be made or is not trusted (`CalibError`):
+//!   `sweeppose.Error`, naming the camera or the input;
 //! - a panic (a bug): `RuntimeError`, never an abort.
 
 use std::any::Any;
@@ -16,6 +18,7 @@ use pyo3::exceptions::{
     PyFileExistsError, PyFileNotFoundError, PyIsADirectoryError, PyNotADirectoryError, PyOSError,
     PyPermissionError, PyRuntimeError,
 };
+use sweeppose_calib::CalibError;
 use sweeppose_core::nets::ModelError;
 use sweeppose_core::pipeline::PipelineError;
 use sweeppose_io::ReadError;
@@ -104,6 +107,13 @@ pub fn model_error(e: ModelError) -> PyErr {
 
 /// A pipeline's error (build or frame): `sweeppose.Error`.
 pub fn pipeline_error(e: PipelineError) -> PyErr {
+    value_error(e.to_string())
+}
+
+/// A calibration's error (input that cannot give a rig, a camera that cannot
+/// be placed, degenerate geometry, residuals too large): `sweeppose.Error`
+/// with the library's message, which names the camera.
+pub fn calib_error(e: CalibError) -> PyErr {
     value_error(e.to_string())
 }
 

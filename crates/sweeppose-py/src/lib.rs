@@ -1,7 +1,8 @@
 //! Python bindings of sweeppose: the extension module `sweeppose._sweeppose`,
 //! which the package `sweeppose` (python/sweeppose/) re-exports.
 //!
-//! The bindings convert types and call `sweeppose-core` and `sweeppose-io`;
+//! The bindings convert types and call `sweeppose-core`, `sweeppose-io` and
+//! `sweeppose-calib`;
 //! no method code lives here. Built by maturin from the repository's
 //! `pyproject.toml` (`pip install .`); docs/python.md is the user's guide.
 //!
@@ -14,11 +15,15 @@
 //!   `read_poses`, `write`;
 //! - [`stream`]: `Stream` (`Pipeline.stream()`: frames pushed one at a
 //!   time, tracked over the pushes);
+//! - [`calibrate`]: `calibrate`, `Calibration`, `check_calibration` (the
+//!   camera poses from the people in the detections, `sweeppose-calib`, as
+//!   `sweeppose calibrate` finds them);
 //! - [`pose2sim`]: `Pose2SimTrial` (a Pose2Sim trial folder and its TRC
 //!   files);
 //! - [`convert`]: numpy arrays to and from the core's poses;
 //! - [`errors`]: exceptions, and the guard that turns a panic into one.
 
+mod calibrate;
 mod convert;
 mod errors;
 mod frames;
@@ -74,9 +79,12 @@ fn _sweeppose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<frames::PyDetections>()?;
     m.add_class::<frames::PyFrame3d>()?;
     m.add_class::<pose2sim::PyPose2SimTrial>()?;
+    m.add_class::<calibrate::PyCalibration>()?;
     m.add_function(wrap_pyfunction!(frames::read_detections, m)?)?;
     m.add_function(wrap_pyfunction!(frames::read_poses, m)?)?;
     m.add_function(wrap_pyfunction!(frames::write, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::calibrate, m)?)?;
+    m.add_function(wrap_pyfunction!(calibrate::check_calibration, m)?)?;
     m.add_function(wrap_pyfunction!(kernels, m)?)?;
     let testing = PyModule::new(py, "_testing")?;
     testing.add_function(wrap_pyfunction!(panic, &testing)?)?;

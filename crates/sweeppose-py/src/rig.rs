@@ -29,12 +29,20 @@ use crate::errors::{read_error, value_error, write_error};
 #[pyclass(name = "Rig", module = "sweeppose", frozen)]
 pub struct PyRig {
     pub rig: Arc<Rig>,
-    /// The format read; `None` for a rig built from arrays.
+    /// The format read; `None` for a rig built from arrays or calibrated.
     pub format: Option<CalibrationFormat>,
     pub notes: Vec<String>,
+    /// How a rig not read from a file was made ("from arrays",
+    /// "calibrated"), for its repr.
+    pub origin: &'static str,
 }
 
 impl PyRig {
+    /// A rig `sweeppose.calibrate` found.
+    pub fn calibrated(rig: Rig) -> PyRig {
+        PyRig { rig: Arc::new(rig), format: None, notes: Vec::new(), origin: "calibrated" }
+    }
+
     /// The camera names, in rig order.
     pub fn names(&self) -> Vec<String> {
         self.rig.cameras.iter().map(|c| c.name.clone()).collect()
@@ -104,7 +112,12 @@ impl PyRig {
             options.max_cameras = m;
         }
         let cal = py.detach(|| read_calibration(&path, &options)).map_err(read_error)?;
-        Ok(PyRig { rig: Arc::new(cal.rig), format: Some(cal.format), notes: cal.notes })
+        Ok(PyRig {
+            rig: Arc::new(cal.rig),
+            format: Some(cal.format),
+            notes: cal.notes,
+            origin: "read",
+        })
     }
 
     /// Builds a rig from arrays in OpenCV's convention, `x_cam = R X + t`.
@@ -257,15 +270,16 @@ impl PyRig {
                 center: Camera::center_from_opencv(&rotation, &tv),
             });
         }
-        Ok(PyRig { rig: Arc::new(Rig::new(cameras)), format: None, notes })
+        Ok(PyRig { rig: Arc::new(Rig::new(cameras)), format: None, notes, origin: "from arrays" })
     }
 
     /// Writes the rig as a calibration file and returns the format written.
     ///
     /// By extension (format=None): ".toml" Pose2Sim/Anipose TOML (metres, as
     /// Pose2Sim writes it), ".json" VoxelPose/Shelf/Campus JSON (mm), and a
-    /// folder, a path without extension or ".yml"/".yaml" EasyMocap's
-    /// intri.yml + extri.yml (for a ".yml" path, in that file's folder).
+    /// folder, a path without extension or a path named intri.yml/extri.yml:
+    /// EasyMocap's intri.yml + extri.yml in that folder; any other ".yml" /
+    /// ".yaml" path: one OpenCV YAML file with both key sets.
     /// Existing files are replaced.
     ///
     /// Args:
@@ -385,7 +399,8 @@ impl PyRig {
     }
 
     /// The format the file was read as ("voxelpose", "panoptic",
-    /// "opencv-yaml" or "pose2sim"); None for a rig built from arrays.
+    /// "opencv-yaml" or "pose2sim"); None for a rig built from arrays or
+    /// found by `calibrate`.
     #[getter]
     fn format(&self) -> Option<&'static str> {
         self.format.map(|f| f.name())
@@ -431,7 +446,7 @@ impl PyRig {
             "Rig({} cameras: {}; {})",
             self.rig.len(),
             self.names().join(", "),
-            self.format.map_or("from arrays", |f| f.name())
+            self.format.map_or(self.origin, |f| f.name())
         )
     }
 }
