@@ -35,6 +35,10 @@ pub struct Args {
     /// similarity alignment), printed and added to the report.
     #[arg(long)]
     reference: Option<PathBuf>,
+    /// Also draw the rig found and the people it rests on (top and side
+    /// views, as `render --rig`) to this PNG.
+    #[arg(long)]
+    png: Option<PathBuf>,
     /// With --reference: also write the rig found moved into the reference's
     /// frame and scale by the alignment (to score poses against the
     /// reference's ground truth).
@@ -182,6 +186,11 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         }
         let text = serde_json::to_string_pretty(&value)?;
         std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+        out.note(&format!("wrote {}", path.display()));
+    }
+    if let Some(path) = &args.png {
+        let options = sweeppose_render::rig::RigOptions::default();
+        sweeppose_render::rig::rig_png(path, &found.rig, &found.people, &options)?;
         out.note(&format!("wrote {}", path.display()));
     }
     if let (Some(path), Some(cmp)) = (&args.aligned_out, &comparison) {

@@ -5,9 +5,10 @@
 
 use super::args::{MethodArgs, TrackArgs, checkpoint_reader};
 use super::output::Output;
-use std::path::PathBuf;
+use anyhow::Context;
+use std::path::{Path, PathBuf};
 use sweeppose_core::Options;
-use sweeppose_io::pose2sim::{Progress, Settings, Trial, triangulate};
+use sweeppose_io::pose2sim::{Progress, Settings, Trial, trial_input, triangulate};
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -27,6 +28,16 @@ pub struct Args {
     /// Folder for the TRC files (default: the trial's `pose-3d/`).
     #[arg(long)]
     out_dir: Option<PathBuf>,
+    /// Instead of triangulating: calibrate the rig from the people in the
+    /// trial's own `pose/` (intrinsics from the trial's calibration, camera
+    /// poses solved, as `sweeppose calibrate`), and write it as
+    /// `Calib_keypoints.toml` in the calibration folder, where Pose2Sim and
+    /// the next `sweeppose pose2sim` take it (the newest file there).
+    #[arg(long)]
+    calibrate: bool,
+    /// With --calibrate: write here instead.
+    #[arg(long, requires = "calibrate")]
+    calibrate_out: Option<PathBuf>,
 }
 
 impl Args {
@@ -49,6 +60,9 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         trial.multi_person,
         trial.calibration.display()
     ));
+    if args.calibrate {
+        return calibrate_trial(&trial, args.calibrate_out.as_deref(), out);
+    }
     let settings = Settings {
         fps: args.tracking.fps,
         min_track_frames: args.min_track_frames,
@@ -127,5 +141,40 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         elapsed,
         done.frames as f64 / elapsed.max(1e-9)
     ));
+    Ok(())
+}
+
+/// `--calibrate`: the trial's rig from its people, written as Pose2Sim TOML.
+fn calibrate_trial(trial: &Trial, to: Option<&Path>, out: Output) -> anyhow::Result<()> {
+    use sweeppose_calib::{CalibrateOptions, calibrate};
+    use sweeppose_io::calibration::{CalibrationFormat, write_calibration};
+    let (cal, det) = trial_input(trial)?;
+    out.note(&format!(
+        "calibrating {} cameras from {} frames of {}",
+        cal.rig.len(),
+        det.frames.len(),
+        trial.pose_dir.display()
+    ));
+    let found = calibrate(&cal.rig, &det.frames, &CalibrateOptions::default())
+        .with_context(|| format!("calibrating from {}", trial.pose_dir.display()))?;
+    for c in &found.report.cameras {
+        out.note(&format!(
+            "camera {}: median {:.2} px, p90 {:.2} px, {} frames",
+            c.name, c.median_px, c.p90_px, c.frames
+        ));
+    }
+    for w in &found.report.warnings {
+        out.note(&format!("warning: {w}"));
+    }
+    found.report.check()?;
+    let path = match to {
+        Some(p) => p.to_path_buf(),
+        None => trial
+            .calibration
+            .parent()
+            .map_or_else(|| PathBuf::from("Calib_keypoints.toml"), |d| d.join("Calib_keypoints.toml")),
+    };
+    write_calibration(&path, &found.rig, CalibrationFormat::Pose2SimToml)?;
+    out.note(&format!("wrote {} (scale from {})", path.display(), found.report.scale_from));
     Ok(())
 }

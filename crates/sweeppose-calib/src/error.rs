@@ -19,4 +19,9 @@ pub enum CalibError {
         "camera '{camera}' reprojects with a median error of {median_px:.1} px (limit {limit_px:.1} px): the calibration is not trusted"
     )]
     Residuals { camera: String, median_px: f64, limit_px: f64 },
+    /// The rig was solved but explains too few of a camera's poses to trust it.
+    #[error(
+        "camera '{camera}': the rig explains only {explained} of its {poses} poses (under {min_percent:.0} %): it agrees with the other cameras on too few people to be trusted"
+    )]
+    Unexplained { camera: String, explained: usize, poses: usize, min_percent: f64 },
 }

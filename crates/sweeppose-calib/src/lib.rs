@@ -64,6 +64,9 @@ pub struct CalibrateOptions {
     /// A camera whose median reprojection error passes this fraction of its
     /// image diagonal fails the calibration.
     pub max_median_fraction: f64,
+    /// A camera the rig explains fewer of its poses than this share of
+    /// (poses of a person triangulated with other cameras) fails the calibration.
+    pub min_explained: f64,
     /// Re-associate people with the adjusted rig and adjust again, this many times.
     pub reassociations: usize,
     pub adjust: AdjustOptions,
@@ -86,6 +89,7 @@ impl Default for CalibrateOptions {
             scored_frames: 150,
             inlier_fraction: 0.01,
             max_median_fraction: 0.01,
+            min_explained: 0.2,
             reassociations: 2,
             adjust: AdjustOptions::default(),
             seed: 0,
@@ -224,6 +228,7 @@ pub fn calibrate(
         },
         adjustment_rounds: rounds,
         limit_px,
+        min_explained: options.min_explained,
         warnings,
     };
     let people = placement.people.iter().map(|p| (obs.frame_numbers[p.frame], p.joints)).collect();
@@ -287,6 +292,7 @@ pub fn check(
         world_frame: "the calibration checked".into(),
         adjustment_rounds: 0,
         limit_px,
+        min_explained: options.min_explained,
         warnings: Vec::new(),
     })
 }

@@ -1,8 +1,8 @@
 //! What a calibration tells its user: per camera the reprojection error in
 //! pixels of the image (median and 90th percentile), the joints and frames it
 //! rests on, where the scale and the world frame came from, and warnings.
-//! A rig whose residuals pass the limit is never reported as success
-//! ([`Report::check`]).
+//! A rig whose residuals pass the limit, or that explains too few of a
+//! camera's poses, is never reported as success ([`Report::check`]).
 
 use nalgebra::Point2;
 use serde::Serialize;
@@ -28,6 +28,19 @@ pub struct CameraReport {
     pub frames: usize,
     /// Frame offset against the first camera (0 until `--sync` solves it).
     pub time_offset_frames: i64,
+    /// Its poses (with enough confident joints to be used) and those that
+    /// belong to a person the rig triangulates with other cameras: a camera
+    /// the rig misplaces explains few of its poses, whatever its residuals
+    /// on those (which are within the threshold by construction).
+    pub poses: usize,
+    pub poses_explained: usize,
+}
+
+impl CameraReport {
+    /// Share of its poses the rig explains (1 where it has none).
+    pub fn explained_fraction(&self) -> f64 {
+        if self.poses == 0 { 1.0 } else { self.poses_explained as f64 / self.poses as f64 }
+    }
 }
 
 /// One camera pair's relative pose as RANSAC found it.
@@ -54,6 +67,8 @@ pub struct Report {
     pub adjustment_rounds: usize,
     /// The median reprojection error above which a camera fails, px.
     pub limit_px: f64,
+    /// The share of its poses below which a camera fails.
+    pub min_explained: f64,
     pub warnings: Vec<String>,
 }
 
@@ -69,7 +84,23 @@ impl Report {
                     limit_px: self.limit_px,
                 })
             }
-            _ => Ok(()),
+            _ => {
+                let least = self
+                    .cameras
+                    .iter()
+                    .min_by(|a, b| a.explained_fraction().total_cmp(&b.explained_fraction()));
+                match least {
+                    Some(c) if c.explained_fraction() < self.min_explained => {
+                        Err(CalibError::Unexplained {
+                            camera: c.name.clone(),
+                            explained: c.poses_explained,
+                            poses: c.poses,
+                            min_percent: 100.0 * self.min_explained,
+                        })
+                    }
+                    _ => Ok(()),
+                }
+            }
         }
     }
 }
@@ -122,6 +153,8 @@ pub fn camera_reports(
                 joints: errors.len(),
                 frames: seen_frames.len(),
                 time_offset_frames: 0,
+                poses: obs.poses.iter().map(|f| f[c].len()).sum(),
+                poses_explained: people.iter().filter(|p| p.members[c].is_some()).count(),
             }
         })
         .collect()

@@ -12,7 +12,7 @@ use serde::Serialize;
 use std::time::Instant;
 use sweeppose_calib::align::compare_rigs;
 use sweeppose_calib::{CalibrateOptions, calibrate};
-use sweeppose_core::pose::Joints;
+use sweeppose_core::pose::{Frame, Joints};
 use sweeppose_core::rig::Rig;
 use sweeppose_core::synth::scene::{SceneConfig, derive_ground_region};
 
@@ -43,11 +43,17 @@ pub struct CalibrationRow {
     pub scale_error_percent: Option<f64>,
     /// Largest per-camera median reprojection error, px.
     pub worst_median_px: Option<f64>,
+    /// Smallest share of a camera's poses the rig explains, percent.
+    pub least_explained_percent: Option<f64>,
     /// The report's check (residuals within the limit).
     pub passed: bool,
     pub seconds: f64,
     /// The error the calibration returned, or the check's.
     pub failure: Option<String>,
+    /// Real sets: the reference's own largest per-camera median residual on
+    /// the same detections (cameras held, people triangulated): how well the
+    /// reference itself explains them.
+    pub reference_worst_median_px: Option<f64>,
 }
 
 /// Every case's row.
@@ -55,6 +61,9 @@ pub struct CalibrationRow {
 pub struct CalibrationTable {
     pub cpu: String,
     pub detector: String,
+    /// Real sets against their own calibration (people as the set has them).
+    pub real: Vec<CalibrationRow>,
+    /// Synthetic scenes against the true rig.
     pub rows: Vec<CalibrationRow>,
 }
 
@@ -98,9 +107,11 @@ pub fn calibration_row(
         worst_center_mm: None,
         scale_error_percent: None,
         worst_median_px: None,
+        least_explained_percent: None,
         passed: false,
         seconds: 0.0,
         failure: None,
+        reference_worst_median_px: None,
     };
     let Some(region) = derive_ground_region(&case.rig) else {
         row.failure = Some("no floor area seen by two cameras".into());
@@ -121,8 +132,50 @@ pub fn calibration_row(
             return row;
         }
     };
+    solve_and_compare(row, &case.rig, &scene.detections, options)
+}
+
+/// A real set: `reference` (its calibration) and its detections; the rig
+/// solved with the reference's poses thrown away, compared with it.
+pub fn real_row(
+    name: &str,
+    reference: &Rig,
+    frames: &[Frame],
+    options: &CalibrateOptions,
+) -> CalibrationRow {
+    let row = CalibrationRow {
+        rig: name.into(),
+        cameras: reference.len(),
+        persons: frames
+            .iter()
+            .map(|f| f.views.iter().map(Vec::len).max().unwrap_or(0))
+            .max()
+            .unwrap_or(0),
+        frames: frames.len(),
+        rig_span_mm: span_mm(reference),
+        worst_rotation_deg: None,
+        worst_center_mm: None,
+        scale_error_percent: None,
+        worst_median_px: None,
+        least_explained_percent: None,
+        passed: false,
+        seconds: 0.0,
+        failure: None,
+        reference_worst_median_px: sweeppose_calib::check(reference, frames, options)
+            .ok()
+            .and_then(|r| r.cameras.iter().map(|c| c.median_px).reduce(f64::max)),
+    };
+    solve_and_compare(row, reference, frames, options)
+}
+
+fn solve_and_compare(
+    mut row: CalibrationRow,
+    truth: &Rig,
+    frames: &[Frame],
+    options: &CalibrateOptions,
+) -> CalibrationRow {
     let started = Instant::now();
-    let found = calibrate(&scrambled(&case.rig), &scene.detections, options);
+    let found = calibrate(&scrambled(truth), frames, options);
     row.seconds = started.elapsed().as_secs_f64();
     let found = match found {
         Ok(f) => f,
@@ -132,11 +185,13 @@ pub fn calibration_row(
         }
     };
     row.worst_median_px = found.report.cameras.iter().map(|c| c.median_px).reduce(f64::max);
+    row.least_explained_percent =
+        found.report.cameras.iter().map(|c| 100.0 * c.explained_fraction()).reduce(f64::min);
     match found.report.check() {
         Ok(()) => row.passed = true,
         Err(e) => row.failure = Some(e.to_string()),
     }
-    match compare_rigs(&found.rig, &case.rig) {
+    match compare_rigs(&found.rig, truth) {
         Ok(cmp) => {
             row.worst_rotation_deg = Some(cmp.worst_rotation_deg);
             row.worst_center_mm = Some(cmp.worst_center_mm);
@@ -182,6 +237,7 @@ pub fn calibration_table(
     CalibrationTable {
         cpu: crate::cpu::Cpu::this_machine().describe(),
         detector: run.detector.clone(),
+        real: Vec::new(),
         rows,
     }
 }
@@ -197,39 +253,57 @@ fn cell(x: Option<f64>, digits: usize) -> String {
     x.map_or_else(|| "-".into(), |v| format!("{v:.digits$}"))
 }
 
+fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
+    let mut s = String::from(if real {
+        "| set | cameras | people (most in a view) | frames | worst rotation ° | worst centre mm | \
+         rig span m | scale error % | worst median px | least explained % | reference's worst \
+         median px | check | seconds |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
+    } else {
+        "| rig | cameras | people | frames | worst rotation ° | worst centre mm | rig span m | \
+         scale error % | worst median px | least explained % | check | seconds |\n\
+         |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
+    });
+    for r in rows {
+        let check = match (&r.failure, r.passed) {
+            (None, true) => "passed".to_string(),
+            (Some(f), _) => format!("failed: {f}"),
+            (None, false) => "failed".to_string(),
+        };
+        let reference =
+            if real { format!(" {} |", cell(r.reference_worst_median_px, 2)) } else { String::new() };
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} |{reference} {} | {:.1} |\n",
+            r.rig,
+            r.cameras,
+            r.persons,
+            r.frames,
+            cell(r.worst_rotation_deg, 3),
+            cell(r.worst_center_mm, 1),
+            r.rig_span_mm / 1000.0,
+            cell(r.scale_error_percent, 1),
+            cell(r.worst_median_px, 2),
+            cell(r.least_explained_percent, 0),
+            check.replace('|', "/"),
+            r.seconds
+        ));
+    }
+    s
+}
+
 impl crate::Report for CalibrationTable {
     fn to_markdown(&self) -> String {
-        let mut s = String::from(
-            "| rig | cameras | people | worst rotation ° | worst centre mm | rig span m | \
-             scale error % | worst median px | check | seconds |\n\
-             |---|---:|---:|---:|---:|---:|---:|---:|---|---:|\n",
-        );
-        for r in &self.rows {
-            let check = match (&r.failure, r.passed) {
-                (None, true) => "passed".to_string(),
-                (Some(f), _) => format!("failed: {f}"),
-                (None, false) => "failed".to_string(),
-            };
-            s.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {:.1} | {} | {} | {} | {:.1} |\n",
-                r.rig,
-                r.cameras,
-                r.persons,
-                cell(r.worst_rotation_deg, 3),
-                cell(r.worst_center_mm, 1),
-                r.rig_span_mm / 1000.0,
-                cell(r.scale_error_percent, 1),
-                cell(r.worst_median_px, 2),
-                check.replace('|', "/"),
-                r.seconds
-            ));
+        let mut s = String::new();
+        if !self.real.is_empty() {
+            s.push_str("Real sets, against each set's own calibration:\n\n");
+            s.push_str(&markdown_rows(&self.real, true));
+            s.push('\n');
         }
-        s.push_str(&format!(
-            "\n{} frames per case, seen by {}; CPU: {}.\n",
-            self.rows.first().map_or(0, |r| r.frames),
-            self.detector,
-            self.cpu
-        ));
+        if !self.rows.is_empty() {
+            s.push_str(&format!("Synthetic scenes, seen by {}:\n\n", self.detector));
+            s.push_str(&markdown_rows(&self.rows, false));
+            s.push('\n');
+        }
+        s.push_str(&format!("CPU: {}.\n", self.cpu));
         s
     }
 }

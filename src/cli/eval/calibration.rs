@@ -4,16 +4,21 @@
 //! and of the Panoptic dome cut to 2, 3, 5 and 8 spread cameras, with 1 to 6
 //! people moving, seen by the fitted detector model with its failures: the
 //! rotation and centre errors against the truth, per rig and crowd
-//! (`sweeppose_eval::calibration`).
+//! (`sweeppose_eval::calibration`). Before them, the real sets whose data is
+//! there (Campus HRNet, the Pose2Sim demo's S00_P01_T02, MVOR OpenPose),
+//! each against its own calibration.
 
 use crate::cli::builtin;
 use crate::cli::output::{Output, print_report};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use sweeppose_calib::CalibrateOptions;
 use sweeppose_core::rig::Rig;
 use sweeppose_core::synth::scene::SceneConfig;
-use sweeppose_eval::calibration::{CalibrationCase, CalibrationRun, calibration_table};
+use sweeppose_core::pose::Frame;
+use sweeppose_core::skeleton::Skeleton;
+use sweeppose_eval::calibration::{CalibrationCase, CalibrationRun, calibration_table, real_row};
+use sweeppose_io::detections::{DetectionOptions, read_detections};
 use sweeppose_eval::detector_fit::read_model;
 use sweeppose_eval::speed::scale::spread_cameras;
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
@@ -47,6 +52,12 @@ pub struct CalibrationArgs {
     /// with no detector failures (to tell noise from failures apart).
     #[arg(long)]
     noise_px: Option<f64>,
+    /// Leave the real sets (Campus, the Pose2Sim demo, MVOR) out.
+    #[arg(long)]
+    no_real: bool,
+    /// Leave the synthetic scenes out.
+    #[arg(long)]
+    no_synthetic: bool,
 }
 
 fn rigs(a: &CalibrationArgs, out: Output) -> anyhow::Result<Vec<(String, Rig)>> {
@@ -64,6 +75,47 @@ fn rigs(a: &CalibrationArgs, out: Output) -> anyhow::Result<Vec<(String, Rig)>> 
         out.note(&format!("no {}: the dome's cuts are left out", a.panoptic.display()));
     }
     Ok(rigs)
+}
+
+/// The real sets whose data is in `--data`: (name, reference rig, detections).
+fn real_sets(a: &CalibrationArgs, out: Output) -> anyhow::Result<Vec<(String, Rig, Vec<Frame>)>> {
+    let mut sets = Vec::new();
+    let campus = a.data.join("campus/pred_campus_maskrcnn_hrnet_coco.testframes.json");
+    if campus.exists() {
+        let rig = read_calibration(
+            Path::new("tests/data/calibration_campus.json"),
+            &CalibrationOptions::default(),
+        )?
+        .rig;
+        let frames = read_detections(&campus, &rig, &DetectionOptions::default())?.frames;
+        sets.push(("Campus, HRNet".to_string(), rig, frames));
+    } else {
+        out.note(&format!("no {}: real Campus left out", campus.display()));
+    }
+    let demo = a.data.join("real/pose2sim_S00_Demo_Session/Pose2Sim/S00_Demo_Session");
+    let trial = demo.join("S00_P01_MultiParticipants/S00_P01_T02_Participants1-2/pose");
+    if trial.exists() {
+        let calibration = demo.join("S00_Calibration/Calib_qualisys.toml");
+        let rig = read_calibration(&calibration, &CalibrationOptions::default())?.rig;
+        let options =
+            DetectionOptions { skeleton: Some(Skeleton::Body25B), ..DetectionOptions::default() };
+        let frames = read_detections(&trial, &rig, &options)?.frames;
+        sets.push(("Pose2Sim demo S00_P01_T02, BODY_25B".to_string(), rig, frames));
+    } else {
+        out.note(&format!("no {}: the Pose2Sim demo left out", trial.display()));
+    }
+    let mvor = a.data.join("mvor");
+    if mvor.join("camma_mvor_2018.json").exists() {
+        let rig = sweeppose_io::mvor::read_calibration(&mvor.join("camma_mvor_2018.json"))?;
+        let frames = sweeppose_io::mvor::read_detections(&mvor.join("openpose_kps.json"), &rig)?
+            .into_iter()
+            .map(|(_, frame)| frame)
+            .collect();
+        sets.push(("MVOR, OpenPose".to_string(), rig, frames));
+    } else {
+        out.note(&format!("no {}: MVOR left out", mvor.display()));
+    }
+    Ok(sets)
 }
 
 pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
@@ -84,7 +136,8 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
         }
     };
     let clips = builtin::clips()?;
-    let cases: Vec<CalibrationCase> = rigs(&a, out)?
+    let synthetic = if a.no_synthetic { Vec::new() } else { rigs(&a, out)? };
+    let cases: Vec<CalibrationCase> = synthetic
         .into_iter()
         .filter(|(name, _)| wanted(name))
         .flat_map(|(rig_name, rig)| {
@@ -95,7 +148,6 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
             })
         })
         .collect();
-    let bar = out.progress(cases.len() as u64, "calibration");
     let run = CalibrationRun {
         clips: &clips,
         observation: &observation,
@@ -104,7 +156,19 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
         seed: a.seed,
         options: CalibrateOptions::default(),
     };
-    let table = calibration_table(&cases, &run, &mut |_| bar.inc(1));
+    let real = if a.no_real { Vec::new() } else { real_sets(&a, out)? };
+    let real: Vec<_> = real.into_iter().filter(|(name, _, _)| wanted(name)).collect();
+    let bar = out.progress((cases.len() + real.len()) as u64, "calibration");
+    let real_rows = real
+        .iter()
+        .map(|(name, rig, frames)| {
+            let row = real_row(name, rig, frames, &run.options);
+            bar.inc(1);
+            row
+        })
+        .collect();
+    let mut table = calibration_table(&cases, &run, &mut |_| bar.inc(1));
+    table.real = real_rows;
     bar.finish_and_clear();
     print_report(&table, json)
 }

@@ -39,7 +39,9 @@ mod output;
 mod triangulate;
 
 pub use output::{GapReport, PersonTrack, Written, write_trcs};
-pub use triangulate::{Progress, Settings, TriangulateError, Triangulated, triangulate};
+pub use triangulate::{
+    Progress, Settings, TriangulateError, Triangulated, trial_input, triangulate,
+};
 
 use crate::{ReadError, read_text};
 use std::path::{Path, PathBuf};

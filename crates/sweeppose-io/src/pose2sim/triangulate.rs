@@ -11,8 +11,9 @@ use sweeppose_core::options::{CheckpointReader, Options, OptionsError};
 
 use super::{Trial, Written, default_min_track_frames, write_trcs};
 use crate::ReadError;
-use crate::calibration::{CalibrationOptions, read_calibration};
+use crate::calibration::{Calibration, CalibrationOptions, read_calibration};
 use crate::detections::{DetectionOptions, read_detections};
+use sweeppose_core::pose::Detections;
 
 /// What the trial's settings do not decide, or the caller overrides.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -76,6 +77,25 @@ pub enum TriangulateError {
     Write { dir: PathBuf, source: std::io::Error },
 }
 
+/// The trial's calibration and its `pose/` detections (the settings'
+/// `pose_model` and `frame_range`), as every step on a trial reads them.
+///
+/// # Errors
+/// The calibration or detections cannot be read; no frames.
+pub fn trial_input(trial: &Trial) -> Result<(Calibration, Detections), TriangulateError> {
+    let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
+    let input = DetectionOptions {
+        skeleton: Some(trial.pose_model),
+        frames: trial.frame_range.map(|(s, e)| s..=e - 1),
+        ..DetectionOptions::default()
+    };
+    let det = read_detections(&trial.pose_dir, &cal.rig, &input)?;
+    if det.frames.is_empty() {
+        return Err(TriangulateError::NoFrames { dir: trial.pose_dir.clone() });
+    }
+    Ok((cal, det))
+}
+
 /// Triangulates `trial` with `options` (their `fps` set to the trial's
 /// rate), writing its TRC files; see the module doc.
 ///
@@ -93,16 +113,7 @@ pub fn triangulate(
         return Err(TriangulateError::Untracked);
     }
     let (rate_hz, rate_assumed) = trial.rate_hz(settings.fps);
-    let cal = read_calibration(&trial.calibration, &CalibrationOptions::default())?;
-    let input = DetectionOptions {
-        skeleton: Some(trial.pose_model),
-        frames: trial.frame_range.map(|(s, e)| s..=e - 1),
-        ..DetectionOptions::default()
-    };
-    let det = read_detections(&trial.pose_dir, &cal.rig, &input)?;
-    if det.frames.is_empty() {
-        return Err(TriangulateError::NoFrames { dir: trial.pose_dir.clone() });
-    }
+    let (cal, det) = trial_input(trial)?;
     let options = Options { fps: rate_hz, ..options.clone() };
     let mut notes = cal.notes.clone();
     notes.extend(cal.rig.warnings().into_iter().map(|w| format!("warning: {w}")));
