@@ -123,6 +123,8 @@ pub fn calibrate(
         return Err(CalibError::Input("no frames of detections".into()));
     }
     let thr: Vec<f64> = obs.diagonal_px.iter().map(|d| d * options.inlier_fraction).collect();
+    let clock = std::time::Instant::now();
+    let mut seconds = report::StageSeconds::default();
     let pairs = pairs::solve_pairs(&obs, &|a, b| PairOptions {
         hypotheses: options.hypotheses,
         scored_frames: options.scored_frames,
@@ -135,7 +137,62 @@ pub fn calibrate(
             None
         },
     });
-    let Some(mut placement) = place::place(&obs, &pairs, &thr) else {
+    seconds.pairs = clock.elapsed().as_secs_f64();
+    // A wrong seed pair (a relative pose RANSAC got wrong: with many people
+    // and small images, wrong person pairings can agree with a wrong
+    // geometry) gives a rig that fails the check; the next strongest seed is
+    // tried, and of failures the one that explains most is kept (its report).
+    let mut kept: Option<Calibrated> = None;
+    let mut first_error = None;
+    for rank in 0..SEED_TRIES.min(pairs.len().max(1)) {
+        let solved = solve_from(start, frames, &obs, &pairs, &thr, rank, options, seconds, clock);
+        let found = match solved {
+            Ok(found) => found,
+            Err(e) => {
+                first_error.get_or_insert(e);
+                continue;
+            }
+        };
+        if found.report.check().is_ok() {
+            return Ok(found);
+        }
+        let least = |c: &Calibrated| {
+            c.report.cameras.iter().map(|r| r.explained_fraction()).fold(1.0, f64::min)
+        };
+        if kept.as_ref().is_none_or(|k| least(&found) > least(k)) {
+            kept = Some(found);
+        }
+    }
+    match (kept, first_error) {
+        (Some(found), _) => Ok(found),
+        (None, Some(e)) => Err(e),
+        (None, None) => Err(CalibError::Input("no camera pair to start from".into())),
+    }
+}
+
+/// Seed pairs tried, strongest first, until one gives a rig that passes.
+///
+/// One: measured on the synthetic sets of `sweeppose eval calibration`, a
+/// second and third seed turned a wrong rig the check refused (Campus, 6
+/// people) into a wrong rig it accepts, while rescuing one refused case
+/// (the dome cut to 8 cameras, 3 people); a refusal is the better answer.
+pub const SEED_TRIES: usize = 1;
+
+/// The rest of [`calibrate`] from the `rank`-th strongest seed pair.
+#[allow(clippy::too_many_arguments)]
+fn solve_from(
+    start: &Rig,
+    frames: &[Frame],
+    obs: &Observations,
+    pairs: &[pairs::PairModel],
+    thr: &[f64],
+    rank: usize,
+    options: &CalibrateOptions,
+    mut seconds: report::StageSeconds,
+    clock: std::time::Instant,
+) -> Result<Calibrated, CalibError> {
+    let thr = thr.to_vec();
+    let Some(mut placement) = place::place(obs, pairs, &thr, rank) else {
         let best = pairs.iter().map(|p| p.inlier_joints).max().unwrap_or(0);
         return Err(CalibError::Input(format!(
             "no pair of cameras shares enough sightings of the people: the best pair has \
@@ -158,21 +215,23 @@ pub fn calibrate(
             ),
         });
     }
-    let mut rounds = adjust::adjust(&obs, &mut placement, &options.adjust);
+    seconds.placement = clock.elapsed().as_secs_f64() - seconds.pairs;
+    let mut rounds = adjust::adjust(obs, &mut placement, &options.adjust);
     for _ in 0..options.reassociations {
         for (c, &t) in thr.iter().enumerate() {
-            assign_camera(&obs, &mut placement, c, t, true);
+            assign_camera(obs, &mut placement, c, t, true);
         }
         placement.people.retain(|p| p.views() >= 2);
         let cams = placement.cameras.clone();
         let loose = thr.iter().cloned().fold(0.0, f64::max) * 2.0;
         for person in &mut placement.people {
-            retriangulate(&obs, &cams, person, loose);
+            retriangulate(obs, &cams, person, loose);
         }
-        rounds += adjust::adjust(&obs, &mut placement, &options.adjust);
+        rounds += adjust::adjust(obs, &mut placement, &options.adjust);
     }
 
     // The solver's frame -> metric, z-up world.
+    seconds.adjustment = clock.elapsed().as_secs_f64() - seconds.pairs - seconds.placement;
     let solved = Rig::new(
         start
             .cameras
@@ -198,7 +257,7 @@ pub fn calibrate(
     }
 
     let cameras =
-        report::camera_reports(&rig, frames, &obs, &placement.people, options.min_confidence, &thr);
+        report::camera_reports(&rig, frames, obs, &placement.people, options.min_confidence, &thr);
     let mut warnings = fix.warnings.clone();
     for c in &cameras {
         if c.frames < 10 {
@@ -209,7 +268,7 @@ pub fn calibrate(
         obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
     let report = Report {
         cameras,
-        pairs: pair_reports(&obs, &pairs),
+        pairs: pair_reports(obs, &pairs),
         seed: [
             obs.camera_names[placement.seed.0].clone(),
             obs.camera_names[placement.seed.1].clone(),
@@ -227,6 +286,7 @@ pub fn calibrate(
                 .into()
         },
         adjustment_rounds: rounds,
+        seconds,
         limit_px,
         min_explained: options.min_explained,
         warnings,
@@ -291,6 +351,7 @@ pub fn check(
         scale_from: "the calibration checked".into(),
         world_frame: "the calibration checked".into(),
         adjustment_rounds: 0,
+        seconds: report::StageSeconds::default(),
         limit_px,
         min_explained: options.min_explained,
         warnings: Vec::new(),

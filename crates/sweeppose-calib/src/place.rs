@@ -167,10 +167,18 @@ fn rotation_via(pair: &PairModel, p: &CamPose, c: usize) -> Matrix3<f64> {
     }
 }
 
-/// Builds the placement; cameras that cannot be placed stay `None`.
-pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<Placement> {
+/// Builds the placement from the `rank`-th strongest pair (0: the
+/// strongest); cameras that cannot be placed stay `None`.
+pub fn place(
+    obs: &Observations,
+    pairs: &[PairModel],
+    thr_px: &[f64],
+    rank: usize,
+) -> Option<Placement> {
     let n = obs.cameras();
-    let seed = pairs.iter().max_by_key(|p| p.inlier_joints)?;
+    let mut ranked: Vec<&PairModel> = pairs.iter().collect();
+    ranked.sort_by_key(|p| std::cmp::Reverse(p.inlier_joints));
+    let seed = *ranked.get(rank)?;
     if seed.inlier_joints < MIN_PAIR_INLIERS {
         return None;
     }

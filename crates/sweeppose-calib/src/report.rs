@@ -52,6 +52,17 @@ pub struct PairReport {
     pub median_px: f64,
 }
 
+/// Wall-clock seconds of the stages of a calibration.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq)]
+pub struct StageSeconds {
+    /// Every camera pair's relative pose (RANSAC).
+    pub pairs: f64,
+    /// Incremental placement.
+    pub placement: f64,
+    /// Bundle adjustment and re-association rounds.
+    pub adjustment: f64,
+}
+
 /// The whole calibration's report (written as JSON by `--report`).
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Report {
@@ -65,6 +76,8 @@ pub struct Report {
     pub scale_from: String,
     pub world_frame: String,
     pub adjustment_rounds: usize,
+    /// Where the time went (wall clock, seconds).
+    pub seconds: StageSeconds,
     /// The median reprojection error above which a camera fails, px.
     pub limit_px: f64,
     /// The share of its poses below which a camera fails.

@@ -48,6 +48,9 @@ pub struct CalibrationRow {
     /// The report's check (residuals within the limit).
     pub passed: bool,
     pub seconds: f64,
+    /// Of which: the pairs' RANSAC, and the adjustment.
+    pub pairs_seconds: Option<f64>,
+    pub adjustment_seconds: Option<f64>,
     /// The error the calibration returned, or the check's.
     pub failure: Option<String>,
     /// Real sets: the reference's own largest per-camera median residual on
@@ -110,6 +113,8 @@ pub fn calibration_row(
         least_explained_percent: None,
         passed: false,
         seconds: 0.0,
+        pairs_seconds: None,
+        adjustment_seconds: None,
         failure: None,
         reference_worst_median_px: None,
     };
@@ -160,6 +165,8 @@ pub fn real_row(
         least_explained_percent: None,
         passed: false,
         seconds: 0.0,
+        pairs_seconds: None,
+        adjustment_seconds: None,
         failure: None,
         reference_worst_median_px: sweeppose_calib::check(reference, frames, options)
             .ok()
@@ -184,6 +191,8 @@ fn solve_and_compare(
             return row;
         }
     };
+    row.pairs_seconds = Some(found.report.seconds.pairs);
+    row.adjustment_seconds = Some(found.report.seconds.adjustment);
     row.worst_median_px = found.report.cameras.iter().map(|c| c.median_px).reduce(f64::max);
     row.least_explained_percent =
         found.report.cameras.iter().map(|c| 100.0 * c.explained_fraction()).reduce(f64::min);
@@ -257,10 +266,10 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
     let mut s = String::from(if real {
         "| set | cameras | people (most in a view) | frames | worst rotation ° | worst centre mm | \
          rig span m | scale error % | worst median px | least explained % | reference's worst \
-         median px | check | seconds |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
+         median px | check | seconds (pairs, adjustment) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
     } else {
         "| rig | cameras | people | frames | worst rotation ° | worst centre mm | rig span m | \
-         scale error % | worst median px | least explained % | check | seconds |\n\
+         scale error % | worst median px | least explained % | check | seconds (pairs, adjustment) |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
     });
     for r in rows {
@@ -272,7 +281,7 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
         let reference =
             if real { format!(" {} |", cell(r.reference_worst_median_px, 2)) } else { String::new() };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} |{reference} {} | {:.1} |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} |{reference} {} | {:.1} ({}, {}) |\n",
             r.rig,
             r.cameras,
             r.persons,
@@ -284,7 +293,9 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
             cell(r.worst_median_px, 2),
             cell(r.least_explained_percent, 0),
             check.replace('|', "/"),
-            r.seconds
+            r.seconds,
+            cell(r.pairs_seconds, 1),
+            cell(r.adjustment_seconds, 1)
         ));
     }
     s
