@@ -169,10 +169,10 @@ fn calibrate_trial(trial: &Trial, to: Option<&Path>, out: Output) -> anyhow::Res
     found.report.check()?;
     let path = match to {
         Some(p) => p.to_path_buf(),
-        None => trial
-            .calibration
-            .parent()
-            .map_or_else(|| PathBuf::from("Calib_keypoints.toml"), |d| d.join("Calib_keypoints.toml")),
+        None => trial.calibration.parent().map_or_else(
+            || PathBuf::from("Calib_keypoints.toml"),
+            |d| d.join("Calib_keypoints.toml"),
+        ),
     };
     write_calibration(&path, &found.rig, CalibrationFormat::Pose2SimToml)?;
     out.note(&format!("wrote {} (scale from {})", path.display(), found.report.scale_from));

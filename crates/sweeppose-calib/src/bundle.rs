@@ -296,3 +296,80 @@ fn finish(
     }
     iterations
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adjust::median_error;
+    use crate::align::rotation_angle;
+    use crate::place::Person;
+    use nalgebra::Rotation3;
+    use sweeppose_core::pose::Frame;
+    use sweeppose_core::test_support::{exact_views, shelf_people, shelf_rig};
+
+    #[test]
+    fn a_bent_rig_and_moved_joints_come_back_exactly() {
+        let rig = shelf_rig();
+        let people = shelf_people();
+        // The same people, shifted a little each frame so the frames differ.
+        let scenes: Vec<Vec<_>> = (0..6)
+            .map(|k| {
+                people
+                    .iter()
+                    .map(|p| {
+                        let shift = Vector3::new(40.0 * k as f64, -25.0 * k as f64, 0.0);
+                        p.map(|x| x + shift)
+                    })
+                    .collect()
+            })
+            .collect();
+        let frames: Vec<Frame> = scenes
+            .iter()
+            .enumerate()
+            .map(|(k, s)| Frame { number: k as u64, views: exact_views(&rig, s, 0.9) })
+            .collect();
+        let obs = Observations::new(&rig, &frames, 0.3).expect("observations");
+        let truth: Vec<CamPose> = rig
+            .cameras
+            .iter()
+            .map(|c| CamPose { rotation: c.rotation, center: c.center })
+            .collect();
+        // Every camera but the gauge turned 0.5° and moved 20 mm; joints 15 mm off.
+        let cameras = truth
+            .iter()
+            .enumerate()
+            .map(|(c, t)| {
+                if c == 0 {
+                    return Some(*t);
+                }
+                let turn = Rotation3::from_euler_angles(0.005, -0.006, 0.004 * c as f64);
+                Some(CamPose {
+                    rotation: turn.matrix() * t.rotation,
+                    center: t.center + Vector3::new(20.0, -10.0, 12.0),
+                })
+            })
+            .collect();
+        let mut placement = Placement { cameras, people: Vec::new(), seed: (0, 1) };
+        for (f, scene) in scenes.iter().enumerate() {
+            for (i, joints) in scene.iter().enumerate() {
+                let members = (0..rig.len())
+                    .map(|c| obs.poses[f][c].iter().position(|p| p.index == i))
+                    .collect();
+                let joints =
+                    std::array::from_fn(|j| Some(joints[j] + Vector3::new(15.0, 0.0, -9.0)));
+                placement.people.push(Person { frame: f, members, joints });
+            }
+        }
+        let before = median_error(&obs, &placement);
+        let options = BundleOptions { iterations: 200, cauchy_px: 4.0 };
+        let iterations = adjust_jointly(&obs, &mut placement, &options);
+        let after = median_error(&obs, &placement);
+        assert!(before > 1.0, "the start is off: {before} px");
+        assert!(after < 1e-6, "{after} px after {iterations} iterations");
+        for (c, (found, t)) in placement.cameras.iter().zip(&truth).enumerate() {
+            let found = found.expect("placed");
+            let angle = rotation_angle(&(found.rotation * t.rotation.transpose()));
+            assert!(angle < 1e-8, "camera {c}: {angle} rad off");
+        }
+    }
+}

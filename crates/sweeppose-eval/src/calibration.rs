@@ -278,8 +278,11 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
             (Some(f), _) => format!("failed: {f}"),
             (None, false) => "failed".to_string(),
         };
-        let reference =
-            if real { format!(" {} |", cell(r.reference_worst_median_px, 2)) } else { String::new() };
+        let reference = if real {
+            format!(" {} |", cell(r.reference_worst_median_px, 2))
+        } else {
+            String::new()
+        };
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} |{reference} {} | {:.1} ({}, {}) |\n",
             r.rig,

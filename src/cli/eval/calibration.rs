@@ -13,15 +13,15 @@ use crate::cli::output::{Output, print_report};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use sweeppose_calib::CalibrateOptions;
-use sweeppose_core::rig::Rig;
-use sweeppose_core::synth::scene::SceneConfig;
 use sweeppose_core::pose::Frame;
+use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::Skeleton;
+use sweeppose_core::synth::scene::SceneConfig;
 use sweeppose_eval::calibration::{CalibrationCase, CalibrationRun, calibration_table, real_row};
-use sweeppose_io::detections::{DetectionOptions, read_detections};
 use sweeppose_eval::detector_fit::read_model;
 use sweeppose_eval::speed::scale::spread_cameras;
 use sweeppose_io::calibration::{CalibrationOptions, read_calibration};
+use sweeppose_io::detections::{DetectionOptions, read_detections};
 
 #[derive(clap::Args)]
 pub struct CalibrationArgs {
