@@ -268,7 +268,7 @@ fn solve_from(
         obs.diagonal_px.iter().cloned().fold(0.0, f64::max) * options.max_median_fraction;
     let report = Report {
         cameras,
-        pairs: pair_reports(obs, &pairs),
+        pairs: pair_reports(obs, pairs),
         seed: [
             obs.camera_names[placement.seed.0].clone(),
             obs.camera_names[placement.seed.1].clone(),

@@ -48,8 +48,9 @@ pub struct CalibrationRow {
     /// The report's check (residuals within the limit).
     pub passed: bool,
     pub seconds: f64,
-    /// Of which: the pairs' RANSAC, and the adjustment.
+    /// Of which: the pairs' RANSAC, the placement and the adjustment.
     pub pairs_seconds: Option<f64>,
+    pub placement_seconds: Option<f64>,
     pub adjustment_seconds: Option<f64>,
     /// The error the calibration returned, or the check's.
     pub failure: Option<String>,
@@ -114,6 +115,7 @@ pub fn calibration_row(
         passed: false,
         seconds: 0.0,
         pairs_seconds: None,
+        placement_seconds: None,
         adjustment_seconds: None,
         failure: None,
         reference_worst_median_px: None,
@@ -166,6 +168,7 @@ pub fn real_row(
         passed: false,
         seconds: 0.0,
         pairs_seconds: None,
+        placement_seconds: None,
         adjustment_seconds: None,
         failure: None,
         reference_worst_median_px: sweeppose_calib::check(reference, frames, options)
@@ -192,6 +195,7 @@ fn solve_and_compare(
         }
     };
     row.pairs_seconds = Some(found.report.seconds.pairs);
+    row.placement_seconds = Some(found.report.seconds.placement);
     row.adjustment_seconds = Some(found.report.seconds.adjustment);
     row.worst_median_px = found.report.cameras.iter().map(|c| c.median_px).reduce(f64::max);
     row.least_explained_percent =
@@ -266,10 +270,10 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
     let mut s = String::from(if real {
         "| set | cameras | people (most in a view) | frames | worst rotation ° | worst centre mm | \
          rig span m | scale error % | worst median px | least explained % | reference's worst \
-         median px | check | seconds (pairs, adjustment) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
+         median px | check | seconds (pairs, placement, adjustment) |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
     } else {
         "| rig | cameras | people | frames | worst rotation ° | worst centre mm | rig span m | \
-         scale error % | worst median px | least explained % | check | seconds (pairs, adjustment) |\n\
+         scale error % | worst median px | least explained % | check | seconds (pairs, placement, adjustment) |\n\
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
     });
     for r in rows {
@@ -284,7 +288,7 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
             String::new()
         };
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} |{reference} {} | {:.1} ({}, {}) |\n",
+            "| {} | {} | {} | {} | {} | {} | {:.1} | {} | {} | {} |{reference} {} | {:.1} ({}, {}, {}) |\n",
             r.rig,
             r.cameras,
             r.persons,
@@ -298,6 +302,7 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
             check.replace('|', "/"),
             r.seconds,
             cell(r.pairs_seconds, 1),
+            cell(r.placement_seconds, 1),
             cell(r.adjustment_seconds, 1)
         ));
     }
