@@ -61,6 +61,11 @@ pub struct Args {
     /// calibration) and keep its world frame and scale.
     #[arg(long, conflicts_with_all = ["person_height", "distance"])]
     refine: bool,
+    /// Also solve each camera's frame offset against the first (cameras not
+    /// started together), searched within this many frames either way, and
+    /// solve the rig on the detections shifted by them (offsets in the report).
+    #[arg(long, value_name = "MAX_FRAMES", num_args = 0..=1, default_missing_value = "10")]
+    sync: Option<usize>,
     /// Seed of the RANSAC draws.
     #[arg(long, default_value_t = CalibrateOptions::default().seed)]
     seed: u64,
@@ -108,6 +113,7 @@ impl Args {
             seed: self.seed,
             hypotheses: self.hypotheses,
             refine: self.refine,
+            sync_max_frames: self.sync,
             ..CalibrateOptions::default()
         })
     }
@@ -173,6 +179,15 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     }
     if let Some(cmp) = &comparison {
         println!("scale against the reference: {:.4}", cmp.scale);
+    }
+    if args.sync.is_some() {
+        let offsets: Vec<String> = found
+            .report
+            .cameras
+            .iter()
+            .map(|c| format!("{} {:+}", c.name, c.time_offset_frames))
+            .collect();
+        println!("frame offsets against the first camera: {}", offsets.join(", "));
     }
     println!("scale from {}", found.report.scale_from);
     for w in &found.report.warnings {

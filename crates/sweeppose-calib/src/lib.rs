@@ -11,7 +11,9 @@
 //! -> [`adjust`] (bundle adjustment with a robust loss; people re-associated
 //! with the rig found, then adjusted again)
 //! -> [`world`] (metric scale from human proportions, z up from the floor)
-//! -> [`report`] (per camera residuals and warnings; too large is an error).
+//! -> [`report`] (per camera residuals and warnings; too large is an error);
+//! [`sync`] finds cameras' frame offsets with a rig held, and `calibrate`
+//! solves again on the frames shifted by them.
 //!
 //! [`align`] compares a rig found with a reference one (similarity alignment,
 //! rotation and centre errors), for the acceptance figures and `--reference`.
@@ -26,6 +28,7 @@ pub mod observations;
 pub mod pairs;
 pub mod place;
 pub mod report;
+pub mod sync;
 pub mod world;
 
 pub use error::CalibError;
@@ -78,6 +81,10 @@ pub struct CalibrateOptions {
     /// world frame and scale (the similarity that best maps the solved
     /// centres onto the start's) instead of the floor frame. `scale` is not used.
     pub refine: bool,
+    /// Also solve each camera's frame offset against the first, searched in
+    /// `-n..=n` frames (`None`: the cameras are in step); the frames are
+    /// shifted by the offsets found before the rig is solved again.
+    pub sync_max_frames: Option<usize>,
 }
 
 impl Default for CalibrateOptions {
@@ -94,6 +101,7 @@ impl Default for CalibrateOptions {
             adjust: AdjustOptions::default(),
             seed: 0,
             refine: false,
+            sync_max_frames: None,
         }
     }
 }
@@ -114,6 +122,36 @@ pub struct Calibrated {
 /// A result whose residuals pass the limit is still returned, so that its
 /// report can be kept: call [`Report::check`] before trusting it.
 pub fn calibrate(
+    start: &Rig,
+    frames: &[Frame],
+    options: &CalibrateOptions,
+) -> Result<Calibrated, CalibError> {
+    let Some(max) = options.sync_max_frames else {
+        return calibrate_synchronised(start, frames, options);
+    };
+    // Offsets from each camera's pair with the first (no rig yet), the rig
+    // from the frames shifted by them, then the offsets again with the rig
+    // held and, where they change, the rig again.
+    let mut offsets = sync::pair_offsets(start, frames, max, options)?;
+    let mut found = calibrate_synchronised(start, &sync::shifted(frames, &offsets), options)?;
+    for _ in 0..2 {
+        let next = sync::offsets(&found.rig, &sync::shifted(frames, &offsets), max, options)?;
+        if next.iter().all(|&d| d == 0) {
+            break;
+        }
+        for (o, d) in offsets.iter_mut().zip(next) {
+            *o += d;
+        }
+        found = calibrate_synchronised(start, &sync::shifted(frames, &offsets), options)?;
+    }
+    for (camera, &d) in found.report.cameras.iter_mut().zip(&offsets) {
+        camera.time_offset_frames = d;
+    }
+    Ok(found)
+}
+
+/// [`calibrate`] on frames whose cameras are in step.
+fn calibrate_synchronised(
     start: &Rig,
     frames: &[Frame],
     options: &CalibrateOptions,

@@ -26,7 +26,8 @@ pub struct CameraReport {
     pub joints: usize,
     /// Frames in which it sees at least one of the people.
     pub frames: usize,
-    /// Frame offset against the first camera (0 until `--sync` solves it).
+    /// Frame offset against the first camera: its frame `n + offset` shows
+    /// the first camera's frame `n` (0 unless `--sync` solved it).
     pub time_offset_frames: i64,
     /// Its poses (with enough confident joints to be used) and those that
     /// belong to a person the rig triangulates with other cameras: a camera

@@ -58,6 +58,8 @@ pub struct CalibrationRow {
     /// the same detections (cameras held, people triangulated): how well the
     /// reference itself explains them.
     pub reference_worst_median_px: Option<f64>,
+    /// With `--sync`: each camera's frame offset found (the report's).
+    pub time_offsets: Option<Vec<i64>>,
 }
 
 /// Every case's row.
@@ -119,6 +121,7 @@ pub fn calibration_row(
         adjustment_seconds: None,
         failure: None,
         reference_worst_median_px: None,
+        time_offsets: None,
     };
     let Some(region) = derive_ground_region(&case.rig) else {
         row.failure = Some("no floor area seen by two cameras".into());
@@ -174,6 +177,7 @@ pub fn real_row(
         reference_worst_median_px: sweeppose_calib::check(reference, frames, options)
             .ok()
             .and_then(|r| r.cameras.iter().map(|c| c.median_px).reduce(f64::max)),
+        time_offsets: None,
     };
     solve_and_compare(row, reference, frames, options)
 }
@@ -194,6 +198,10 @@ fn solve_and_compare(
             return row;
         }
     };
+    if options.sync_max_frames.is_some() {
+        row.time_offsets =
+            Some(found.report.cameras.iter().map(|c| c.time_offset_frames).collect());
+    }
     row.pairs_seconds = Some(found.report.seconds.pairs);
     row.placement_seconds = Some(found.report.seconds.placement);
     row.adjustment_seconds = Some(found.report.seconds.adjustment);
@@ -277,8 +285,12 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
     });
     for r in rows {
+        let offsets = r.time_offsets.as_ref().map_or_else(String::new, |o| {
+            let o: Vec<String> = o.iter().map(|d| format!("{d:+}")).collect();
+            format!(", frame offsets found {}", o.join(" "))
+        });
         let check = match (&r.failure, r.passed) {
-            (None, true) => "passed".to_string(),
+            (None, true) => format!("passed{offsets}"),
             (Some(f), _) => format!("failed: {f}"),
             (None, false) => "failed".to_string(),
         };

@@ -55,6 +55,10 @@ pub struct CalibrationArgs {
     /// Leave the real sets (Campus, the Pose2Sim demo, MVOR) out.
     #[arg(long)]
     no_real: bool,
+    /// Also each real set with its last camera's detections shifted by this
+    /// many frames, calibrated with `--sync` (the offset found is in the row).
+    #[arg(long)]
+    sync_shift: Option<i64>,
     /// Leave the synthetic scenes out.
     #[arg(long)]
     no_synthetic: bool,
@@ -159,7 +163,7 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
     let real = if a.no_real { Vec::new() } else { real_sets(&a, out)? };
     let real: Vec<_> = real.into_iter().filter(|(name, _, _)| wanted(name)).collect();
     let bar = out.progress((cases.len() + real.len()) as u64, "calibration");
-    let real_rows = real
+    let mut real_rows: Vec<_> = real
         .iter()
         .map(|(name, rig, frames)| {
             let row = real_row(name, rig, frames, &run.options);
@@ -167,6 +171,17 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
             row
         })
         .collect();
+    if let Some(shift) = a.sync_shift {
+        let options = CalibrateOptions { sync_max_frames: Some(10), ..CalibrateOptions::default() };
+        for (name, rig, frames) in &real {
+            // The last camera's frame n shows the others' frame n - shift.
+            let mut offsets = vec![0; rig.len()];
+            offsets[rig.len() - 1] = -shift;
+            let late = sweeppose_calib::sync::shifted(frames, &offsets);
+            let label = format!("{name}, last camera {shift:+} frames, --sync");
+            real_rows.push(real_row(&label, rig, &late, &options));
+        }
+    }
     let mut table = calibration_table(&cases, &run, &mut |_| bar.inc(1));
     table.real = real_rows;
     bar.finish_and_clear();
