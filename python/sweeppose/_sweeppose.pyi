@@ -394,6 +394,15 @@ class _CameraReport(TypedDict):
     joints: int
     frames: int
     time_offset_frames: int
+    """Its frame n + offset shows the first camera's frame n (0 without sync)."""
+    poses: int
+    poses_explained: int
+    """Its poses that belong to a person triangulated with other cameras."""
+
+class _StageSeconds(TypedDict):
+    pairs: float
+    placement: float
+    adjustment: float
 
 class _PairReport(TypedDict):
     """One camera pair's relative pose as RANSAC found it."""
@@ -414,8 +423,11 @@ class _CalibrationReport(TypedDict):
     scale_from: str
     world_frame: str
     adjustment_rounds: int
+    seconds: _StageSeconds
     limit_px: float
     """The median reprojection error (px) above which a camera fails."""
+    min_explained: float
+    """The share of its poses below which a camera fails."""
     warnings: List[str]
 
 class _CalibrationOptions(TypedDict):
@@ -427,13 +439,15 @@ class _CalibrationOptions(TypedDict):
     hypotheses: int
     seed: int
     refine: bool
+    sync: Optional[int]
 
 _DetectionsArg = Union[_Path, Detections, Sequence[Union[Frame, _Views]]]
 
 class Calibration:
     """What calibrate found: the rig (the start's cameras, poses solved, world mm) and its report.
 
-    ok: every camera's median reprojection error within report["limit_px"]; only
+    ok: every camera's median reprojection error within report["limit_px"] and at least
+    report["min_explained"] of its poses explained; only
     calibrate(..., check=False) returns one that is not (error then says why).
     """
 
@@ -463,6 +477,7 @@ def calibrate(
     hypotheses: Optional[int] = None,
     seed: Optional[int] = None,
     refine: bool = False,
+    sync: Optional[int] = None,
     check: bool = True,
     skeleton: Optional[str] = None,
 ) -> Calibration:
@@ -472,7 +487,8 @@ def calibrate(
     defaults are the command's; None is the library's default (CalibrateOptions::default(),
     not restated here; Calibration.options lists the values used): person_height
     (metres, 0.5 to 2.5) or distance=(cam_a, cam_b, metres) set the scale; refine goes with
-    neither. The same request gives the same rig as the command. Raises sweeppose.Error for
+    neither; sync=N also solves each camera's frame offset within N frames (the report's
+    time_offset_frames). The same request gives the same rig as the command. Raises sweeppose.Error for
     a bad argument (named), input that cannot give a rig, and, with check=True (default),
     residuals past the limit naming the worst camera; check=False returns the Calibration
     with ok False instead. detections: a path, Detections, or Frames / dicts as Pipeline.run.

@@ -28,6 +28,12 @@ needs_campus = pytest.mark.skipif(
 
 
 @pytest.fixture(scope="module")
+
+def timeless(report):
+    """A report without its wall-clock seconds (which differ run to run) or the
+    CLI's --reference additions."""
+    return {k: v for k, v in report.items() if k != "seconds" and not k.startswith("reference")}
+
 def campus_rig():
     return sp.Rig.load(CAMPUS_CALIB)
 
@@ -81,8 +87,9 @@ def test_campus_gives_the_rig_and_report_of_the_cli(campus_calibration, cli_cali
     assert isinstance(cal, sp.Calibration) and isinstance(cal.rig, sp.Rig)
     assert cal.ok and cal.error is None and "ok" in repr(cal) and "NOT" not in repr(cal)
     # The defaults used are the library's (the CLI's help shows the same values).
-    assert set(cal.options) == {"person_height", "distance", "min_confidence", "hypotheses", "seed", "refine"}
+    assert set(cal.options) == {"person_height", "distance", "min_confidence", "hypotheses", "seed", "refine", "sync"}
     assert cal.options["distance"] is None and cal.options["refine"] is False
+    assert cal.options["sync"] is None
     assert 0.5 <= cal.options["person_height"] <= 2.5 and 0 <= cal.options["min_confidence"] < 1
     # The start's names and intrinsics, the poses solved.
     assert cal.rig.cameras == campus_rig.cameras == cli_rig.cameras
@@ -95,7 +102,7 @@ def test_campus_gives_the_rig_and_report_of_the_cli(campus_calibration, cli_cali
     report = cal.report
     assert_report_passes(report)
     # The command's report, with its --reference additions left out: the same figures.
-    assert report == {k: v for k, v in cli_report.items() if not k.startswith("reference")}
+    assert timeless(report) == timeless(cli_report)
     assert cal.report is not report  # a new dict on each access
 
 
@@ -108,7 +115,8 @@ def test_keywords_map_onto_the_cli_flags(campus_rig, cli_calibrate):
     )
     assert cal.ok and cal.error is None
     assert cal.options == dict(
-        person_height=None, distance=("0", "2", 7.5), min_confidence=0.4, hypotheses=300, seed=7, refine=False
+        person_height=None, distance=("0", "2", 7.5), min_confidence=0.4, hypotheses=300, seed=7, refine=False,
+        sync=None,
     )
     cli_rig, cli_report = cli_calibrate(
         "--distance", "0", "2", "7.5", "--min-confidence", "0.4", "--hypotheses", "300", "--seed", "7"
@@ -117,7 +125,7 @@ def test_keywords_map_onto_the_cli_flags(campus_rig, cli_calibrate):
     np.testing.assert_allclose(cal.rig.centers, cli_rig.centers, rtol=0, atol=1e-6)
     c = np.asarray(cal.rig.centers)
     assert np.linalg.norm(c[0] - c[2]) == pytest.approx(7500.0, rel=1e-9)
-    assert cal.report == {k: v for k, v in cli_report.items() if not k.startswith("reference")}
+    assert timeless(cal.report) == timeless(cli_report)
 
 
 @needs_campus
@@ -136,7 +144,7 @@ def test_in_memory_detections_give_the_same_rig(campus_rig, campus_calibration):
     from_dicts = sp.calibrate(campus_rig, [f.views for f in dets])
     np.testing.assert_array_equal(from_dicts.rig.R, cal.rig.R)
     np.testing.assert_array_equal(from_dicts.rig.t, cal.rig.t)
-    assert from_dicts.report == cal.report
+    assert timeless(from_dicts.report) == timeless(cal.report)
 
 
 @needs_campus

@@ -9,39 +9,16 @@
 //! share explained and their residual, as a truncated cost).
 //! People who stand still explain every shift alike; the motion decides.
 
-use sweeppose_core::pose::Frame;
+use sweeppose_core::pose::{Frame, shift_views};
 use sweeppose_core::rig::Rig;
 
 use crate::observations::Observations;
 use crate::pairs::{PairOptions, solve_pair};
 use crate::{CalibError, CalibrateOptions, check};
 
-/// Offset `d` of camera `c` means: its frame `n + d` shows the moment that the
-/// first camera's frame `n` shows.
-///
-/// Returns the frames with every camera's view taken from its own frame
-/// `n + offsets[c]` (empty where that frame is absent), numbered as the first
-/// camera's.
+/// The frames shifted by `offsets` (see [`shift_views`]).
 pub fn shifted(frames: &[Frame], offsets: &[i64]) -> Vec<Frame> {
-    let by_number: std::collections::HashMap<u64, usize> =
-        frames.iter().enumerate().map(|(i, f)| (f.number, i)).collect();
-    frames
-        .iter()
-        .map(|f| Frame {
-            number: f.number,
-            views: (0..f.views.len())
-                .map(|c| {
-                    let d = offsets.get(c).copied().unwrap_or(0);
-                    let source = f.number as i64 + d;
-                    (source >= 0)
-                        .then(|| by_number.get(&(source as u64)))
-                        .flatten()
-                        .map(|&i| frames[i].views.get(c).cloned().unwrap_or_default())
-                        .unwrap_or_default()
-                })
-                .collect(),
-        })
-        .collect()
+    shift_views(frames, offsets)
 }
 
 /// Hypotheses per shift of the rig-free search ([`pair_offsets`]).

@@ -165,6 +165,37 @@ pub fn mpjpe_mm(truth: &Joints, pose: &Pose3d) -> f64 {
     joint_errors_mm(truth, pose).iter().sum::<f64>() / 17.0
 }
 
+
+/// The frames with each camera's views taken from its own frame `n +
+/// offsets[c]` (cameras not started together: camera `c`'s frame `n + d` shows
+/// the moment the first camera's frame `n` shows), numbered as the first
+/// camera's; a view whose source frame is absent is empty. Cameras past the
+/// end of `offsets` are not shifted.
+pub fn shift_views(frames: &[Frame], offsets: &[i64]) -> Vec<Frame> {
+    let by_number: std::collections::HashMap<u64, usize> =
+        frames.iter().enumerate().map(|(i, f)| (f.number, i)).collect();
+    frames
+        .iter()
+        .map(|f| Frame {
+            number: f.number,
+            views: (0..f.views.len())
+                .map(|c| {
+                    let d = offsets.get(c).copied().unwrap_or(0);
+                    if d == 0 {
+                        return f.views[c].clone();
+                    }
+                    let source = f.number as i64 + d;
+                    u64::try_from(source)
+                        .ok()
+                        .and_then(|n| by_number.get(&n))
+                        .and_then(|&i| frames[i].views.get(c).cloned())
+                        .unwrap_or_default()
+                })
+                .collect(),
+        })
+        .collect()
+}
+
 /// The 3D poses of one frame.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Frame3d {

@@ -27,6 +27,7 @@ use crate::rig::PyRig;
 
 /// The options `sweeppose calibrate` makes of the same flags, checked as it
 /// checks them (`Args::options` there), the keywords named as in Python.
+#[allow(clippy::too_many_arguments)] // one per keyword of `calibrate`
 fn calibrate_options(
     rig: &Rig,
     person_height: Option<f64>,
@@ -35,6 +36,7 @@ fn calibrate_options(
     hypotheses: Option<i64>,
     seed: Option<u64>,
     refine: bool,
+    sync: Option<i64>,
 ) -> PyResult<CalibrateOptions> {
     let defaults = CalibrateOptions::default();
     // What clap refuses before the command runs: flags that do not go together.
@@ -87,12 +89,20 @@ fn calibrate_options(
             .ok_or_else(|| value_error(format!("hypotheses {h}: give at least 1")))?,
     };
     let min_confidence = min_confidence_of(min_confidence)?;
+    let sync_max_frames = match sync {
+        None => None,
+        Some(n) => Some(
+            usize::try_from(n)
+                .map_err(|_| value_error(format!("sync {n}: give the frames to search, >= 0")))?,
+        ),
+    };
     Ok(CalibrateOptions {
         scale,
         min_confidence,
         seed: seed.unwrap_or(defaults.seed),
         hypotheses,
         refine,
+        sync_max_frames,
         ..defaults
     })
 }
@@ -129,6 +139,7 @@ fn options_to_python<'py>(
     d.set_item("hypotheses", options.hypotheses)?;
     d.set_item("seed", options.seed)?;
     d.set_item("refine", options.refine)?;
+    d.set_item("sync", options.sync_max_frames)?;
     Ok(d)
 }
 
@@ -360,6 +371,10 @@ impl PyCalibration {
 ///     refine: start from the rig's camera poses (a roughly right board
 ///         calibration) and keep its world frame and scale; not with
 ///         `person_height` or `distance`.
+///     sync: also solve each camera's frame offset against the first,
+///         searched within this many frames either way (`--sync N`; None:
+///         the cameras are in step); the offsets are in the report's
+///         cameras (`time_offset_frames`).
 ///     check: raise when a camera's median reprojection error passes the
 ///         limit (default True, as the command fails); False returns the
 ///         `Calibration` all the same, with `ok` False and `error` saying why.
@@ -389,6 +404,7 @@ impl PyCalibration {
     hypotheses = None,
     seed = None,
     refine = false,
+    sync = None,
     check = true,
     skeleton = None,
 ))]
@@ -403,6 +419,7 @@ pub fn calibrate(
     hypotheses: Option<i64>,
     seed: Option<u64>,
     refine: bool,
+    sync: Option<i64>,
     check: bool,
     skeleton: Option<&str>,
 ) -> PyResult<PyCalibration> {
@@ -414,6 +431,7 @@ pub fn calibrate(
         hypotheses,
         seed,
         refine,
+        sync,
     )?;
     let frames = frames_of(py, rig, detections, skeleton)?;
     let start = Arc::clone(&rig.rig);

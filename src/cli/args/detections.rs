@@ -26,6 +26,11 @@ pub struct DetectionArgs {
     /// A view with more 2D poses than this in one frame is refused.
     #[arg(long, default_value_t = DetectionOptions::default().max_persons)]
     pub max_persons: usize,
+    /// Cameras not started together: CAMERA=FRAMES,... (that camera's frame
+    /// n + FRAMES shows the first camera's frame n, as `calibrate --sync`
+    /// reports it); its detections are shifted to match.
+    #[arg(long, value_delimiter = ',', value_parser = parse_offset)]
+    pub time_offset: Vec<(String, i64)>,
 }
 
 impl DetectionArgs {
@@ -37,6 +42,7 @@ impl DetectionArgs {
             coco_pattern: self.coco_pattern.clone(),
             frames: self.frames.clone(),
             max_persons: self.max_persons,
+            time_offsets: self.time_offset.clone(),
         }
     }
 }
@@ -44,4 +50,14 @@ impl DetectionArgs {
 fn parse_pair(s: &str) -> Result<(String, String), String> {
     let (a, b) = s.split_once('=').ok_or_else(|| format!("'{s}' is not folder=name"))?;
     Ok((a.trim().to_string(), b.trim().to_string()))
+}
+
+fn parse_offset(s: &str) -> Result<(String, i64), String> {
+    let (camera, frames) =
+        s.split_once('=').ok_or_else(|| format!("'{s}' is not CAMERA=FRAMES"))?;
+    let frames: i64 = frames
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}': '{frames}' is not a whole number of frames"))?;
+    Ok((camera.trim().to_string(), frames))
 }

@@ -25,7 +25,7 @@ use std::fmt;
 use std::ops::RangeInclusive;
 use std::path::Path;
 use std::str::FromStr;
-use sweeppose_core::pose::{Detections, Frame, Keypoint2d, Pose2d};
+use sweeppose_core::pose::{Detections, Frame, Keypoint2d, Pose2d, shift_views};
 use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::Skeleton;
 
@@ -97,6 +97,10 @@ pub struct DetectionOptions {
     /// More poses than this in one view of one frame is an error
     /// ([`DEFAULT_MAX_PERSONS`]): matching costs grow with its square.
     pub max_persons: usize,
+    /// Cameras not started together: (rig camera name, frames): that camera's
+    /// frame `n + frames` shows the first camera's frame `n` (as `sweeppose
+    /// calibrate --sync` reports it); its views are shifted to match.
+    pub time_offsets: Vec<(String, i64)>,
 }
 
 impl Default for DetectionOptions {
@@ -108,6 +112,7 @@ impl Default for DetectionOptions {
             coco_pattern: None,
             frames: None,
             max_persons: DEFAULT_MAX_PERSONS,
+            time_offsets: Vec::new(),
         }
     }
 }
@@ -141,6 +146,21 @@ pub fn read_detections(
     if let Some(range) = &options.frames {
         detections.frames.retain(|f| range.contains(&f.number));
         detections.source_frames.retain(|f| range.contains(&f.number));
+    }
+    if !options.time_offsets.is_empty() {
+        let mut offsets = vec![0i64; rig.len()];
+        for (name, d) in &options.time_offsets {
+            let Some(c) = rig.camera_index(name) else {
+                return Err(ReadError::format(
+                    path,
+                    format!("time offset of camera \"{name}\""),
+                    format!("no such camera in the rig ({})", rig.names().join(", ")),
+                ));
+            };
+            offsets[c] = *d;
+        }
+        detections.frames = shift_views(&detections.frames, &offsets);
+        detections.source_frames = shift_views(&detections.source_frames, &offsets);
     }
     // `frames` and `source_frames` hold the same poses per view, so checking
     // one checks both.
