@@ -27,13 +27,13 @@ needs_campus = pytest.mark.skipif(
 )
 
 
-@pytest.fixture(scope="module")
-
 def timeless(report):
     """A report without its wall-clock seconds (which differ run to run) or the
     CLI's --reference additions."""
     return {k: v for k, v in report.items() if k != "seconds" and not k.startswith("reference")}
 
+
+@pytest.fixture(scope="module")
 def campus_rig():
     return sp.Rig.load(CAMPUS_CALIB)
 

@@ -165,7 +165,6 @@ pub fn mpjpe_mm(truth: &Joints, pose: &Pose3d) -> f64 {
     joint_errors_mm(truth, pose).iter().sum::<f64>() / 17.0
 }
 
-
 /// The frames with each camera's views taken from its own frame `n +
 /// offsets[c]` (cameras not started together: camera `c`'s frame `n + d` shows
 /// the moment the first camera's frame `n` shows), numbered as the first
