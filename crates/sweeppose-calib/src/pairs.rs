@@ -323,18 +323,7 @@ pub fn solve_pair(
         }
         (pose, cost) = (next, c);
     }
-    let (matches, inliers, mut distances) = data.matches(&pose, options.inlier_px);
-    if distances.is_empty() {
-        return None;
-    }
-    Some(PairModel {
-        a,
-        b,
-        pose,
-        matches,
-        inlier_joints: inliers.len(),
-        median_px: median(&mut distances),
-    })
+    data.model_at(pose)
 }
 
 /// Cameras `a < b` at a given relative pose (no search): the people it
@@ -346,19 +335,26 @@ pub fn pair_at(
     options: PairOptions,
     pose: RelativePose,
 ) -> Option<PairModel> {
-    let data = pair_data(obs, a, b, options);
-    let (matches, inliers, mut distances) = data.matches(&pose, options.inlier_px);
-    if distances.is_empty() {
-        return None;
+    pair_data(obs, a, b, options).model_at(pose)
+}
+
+impl PairData<'_> {
+    /// The pair at `pose`: its person matches and inliers (`None`: no joint
+    /// within the threshold).
+    fn model_at(&self, pose: RelativePose) -> Option<PairModel> {
+        let (matches, inliers, mut distances) = self.matches(&pose, self.options.inlier_px);
+        if distances.is_empty() {
+            return None;
+        }
+        Some(PairModel {
+            a: self.a,
+            b: self.b,
+            pose,
+            matches,
+            inlier_joints: inliers.len(),
+            median_px: median(&mut distances),
+        })
     }
-    Some(PairModel {
-        a,
-        b,
-        pose,
-        matches,
-        inlier_joints: inliers.len(),
-        median_px: median(&mut distances),
-    })
 }
 
 /// Every pair of cameras, in parallel; pairs with nothing in common are absent.

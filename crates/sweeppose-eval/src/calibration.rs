@@ -62,6 +62,32 @@ pub struct CalibrationRow {
     pub time_offsets: Option<Vec<i64>>,
 }
 
+impl CalibrationRow {
+    /// A row with nothing measured yet.
+    fn new(rig_name: &str, rig: &Rig, persons: usize, frames: usize) -> Self {
+        CalibrationRow {
+            rig: rig_name.into(),
+            cameras: rig.len(),
+            persons,
+            frames,
+            rig_span_mm: span_mm(rig),
+            worst_rotation_deg: None,
+            worst_center_mm: None,
+            scale_error_percent: None,
+            worst_median_px: None,
+            least_explained_percent: None,
+            passed: false,
+            seconds: 0.0,
+            pairs_seconds: None,
+            placement_seconds: None,
+            adjustment_seconds: None,
+            failure: None,
+            reference_worst_median_px: None,
+            time_offsets: None,
+        }
+    }
+}
+
 /// Every case's row.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CalibrationTable {
@@ -103,26 +129,7 @@ pub fn calibration_row(
     seed: u64,
     options: &CalibrateOptions,
 ) -> CalibrationRow {
-    let mut row = CalibrationRow {
-        rig: case.rig_name.clone(),
-        cameras: case.rig.len(),
-        persons: case.persons,
-        frames,
-        rig_span_mm: span_mm(&case.rig),
-        worst_rotation_deg: None,
-        worst_center_mm: None,
-        scale_error_percent: None,
-        worst_median_px: None,
-        least_explained_percent: None,
-        passed: false,
-        seconds: 0.0,
-        pairs_seconds: None,
-        placement_seconds: None,
-        adjustment_seconds: None,
-        failure: None,
-        reference_worst_median_px: None,
-        time_offsets: None,
-    };
+    let mut row = CalibrationRow::new(&case.rig_name, &case.rig, case.persons, frames);
     let Some(region) = derive_ground_region(&case.rig) else {
         row.failure = Some("no floor area seen by two cameras".into());
         return row;
@@ -153,32 +160,12 @@ pub fn real_row(
     frames: &[Frame],
     options: &CalibrateOptions,
 ) -> CalibrationRow {
-    let row = CalibrationRow {
-        rig: name.into(),
-        cameras: reference.len(),
-        persons: frames
-            .iter()
-            .map(|f| f.views.iter().map(Vec::len).max().unwrap_or(0))
-            .max()
-            .unwrap_or(0),
-        frames: frames.len(),
-        rig_span_mm: span_mm(reference),
-        worst_rotation_deg: None,
-        worst_center_mm: None,
-        scale_error_percent: None,
-        worst_median_px: None,
-        least_explained_percent: None,
-        passed: false,
-        seconds: 0.0,
-        pairs_seconds: None,
-        placement_seconds: None,
-        adjustment_seconds: None,
-        failure: None,
-        reference_worst_median_px: sweeppose_calib::check(reference, frames, options)
-            .ok()
-            .and_then(|r| r.cameras.iter().map(|c| c.median_px).reduce(f64::max)),
-        time_offsets: None,
-    };
+    let persons =
+        frames.iter().map(|f| f.views.iter().map(Vec::len).max().unwrap_or(0)).max().unwrap_or(0);
+    let mut row = CalibrationRow::new(name, reference, persons, frames.len());
+    row.reference_worst_median_px = sweeppose_calib::check(reference, frames, options)
+        .ok()
+        .and_then(|r| r.cameras.iter().map(|c| c.median_px).reduce(f64::max));
     solve_and_compare(row, reference, frames, options)
 }
 
