@@ -176,47 +176,16 @@ fn calibrate_synchronised(
         },
     });
     seconds.pairs = clock.elapsed().as_secs_f64();
-    // A wrong seed pair (a relative pose RANSAC got wrong: with many people
-    // and small images, wrong person pairings can agree with a wrong
-    // geometry) gives a rig that fails the check; the next strongest seed is
-    // tried, and of failures the one that explains most is kept (its report).
-    let mut kept: Option<Calibrated> = None;
-    let mut first_error = None;
-    for rank in 0..SEED_TRIES.min(pairs.len().max(1)) {
-        let solved = solve_from(start, frames, &obs, &pairs, &thr, rank, options, seconds, clock);
-        let found = match solved {
-            Ok(found) => found,
-            Err(e) => {
-                first_error.get_or_insert(e);
-                continue;
-            }
-        };
-        if found.report.check().is_ok() {
-            return Ok(found);
-        }
-        let least = |c: &Calibrated| {
-            c.report.cameras.iter().map(|r| r.explained_fraction()).fold(1.0, f64::min)
-        };
-        if kept.as_ref().is_none_or(|k| least(&found) > least(k)) {
-            kept = Some(found);
-        }
-    }
-    match (kept, first_error) {
-        (Some(found), _) => Ok(found),
-        (None, Some(e)) => Err(e),
-        (None, None) => Err(CalibError::Input("no camera pair to start from".into())),
-    }
+    // Only the strongest pair seeds the placement. Measured on the synthetic
+    // sets of `sweeppose eval calibration`: trying the second and third
+    // strongest where the first gives a rig the check refuses turned a
+    // refused wrong rig (Campus, 6 people) into a wrong rig the check
+    // accepts, while rescuing one refused case (the dome cut to 8 cameras, 3
+    // people); a refusal is the better answer.
+    solve_from(start, frames, &obs, &pairs, &thr, options, seconds, clock)
 }
 
-/// Seed pairs tried, strongest first, until one gives a rig that passes.
-///
-/// One: measured on the synthetic sets of `sweeppose eval calibration`, a
-/// second and third seed turned a wrong rig the check refused (Campus, 6
-/// people) into a wrong rig it accepts, while rescuing one refused case
-/// (the dome cut to 8 cameras, 3 people); a refusal is the better answer.
-pub const SEED_TRIES: usize = 1;
-
-/// The rest of [`calibrate`] from the `rank`-th strongest seed pair.
+/// The rest of [`calibrate`]: placement, adjustment, world frame, report.
 #[allow(clippy::too_many_arguments)]
 fn solve_from(
     start: &Rig,
@@ -224,13 +193,12 @@ fn solve_from(
     obs: &Observations,
     pairs: &[pairs::PairModel],
     thr: &[f64],
-    rank: usize,
     options: &CalibrateOptions,
     mut seconds: report::StageSeconds,
     clock: std::time::Instant,
 ) -> Result<Calibrated, CalibError> {
     let thr = thr.to_vec();
-    let Some(mut placement) = place::place(obs, pairs, &thr, rank) else {
+    let Some(mut placement) = place::place(obs, pairs, &thr) else {
         let best = pairs.iter().map(|p| p.inlier_joints).max().unwrap_or(0);
         return Err(CalibError::Input(format!(
             "no pair of cameras shares enough sightings of the people: the best pair has \

@@ -167,18 +167,11 @@ fn rotation_via(pair: &PairModel, p: &CamPose, c: usize) -> Matrix3<f64> {
     }
 }
 
-/// Builds the placement from the `rank`-th strongest pair (0: the
-/// strongest); cameras that cannot be placed stay `None`.
-pub fn place(
-    obs: &Observations,
-    pairs: &[PairModel],
-    thr_px: &[f64],
-    rank: usize,
-) -> Option<Placement> {
+/// Builds the placement from the strongest pair (the first of equals);
+/// cameras that cannot be placed stay `None`.
+pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<Placement> {
     let n = obs.cameras();
-    let mut ranked: Vec<&PairModel> = pairs.iter().collect();
-    ranked.sort_by_key(|p| std::cmp::Reverse(p.inlier_joints));
-    let seed = *ranked.get(rank)?;
+    let seed = pairs.iter().min_by_key(|p| std::cmp::Reverse(p.inlier_joints))?;
     if seed.inlier_joints < MIN_PAIR_INLIERS {
         return None;
     }

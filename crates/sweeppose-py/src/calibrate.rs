@@ -22,7 +22,7 @@ use sweeppose_io::detections::{DetectionOptions, read_detections as io_read_dete
 
 use crate::convert::{parse_skeleton, views_from_dict};
 use crate::errors::{calib_error, guard, read_error, value_error};
-use crate::frames::{PyDetections, PyFrame};
+use crate::frames::{Frames, PyDetections, PyFrame};
 use crate::rig::PyRig;
 
 /// The options `sweeppose calibrate` makes of the same flags, checked as it
@@ -159,22 +159,6 @@ fn distance_of(obj: &Bound<'_, PyAny>) -> PyResult<(String, String, f64)> {
     let name = |o: &Bound<'_, PyAny>| o.extract::<String>().map_err(|_| value_error(usage));
     let metres = m.extract::<f64>().map_err(|_| value_error(usage))?;
     Ok((name(a)?, name(b)?, metres))
-}
-
-/// Frames of detections as the solver takes them: shared with a
-/// `Detections`, or read or made here.
-enum Frames {
-    Shared(Arc<Vec<Frame>>),
-    Owned(Vec<Frame>),
-}
-
-impl Frames {
-    fn as_slice(&self) -> &[Frame] {
-        match self {
-            Frames::Shared(f) => f,
-            Frames::Owned(f) => f,
-        }
-    }
 }
 
 /// The frames `detections` gives for `rig`, as `Pipeline.run` takes them, or

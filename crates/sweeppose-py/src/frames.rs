@@ -372,3 +372,19 @@ pub fn write(
         .map_err(|f| f.into_py(io_error))?;
     Ok(written.iter().map(|p| p.display().to_string()).collect())
 }
+
+/// Frames of detections as the library takes them (`Pipeline.run`,
+/// `calibrate`): shared with a `Detections`, or read or made for the call.
+pub(crate) enum Frames {
+    Shared(Arc<Vec<Frame>>),
+    Owned(Vec<Frame>),
+}
+
+impl Frames {
+    pub(crate) fn as_slice(&self) -> &[Frame] {
+        match self {
+            Frames::Shared(f) => f,
+            Frames::Owned(f) => f,
+        }
+    }
+}

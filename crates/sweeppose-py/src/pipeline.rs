@@ -13,7 +13,7 @@ use sweeppose_core::skeleton::Skeleton;
 
 use crate::convert::{parse_skeleton, views_from_dict};
 use crate::errors::{guard, options_error, pipeline_error, value_error};
-use crate::frames::{PyDetections, PyFrame, PyFrame3d};
+use crate::frames::{Frames, PyDetections, PyFrame, PyFrame3d};
 use crate::options::{PyOptions, to_python, with_kwargs};
 use crate::rig::PyRig;
 use crate::stream::PyStream;
@@ -69,21 +69,6 @@ pub(crate) fn options_of(
         options.method = Method::LearningFree;
     }
     Ok(options)
-}
-
-/// Frames as `run` takes them: shared with a `Detections`, or made here.
-enum Frames {
-    Shared(Arc<Vec<Frame>>),
-    Owned(Vec<Frame>),
-}
-
-impl Frames {
-    fn as_slice(&self) -> &[Frame] {
-        match self {
-            Frames::Shared(f) => f,
-            Frames::Owned(f) => f,
-        }
-    }
 }
 
 /// The method set up for one rig: lifts frames of 2D detections (a dict of
