@@ -35,7 +35,7 @@ pub use error::CalibError;
 
 use nalgebra::Point3;
 use sweeppose_core::camera::Camera;
-use sweeppose_core::pose::Frame;
+use sweeppose_core::pose::{Frame, shift_views};
 use sweeppose_core::rig::Rig;
 
 use crate::adjust::AdjustOptions;
@@ -133,16 +133,16 @@ pub fn calibrate(
     // from the frames shifted by them, then the offsets again with the rig
     // held and, where they change, the rig again.
     let mut offsets = sync::pair_offsets(start, frames, max, options)?;
-    let mut found = calibrate_synchronised(start, &sync::shifted(frames, &offsets), options)?;
+    let mut found = calibrate_synchronised(start, &shift_views(frames, &offsets), options)?;
     for _ in 0..2 {
-        let next = sync::offsets(&found.rig, &sync::shifted(frames, &offsets), max, options)?;
+        let next = sync::offsets(&found.rig, &shift_views(frames, &offsets), max, options)?;
         if next.iter().all(|&d| d == 0) {
             break;
         }
         for (o, d) in offsets.iter_mut().zip(next) {
             *o += d;
         }
-        found = calibrate_synchronised(start, &sync::shifted(frames, &offsets), options)?;
+        found = calibrate_synchronised(start, &shift_views(frames, &offsets), options)?;
     }
     for (camera, &d) in found.report.cameras.iter_mut().zip(&offsets) {
         camera.time_offset_frames = d;

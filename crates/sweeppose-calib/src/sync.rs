@@ -16,11 +16,6 @@ use crate::observations::Observations;
 use crate::pairs::{PairOptions, solve_pair};
 use crate::{CalibError, CalibrateOptions, check};
 
-/// The frames shifted by `offsets` (see [`shift_views`]).
-pub fn shifted(frames: &[Frame], offsets: &[i64]) -> Vec<Frame> {
-    shift_views(frames, offsets)
-}
-
 /// Hypotheses per shift of the rig-free search ([`pair_offsets`]).
 const PAIR_HYPOTHESES: usize = 300;
 
@@ -55,7 +50,7 @@ pub fn pair_offsets(
                     ],
                 })
                 .collect();
-            let moved = shifted(&cut, &[0, d]);
+            let moved = shift_views(&cut, &[0, d]);
             let obs = Observations::new(&sub, &moved, options.min_confidence)?;
             let both = obs.poses.iter().filter(|v| !v[0].is_empty() && !v[1].is_empty()).count();
             let thr = 0.5 * (obs.diagonal_px[0] + obs.diagonal_px[1]) * options.inlier_fraction;
@@ -128,7 +123,7 @@ pub fn offsets(
             for d in shifts {
                 let mut trial = found[..kept].to_vec();
                 trial[c] = d;
-                let report = check(&sub, &shifted(&cut, &trial), options)?;
+                let report = check(&sub, &shift_views(&cut, &trial), options)?;
                 let cost = truncated_cost(&report.cameras[c], report.limit_px);
                 if best.is_none_or(|(b, _)| cost < b) {
                     best = Some((cost, d));

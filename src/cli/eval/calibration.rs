@@ -177,7 +177,7 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
             // The last camera's frame n shows the others' frame n - shift.
             let mut offsets = vec![0; rig.len()];
             offsets[rig.len() - 1] = -shift;
-            let late = sweeppose_calib::sync::shifted(frames, &offsets);
+            let late = sweeppose_core::pose::shift_views(frames, &offsets);
             let label = format!("{name}, last camera {shift:+} frames, --sync");
             real_rows.push(real_row(&label, rig, &late, &options));
         }
