@@ -53,12 +53,25 @@ pub struct Args {
     /// Draw the scaling table's cost against cameras and people as this PNG.
     #[arg(long)]
     scale_png: Option<PathBuf>,
-    /// The scaling table with `--reference-views K` on top of the defaults.
-    #[arg(long, value_name = "K")]
-    scale_reference_views: Option<usize>,
+    /// The scaling table with these options on top of the defaults: a JSON
+    /// object of the method's options (the Python keywords, as in an
+    /// `--options` file), e.g. '{"reference_views": 8}'.
+    #[arg(long, value_name = "JSON")]
+    scale_options: Option<String>,
+    /// Only these cells of the scaling table, as CAMERAS,PEOPLE (repeat or
+    /// separate by ';'): e.g. '31,8;5,8'.
+    #[arg(long, value_name = "CAMERAS,PEOPLE", value_delimiter = ';', value_parser = parse_cell)]
+    scale_cells: Vec<(usize, usize)>,
     /// The fitted detector model the scaling table's scenes are seen with.
     #[arg(long, default_value = "models/detector-noise.json")]
     detector: PathBuf,
+}
+
+fn parse_cell(s: &str) -> Result<(usize, usize), String> {
+    let (c, p) = s.split_once(',').ok_or_else(|| format!("'{s}' is not CAMERAS,PEOPLE"))?;
+    let c: usize = c.trim().parse().map_err(|_| format!("'{c}' is not a camera count"))?;
+    let p: usize = p.trim().parse().map_err(|_| format!("'{p}' is not a people count"))?;
+    Ok((c, p))
 }
 
 fn parse_frame(s: &str) -> Result<(usize, usize), String> {
@@ -93,21 +106,52 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         || args.scale_calibration.display().to_string(),
         |n| n.to_string_lossy().into_owned(),
     );
-    let cells = (SCALE_CAMERAS.len() * SCALE_PEOPLE.len()) as u64;
-    let bar = out.progress(cells, "scale");
-    let report = scale(
-        &rig,
-        &name,
-        &clips,
-        &observation,
-        &Options { reference_views: args.scale_reference_views, ..Options::default() },
-        args.scale_frames,
-        &SCALE_CAMERAS,
-        &SCALE_PEOPLE,
-        1,
-        &mut |_| bar.inc(1),
-    )?;
-    bar.finish_and_clear();
+    let options: Options = match &args.scale_options {
+        Some(json) => serde_json::from_str(json)
+            .map_err(|e| anyhow::anyhow!("--scale-options: {e}"))?,
+        None => Options::default(),
+    };
+    let report = if args.scale_cells.is_empty() {
+        let bar = out.progress((SCALE_CAMERAS.len() * SCALE_PEOPLE.len()) as u64, "scale");
+        let report = scale(
+            &rig,
+            &name,
+            &clips,
+            &observation,
+            &options,
+            args.scale_frames,
+            &SCALE_CAMERAS,
+            &SCALE_PEOPLE,
+            1,
+            &mut |_| bar.inc(1),
+        )?;
+        bar.finish_and_clear();
+        report
+    } else {
+        // Cell by cell, each with the seed and people the whole table gives it.
+        let bar = out.progress(args.scale_cells.len() as u64, "scale");
+        let mut whole: Option<sweeppose_eval::speed::scale::ScaleReport> = None;
+        for &(c, p) in &args.scale_cells {
+            let one = scale(
+                &rig,
+                &name,
+                &clips,
+                &observation,
+                &options,
+                args.scale_frames,
+                &[c],
+                &[p],
+                1,
+                &mut |_| bar.inc(1),
+            )?;
+            match &mut whole {
+                Some(w) => w.cells.extend(one.cells),
+                None => whole = Some(one),
+            }
+        }
+        bar.finish_and_clear();
+        whole.ok_or_else(|| anyhow::anyhow!("--scale-cells: no cell given"))?
+    };
     if let Some(path) = &args.scale_png {
         let points: Vec<_> = report
             .cells

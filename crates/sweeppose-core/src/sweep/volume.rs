@@ -54,6 +54,39 @@ pub struct SweepParams {
 /// No reference pose matched at this plane.
 const UNMATCHED: u32 = u32::MAX;
 
+/// Planes matched together, against one bound per pose
+/// ([`Sweeper::match_planes`]): small enough that the target's projections
+/// over a block stay near one spot, large enough to keep the loops long.
+const BLOCK: usize = 16;
+
+/// An axis-aligned box of image points, and the weight of the points in it
+/// (the matching's: confidences, or one per joint).
+#[derive(Debug, Clone, Copy)]
+struct PoseBox {
+    min: [f64; 2],
+    max: [f64; 2],
+    weight: f64,
+}
+
+impl PoseBox {
+    const EMPTY: PoseBox =
+        PoseBox { min: [f64::INFINITY; 2], max: [f64::NEG_INFINITY; 2], weight: 0.0 };
+
+    fn add(&mut self, x: f64, y: f64, weight: f64) {
+        self.min = [self.min[0].min(x), self.min[1].min(y)];
+        self.max = [self.max[0].max(x), self.max[1].max(y)];
+        self.weight += weight;
+    }
+
+    /// The squared distance between the nearest points of two boxes (0
+    /// where they overlap).
+    fn gap2(&self, other: &PoseBox) -> f64 {
+        let gap = |a: usize| (self.min[a] - other.max[a]).max(other.min[a] - self.max[a]).max(0.0);
+        let (x, y) = (gap(0), gap(1));
+        x * x + y * y
+    }
+}
+
 /// Reusable buffers: one per thread, no allocation per plane or pose.
 /// `[J, D]` buffers are joint-major rows of planes.
 #[derive(Debug, Default)]
@@ -75,6 +108,10 @@ pub struct Sweeper {
     cost: Vec<f64>,
     best_cost: Vec<f64>,
     best: Vec<u32>,
+    /// Per reference pose: its box over the joints the target has; the
+    /// poses of one block by their gap to the target's box.
+    boxes: Vec<PoseBox>,
+    order: Vec<(f64, u32)>,
     /// `[D]`: the matched pose's keypoint of one joint (confidence 0: none).
     mx: Vec<f64>,
     my: Vec<f64>,
@@ -253,53 +290,146 @@ impl Sweeper {
 
     /// Sets `best[i]` to the reference pose nearest to the projected target
     /// joints at plane `i`, or [`UNMATCHED`] when none is within
-    /// [`MATCH_GATE_PX2`].
+    /// [`MATCH_GATE_PX2`]: the first such pose in the view's order where
+    /// two are equally near.
+    ///
+    /// Planes go in blocks of [`BLOCK`]. In a block, a pose's cost is at
+    /// least what the gap between its bounding box and that of the projected
+    /// target joints allows ([`Sweeper::lower_bound`]), so poses are tried
+    /// nearest box first and one whose bound exceeds the block's best cost at
+    /// every plane, or the gate, is passed over: in a crowd most of a view's
+    /// poses are far from the target's rays at any one depth, and the work
+    /// grows with the poses near them, not with all of them. The result is
+    /// the exhaustive search's, bit for bit (the tests hold it to the plain
+    /// sweep).
     #[inline(always)]
     fn match_planes(&mut self, poses: &[Pose2d], planes: usize, matching: Matching) {
         self.best_cost.fill(f64::INFINITY);
         self.best.fill(UNMATCHED);
-        for (r, pose) in poses.iter().enumerate() {
-            self.cost.fill(0.0);
-            let mut weight = 0.0;
-            let rows = self.px.chunks_exact(planes).zip(self.py.chunks_exact(planes));
-            for ((k, &present), (px, py)) in pose.keypoints.iter().zip(&self.present).zip(rows) {
-                if !(k.is_present() && present) {
+        // Each pose's box and weight over the joints both sides have.
+        self.boxes.clear();
+        for pose in poses {
+            let mut b = PoseBox::EMPTY;
+            for (k, &present) in pose.keypoints.iter().zip(&self.present) {
+                if k.is_present() && present {
+                    b.add(k.x, k.y, match matching {
+                        Matching::ReleaseWeightedSquared => k.confidence,
+                        Matching::PaperSumDistance => 1.0,
+                    });
+                }
+            }
+            self.boxes.push(b);
+        }
+        let mut start = 0;
+        while start < planes {
+            let end = (start + BLOCK).min(planes);
+            let target = self.projected_box(planes, start..end);
+            self.order.clear();
+            self.order.extend(
+                self.boxes
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, b)| b.weight > 0.0)
+                    .map(|(r, b)| (b.gap2(&target), r as u32)),
+            );
+            // NaN gaps (never from finite input) sort last and are tried.
+            self.order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            for i in 0..self.order.len() {
+                let (gap2, r) = self.order[i];
+                let weight = self.boxes[r as usize].weight;
+                let (cost_bound, d2_bound) = Sweeper::lower_bound(gap2, weight, matching);
+                let worst = self.best_cost[start..end].iter().fold(0.0f64, |m, &c| m.max(c));
+                // Margins for rounding: a pose is passed over only when its
+                // bound clears the mark by more than arithmetic could err.
+                if d2_bound > MATCH_GATE_PX2 * (1.0 + 1e-9) || cost_bound > worst * (1.0 + 1e-9) {
                     continue;
                 }
-                let cells = self.cost.iter_mut().zip(px).zip(py);
-                match matching {
-                    Matching::ReleaseWeightedSquared => {
-                        weight += k.confidence;
-                        for ((c, x), y) in cells {
-                            *c += k.confidence * ((x - k.x) * (x - k.x) + (y - k.y) * (y - k.y));
-                        }
+                self.match_block(&poses[r as usize], r, weight, start..end, planes, matching);
+            }
+            start = end;
+        }
+    }
+
+    /// The box of the present target joints' projections at planes `range`.
+    #[inline(always)]
+    fn projected_box(&self, planes: usize, range: std::ops::Range<usize>) -> PoseBox {
+        let mut b = PoseBox::EMPTY;
+        let rows = self.px.chunks_exact(planes).zip(self.py.chunks_exact(planes));
+        for ((px, py), &present) in rows.zip(&self.present) {
+            if !present {
+                continue;
+            }
+            for (&x, &y) in px[range.clone()].iter().zip(&py[range.clone()]) {
+                b.add(x, y, 1.0);
+            }
+        }
+        b
+    }
+
+    /// The least matching cost and mean squared distance a pose of this
+    /// weight can have when every joint is at least `gap2.sqrt()` away.
+    fn lower_bound(gap2: f64, weight: f64, matching: Matching) -> (f64, f64) {
+        match matching {
+            // sum c d² >= W g², cost = sum / (W + EPS).
+            Matching::ReleaseWeightedSquared => {
+                let c = gap2 * weight / (weight + EPS);
+                (c, c)
+            }
+            // sum d >= n g; the gate reads (sum / n)² >= g².
+            Matching::PaperSumDistance => (gap2.sqrt() * weight, gap2),
+        }
+    }
+
+    /// Matches pose `r` at the planes of `range`: its cost there, and the
+    /// best so far replaced where it is lower (or equal and `r` comes first).
+    #[inline(always)]
+    fn match_block(
+        &mut self,
+        pose: &Pose2d,
+        r: u32,
+        weight: f64,
+        range: std::ops::Range<usize>,
+        planes: usize,
+        matching: Matching,
+    ) {
+        let cost = &mut self.cost[range.clone()];
+        cost.fill(0.0);
+        let rows = self.px.chunks_exact(planes).zip(self.py.chunks_exact(planes));
+        for ((k, &present), (px, py)) in pose.keypoints.iter().zip(&self.present).zip(rows) {
+            if !(k.is_present() && present) {
+                continue;
+            }
+            let cells = cost.iter_mut().zip(&px[range.clone()]).zip(&py[range.clone()]);
+            match matching {
+                Matching::ReleaseWeightedSquared => {
+                    for ((c, x), y) in cells {
+                        *c += k.confidence * ((x - k.x) * (x - k.x) + (y - k.y) * (y - k.y));
                     }
-                    Matching::PaperSumDistance => {
-                        weight += 1.0;
-                        for ((c, x), y) in cells {
-                            *c += ((x - k.x) * (x - k.x) + (y - k.y) * (y - k.y)).sqrt();
-                        }
+                }
+                Matching::PaperSumDistance => {
+                    for ((c, x), y) in cells {
+                        *c += ((x - k.x) * (x - k.x) + (y - k.y) * (y - k.y)).sqrt();
                     }
                 }
             }
-            if weight == 0.0 {
-                continue;
-            }
-            let r = r as u32;
-            let cells = self.cost.iter().zip(&mut self.best_cost).zip(&mut self.best);
-            // Both costs gate on the same mean squared distance.
-            for ((&sum, best_cost), best) in cells {
-                let (cost, mean_d2) = match matching {
-                    Matching::ReleaseWeightedSquared => {
-                        let c = sum / (weight + EPS);
-                        (c, c)
-                    }
-                    Matching::PaperSumDistance => (sum, (sum / weight) * (sum / weight)),
-                };
-                let better = mean_d2 <= MATCH_GATE_PX2 && cost < *best_cost;
-                *best_cost = if better { cost } else { *best_cost };
-                *best = if better { r } else { *best };
-            }
+        }
+        let cells = cost
+            .iter()
+            .zip(&mut self.best_cost[range.clone()])
+            .zip(&mut self.best[range]);
+        // Both costs gate on the same mean squared distance.
+        for ((&sum, best_cost), best) in cells {
+            let (cost, mean_d2) = match matching {
+                Matching::ReleaseWeightedSquared => {
+                    let c = sum / (weight + EPS);
+                    (c, c)
+                }
+                Matching::PaperSumDistance => (sum, (sum / weight) * (sum / weight)),
+            };
+            let nearer = cost < *best_cost || (cost == *best_cost && r < *best);
+            let better = mean_d2 <= MATCH_GATE_PX2 && nearer;
+            *best_cost = if better { cost } else { *best_cost };
+            *best = if better { r } else { *best };
         }
     }
 
@@ -446,7 +576,8 @@ mod tests {
     }
 
     /// A Shelf frame with lens distortion, missing joints, uneven
-    /// confidences, a pose far outside every image and an empty view.
+    /// confidences, a pose far outside every image, an empty view and a
+    /// crowd.
     fn hard_scene(distortion: Distortion) -> (crate::rig::Rig, crate::pose::Frame) {
         let mut rig = shelf_rig();
         for cam in &mut rig.cameras {
@@ -467,6 +598,23 @@ mod tests {
         }
         frame.views[1].push(far);
         frame.views[3].clear();
+        // A crowd in the reference views: people shifted up to a few hundred
+        // pixels, and one exact copy (two poses equally near: the first wins).
+        for v in [1, 4] {
+            let people = frame.views[v].clone();
+            for (i, pose) in people.iter().cycle().take(40).enumerate() {
+                let mut other = pose.clone();
+                let (dx, dy) = if i == 0 {
+                    (0.0, 0.0)
+                } else {
+                    (rng.random_range(-400.0..400.0), rng.random_range(-300.0..300.0))
+                };
+                for k in &mut other.keypoints {
+                    (k.x, k.y) = (k.x + dx, k.y + dy);
+                }
+                frame.views[v].push(other);
+            }
+        }
         (rig, frame)
     }
 
