@@ -107,8 +107,9 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         |n| n.to_string_lossy().into_owned(),
     );
     let options: Options = match &args.scale_options {
-        Some(json) => serde_json::from_str(json)
-            .map_err(|e| anyhow::anyhow!("--scale-options: {e}"))?,
+        Some(json) => {
+            serde_json::from_str(json).map_err(|e| anyhow::anyhow!("--scale-options: {e}"))?
+        }
         None => Options::default(),
     };
     let report = if args.scale_cells.is_empty() {

@@ -11,6 +11,12 @@
 //! `--quiet`, one line on stderr gives the latency per frame (from the line
 //! read to its output flushed; p50 and p99, ms) and the frames per second of
 //! processing (waiting for input not counted).
+//!
+//! A frame's work is bounded (`core::budget`): at most `--max-poses-per-view`
+//! poses of a view go in, and with `--max-latency-ms` the model's fast
+//! variant and then fewer poses where the frame would not fit; a line whose
+//! frame was not run whole says what it left out (`"dropped"`), stderr says
+//! the first such frame and, at the end, how many there were.
 
 use super::args::{MethodArgs, RigArgs, TrackArgs};
 use super::output::{Output, note_planes};
@@ -53,6 +59,15 @@ pub struct Args {
     /// Output format on stdout.
     #[arg(long, value_enum, default_value = "jsonl")]
     format: StreamFormat,
+    /// A latency budget per frame, ms: where the model would take longer,
+    /// the model's fast variant runs, then fewer poses per view (the least
+    /// confident left out); each line says what its frame left out.
+    #[arg(long, value_name = "MS")]
+    max_latency_ms: Option<f64>,
+    /// Poses of one view that go into the method at most (the least
+    /// confident beyond are left out, and said): a bound on any frame's work.
+    #[arg(long, value_name = "N", default_value_t = sweeppose_core::budget::STREAM_MAX_POSES_PER_VIEW)]
+    max_poses_per_view: usize,
 }
 
 impl Args {
@@ -91,7 +106,27 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         ..DetectionOptions::default()
     };
     let mut parser = LineParser::new(rig, &options);
-    let mut stream = pipeline.stream();
+    let budget = budget(&args)?;
+    // The fast variant, for a time budget to fall back on where it exists.
+    let asked = args.options();
+    let fast = if budget.max_latency_ms.is_some()
+        && !asked.fast
+        && asked.method == sweeppose_core::Method::Sweep
+    {
+        match super::args::pipeline(&Options { fast: true, ..asked }, rig) {
+            Ok(p) => Some(std::sync::Arc::new(p)),
+            Err(e) => {
+                out.note(&format!(
+                    "warning: --max-latency-ms: no fast model to fall back on ({e}); frames over the budget leave poses out"
+                ));
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let mut stream = pipeline.stream().with_budget(budget, fast);
+    let mut reduced = Reduced::default();
     let stdout = std::io::stdout().lock();
     let mut writer: Box<dyn PoseWriter> = match args.format {
         StreamFormat::Jsonl => Box::new(JsonlWriter::flushing(stdout)),
@@ -136,7 +171,14 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
                 continue;
             }
         };
-        writer.write_frame(&poses, Skeleton::Coco17).context("writing stdout")?;
+        let dropped = stream.dropped();
+        let note = (!dropped.is_empty()).then(|| dropped_note(dropped, rig));
+        if let Some(note) = &note {
+            reduced.add(dropped, poses.number, note, out);
+        }
+        writer
+            .write_frame_noted(&poses, Skeleton::Coco17, note.as_ref().map(|n| ("dropped", n)))
+            .context("writing stdout")?;
         latencies.push(started.elapsed());
     }
     writer.finish().context("writing stdout")?;
@@ -150,7 +192,66 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
         percentile(&latencies, 0.99).as_secs_f64() * 1e3,
         latencies.len() as f64 / busy.as_secs_f64().max(1e-9)
     ));
+    if reduced.frames > 0 {
+        out.note(&format!(
+            "stream: {} frames not run whole ({} on the fast model, {} poses left out)",
+            reduced.frames, reduced.fast, reduced.poses
+        ));
+    }
     Ok(())
+}
+
+/// The budget the flags ask for.
+fn budget(args: &Args) -> anyhow::Result<sweeppose_core::budget::FrameBudget> {
+    if let Some(ms) = args.max_latency_ms {
+        anyhow::ensure!(ms > 0.0 && ms.is_finite(), "--max-latency-ms must be a positive number");
+    }
+    anyhow::ensure!(args.max_poses_per_view >= 1, "--max-poses-per-view must be at least 1");
+    Ok(sweeppose_core::budget::FrameBudget {
+        max_poses_per_view: args.max_poses_per_view,
+        max_latency_ms: args.max_latency_ms,
+    })
+}
+
+/// A frame's `dropped` as its line says it: cameras by name.
+fn dropped_note(
+    dropped: &sweeppose_core::budget::Dropped,
+    rig: &sweeppose_core::Rig,
+) -> serde_json::Value {
+    let poses: serde_json::Map<String, serde_json::Value> =
+        dropped.poses.iter().map(|&(c, n)| (rig.cameras[c].name.clone(), n.into())).collect();
+    let mut note = serde_json::json!({ "fast_model": dropped.fast_model, "poses": poses });
+    if let Some(ms) = dropped.planned_ms {
+        note["planned_ms"] = ((ms * 100.0).round() / 100.0).into();
+    }
+    note
+}
+
+/// Frames not run whole, for the summary; the first is said when it happens.
+#[derive(Default)]
+struct Reduced {
+    frames: usize,
+    fast: usize,
+    poses: usize,
+}
+
+impl Reduced {
+    fn add(
+        &mut self,
+        dropped: &sweeppose_core::budget::Dropped,
+        frame: u64,
+        note: &serde_json::Value,
+        out: Output,
+    ) {
+        if self.frames == 0 {
+            out.note(&format!(
+                "warning: frame {frame}: not run whole: {note} (said on every such line; a summary at the end)"
+            ));
+        }
+        self.frames += 1;
+        self.fast += usize::from(dropped.fast_model);
+        self.poses += dropped.pose_count();
+    }
 }
 
 #[cfg(test)]

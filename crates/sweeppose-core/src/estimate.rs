@@ -194,6 +194,11 @@ impl<R: DepthReader> Estimator<R> {
         &self.rig
     }
 
+    /// Per target camera, the cameras it is swept against.
+    pub(crate) fn references(&self) -> &[Vec<bool>] {
+        &self.references
+    }
+
     /// The depth reader (networks or learning-free).
     pub fn reader(&self) -> &R {
         &self.reader

@@ -47,6 +47,7 @@
 //! [`Pipeline`] that runs them in order.
 //! Depends on nalgebra, rayon, serde, safetensors, rand and thiserror only.
 
+pub mod budget;
 pub mod camera;
 pub mod config;
 pub mod estimate;

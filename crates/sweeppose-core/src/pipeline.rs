@@ -27,6 +27,7 @@ use std::sync::Arc;
 
 use rayon::prelude::*;
 
+use crate::budget::{Dropped, FrameBudget, Planner, most_confident};
 use crate::config::SweepConfig;
 use crate::estimate::{
     DepthReader, DepthReading, EstimateError, Estimator, LearningFree, Workspace,
@@ -598,7 +599,10 @@ impl Pipeline {
 }
 
 /// The state of a live stream ([`Pipeline::stream`]): work buffers reused
-/// from frame to frame, and the tracks.
+/// from frame to frame, the tracks, and what a frame may spend
+/// ([`crate::budget`]: at most [`crate::budget::STREAM_MAX_POSES_PER_VIEW`] poses of a view
+/// unless [`Stream::with_budget`] says otherwise; what a frame left out is
+/// [`Stream::dropped`]).
 ///
 /// `P` is how the stream holds its pipeline: `&Pipeline` (what
 /// [`Pipeline::stream`] gives), or an owning form (`Pipeline`,
@@ -608,18 +612,43 @@ pub struct Stream<P> {
     pipeline: P,
     workspace: Workspace,
     tracker: Option<Tracker>,
+    planner: Planner,
+    /// The same method with the model's fast variant, for a time budget.
+    fast: Option<Arc<Pipeline>>,
+    dropped: Dropped,
 }
 
 impl<P: Borrow<Pipeline>> Stream<P> {
     /// A stream through `pipeline`, with no frames seen yet.
     pub fn new(pipeline: P) -> Self {
         let tracker = pipeline.borrow().tracking.map(Tracker::new);
-        Stream { pipeline, workspace: Workspace::default(), tracker }
+        Stream {
+            pipeline,
+            workspace: Workspace::default(),
+            tracker,
+            planner: Planner::new(FrameBudget::default()),
+            fast: None,
+            dropped: Dropped::default(),
+        }
+    }
+
+    /// What each frame may spend; `fast` is the same method on the model's
+    /// fast variant (the same rig), which a time budget runs where the
+    /// pipeline's own model would not fit.
+    pub fn with_budget(mut self, budget: FrameBudget, fast: Option<Arc<Pipeline>>) -> Self {
+        self.planner = Planner::new(budget);
+        self.fast = fast;
+        self
     }
 
     /// The pipeline the frames go through.
     pub fn pipeline(&self) -> &Pipeline {
         self.pipeline.borrow()
+    }
+
+    /// What the last frame left out (empty where it ran whole).
+    pub fn dropped(&self) -> &Dropped {
+        &self.dropped
     }
 
     /// The next frame's 3D poses (frames in increasing frame number).
@@ -629,10 +658,49 @@ impl<P: Borrow<Pipeline>> Stream<P> {
     pub fn estimate(&mut self, frame: &Frame) -> Result<Frame3d, PipelineError> {
         let pipeline = self.pipeline.borrow();
         pipeline.check(frame)?;
-        let mut out = pipeline.estimate_checked(frame, &mut self.workspace);
+        let views = frame.views.len().min(pipeline.rig.len());
+        let counts: Vec<usize> = frame.views[..views].iter().map(Vec::len).collect();
+        let references = match &pipeline.method {
+            Method::Sweep(e) => Some(e.references()),
+            Method::Triangulation(_) => None,
+        };
+        let plan = self.planner.plan(&counts, references, self.fast.is_some());
+        let mut dropped = Dropped {
+            fast_model: plan.model == 1,
+            planned_ms: plan.planned_ms,
+            ..Default::default()
+        };
+        let capped;
+        let frame = if counts.iter().any(|&n| n > plan.cap) {
+            let mut kept = frame.clone();
+            for (v, poses) in kept.views.iter_mut().enumerate().take(views) {
+                if poses.len() > plan.cap {
+                    let confidences: Vec<f64> = poses
+                        .iter()
+                        .map(|p| p.keypoints.iter().map(|k| k.confidence.max(0.0)).sum())
+                        .collect();
+                    let keep = most_confident(&confidences, plan.cap);
+                    dropped.poses.push((v, poses.len() - keep.len()));
+                    *poses = keep.into_iter().map(|i| poses[i].clone()).collect();
+                }
+            }
+            capped = kept;
+            &capped
+        } else {
+            frame
+        };
+        let run = match (&self.fast, plan.model) {
+            (Some(fast), 1) => fast.as_ref(),
+            _ => pipeline,
+        };
+        let started = std::time::Instant::now();
+        let mut out = run.estimate_checked(frame, &mut self.workspace);
+        let used: Vec<usize> = frame.views[..views].iter().map(Vec::len).collect();
+        self.planner.learn(&used, references, plan.model, started.elapsed().as_secs_f64() * 1e3);
         if let Some(t) = self.tracker.as_mut() {
             t.update(&mut out);
         }
+        self.dropped = dropped;
         Ok(out)
     }
 }

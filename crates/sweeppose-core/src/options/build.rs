@@ -118,6 +118,8 @@ impl Options {
         checkpoint: Option<CheckpointReader<'_>>,
     ) -> Result<Pipeline, OptionsError> {
         self.check()?;
+        let rig: std::sync::Arc<Rig> = rig.into();
+        let cameras = rig.len();
         let mut builder = Pipeline::builder(rig).kernel(self.resolve_kernel()?);
         builder = match self.method {
             Method::Sweep => {
@@ -141,7 +143,7 @@ impl Options {
         if let Some(on) = self.refine {
             builder = builder.refine(on);
         }
-        if let Some(k) = self.joint_views {
+        if let Some(k) = self.joint_views_on(cameras) {
             builder = builder.joint_views(k);
         }
         if let Some(k) = self.reference_views {
@@ -184,6 +186,28 @@ mod tests {
     use crate::temporal::OfflineSmoothing;
     use crate::test_support::shelf_rig;
     use crate::track::TrackerConfig;
+
+    #[test]
+    fn a_rig_of_many_cameras_runs_fewer_joint_views_unless_told() {
+        use crate::options::{LARGE_RIG_CAMERAS, LARGE_RIG_JOINT_VIEWS};
+        use rand::SeedableRng;
+        let rig = |n: usize| {
+            let config =
+                crate::synth::rigs::RandomRigConfig { cameras: [n, n], ..Default::default() };
+            crate::synth::rigs::random_rig(&config, &mut rand::rngs::StdRng::seed_from_u64(3))
+        };
+        let joint_views =
+            |o: &Options, n: usize| o.pipeline(rig(n)).unwrap().config().unwrap().joint_views;
+        let default = Options::default();
+        assert_eq!(joint_views(&default, LARGE_RIG_CAMERAS), None);
+        assert_eq!(joint_views(&default, LARGE_RIG_CAMERAS + 1), Some(LARGE_RIG_JOINT_VIEWS));
+        let every = Options { joint_views: Some(64), ..Options::default() };
+        assert_eq!(joint_views(&every, 12), Some(64));
+        let three = Options { joint_views: Some(3), ..Options::default() };
+        assert_eq!(joint_views(&three, 4), Some(3));
+        let baseline = Options { method: crate::Method::Triangulation, ..Options::default() };
+        assert_eq!(baseline.joint_views_on(31), None);
+    }
 
     #[test]
     fn the_default_pipeline_is_the_generic_model_tracked_and_smoothed() {

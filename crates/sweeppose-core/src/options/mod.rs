@@ -36,6 +36,17 @@ mod check;
 /// [`Options::kernel`] is not given: read here and nowhere else.
 pub const KERNEL_ENV: &str = "SWEEPPOSE_KERNEL";
 
+/// Above this many cameras a rig's default is [`LARGE_RIG_JOINT_VIEWS`]
+/// joint views per person ([`Options::joint_views`]): on the Panoptic dome's
+/// 16 and 31 cameras it costs at most 0.5 mm MPJPE in any cell of `bench
+/// --scale` and no recall, and runs 1.4-2x faster; on 8 it changes nothing
+/// measured, and every real set we have has 3-5 cameras (docs/performance.md,
+/// "Less work where views are many").
+pub const LARGE_RIG_CAMERAS: usize = 8;
+
+/// The joint views per person of a rig of more than [`LARGE_RIG_CAMERAS`].
+pub const LARGE_RIG_JOINT_VIEWS: usize = 5;
+
 /// Where the 3D poses come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -112,7 +123,9 @@ pub struct Options {
     pub refine: Option<bool>,
     /// Run the joint stage (JointNet) on at most this many target views per
     /// person, the best by 2D confidence: less work per frame (beyond the
-    /// paper; `None`: every view).
+    /// paper; `None`: every view on a rig of up to [`LARGE_RIG_CAMERAS`]
+    /// cameras, [`LARGE_RIG_JOINT_VIEWS`] on a larger one; a K of at least
+    /// the rig's cameras is every view).
     pub joint_views: Option<usize>,
     /// Sweep each target view against at most this many reference views,
     /// those whose optical axes are nearest perpendicular to its own: less
@@ -198,6 +211,20 @@ impl Default for Options {
             limb_lengths: false,
             fps: one_euro.rate_hz,
             output_skeleton: OutputSkeleton::Input,
+        }
+    }
+}
+
+impl Options {
+    /// The joint views a rig of `cameras` cameras runs with: the option
+    /// where given, else the rig-size rule ([`LARGE_RIG_CAMERAS`]); `None`
+    /// is every view. The triangulation baseline has no joint stage.
+    pub fn joint_views_on(&self, cameras: usize) -> Option<usize> {
+        match (self.joint_views, self.method) {
+            (Some(k), _) => Some(k),
+            (None, Method::Triangulation) => None,
+            (None, _) if cameras > LARGE_RIG_CAMERAS => Some(LARGE_RIG_JOINT_VIEWS),
+            (None, _) => None,
         }
     }
 }

@@ -312,10 +312,14 @@ impl Sweeper {
             let mut b = PoseBox::EMPTY;
             for (k, &present) in pose.keypoints.iter().zip(&self.present) {
                 if k.is_present() && present {
-                    b.add(k.x, k.y, match matching {
-                        Matching::ReleaseWeightedSquared => k.confidence,
-                        Matching::PaperSumDistance => 1.0,
-                    });
+                    b.add(
+                        k.x,
+                        k.y,
+                        match matching {
+                            Matching::ReleaseWeightedSquared => k.confidence,
+                            Matching::PaperSumDistance => 1.0,
+                        },
+                    );
                 }
             }
             self.boxes.push(b);
@@ -413,10 +417,7 @@ impl Sweeper {
                 }
             }
         }
-        let cells = cost
-            .iter()
-            .zip(&mut self.best_cost[range.clone()])
-            .zip(&mut self.best[range]);
+        let cells = cost.iter().zip(&mut self.best_cost[range.clone()]).zip(&mut self.best[range]);
         // Both costs gate on the same mean squared distance.
         for ((&sum, best_cost), best) in cells {
             let (cost, mean_d2) = match matching {

@@ -13,7 +13,9 @@
 //! `keypoints` has one entry per joint of `skeleton` (in its order), `c` in
 //! [0, 1] with 0 for a joint that could not be placed. `track_id` is an
 //! integer when tracking is on, else `null`. Every line is flushed when the
-//! writer wraps a line-buffered sink (streaming uses this).
+//! writer wraps a line-buffered sink (streaming uses this). A `stream` line
+//! whose frame was not run whole says what it left out after `poses`:
+//! `"dropped": {"fast_model": true, "poses": {"<camera>": n}, "planned_ms": m}`.
 
 use super::PoseWriter;
 use serde::Serialize;
@@ -35,6 +37,9 @@ struct Line<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     pose2sim_model: Option<&'static str>,
     poses: Vec<LinePose>,
+    /// One note beside the poses (a stream's `dropped`), under its key.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    note: Option<serde_json::Map<String, serde_json::Value>>,
 }
 
 /// Non-finite numbers cannot be written as JSON; the pipeline never makes
@@ -45,7 +50,17 @@ fn finite(v: f64) -> f64 {
 
 /// One frame as its JSON line (without the newline).
 pub fn frame_to_line(frame: &Frame3d, skeleton: Skeleton) -> String {
+    noted_line(frame, skeleton, None)
+}
+
+/// [`frame_to_line`] with one more key after `poses` (a stream's `dropped`).
+pub fn noted_line(
+    frame: &Frame3d,
+    skeleton: Skeleton,
+    note: Option<(&str, &serde_json::Value)>,
+) -> String {
     let line = Line {
+        note: note.map(|(k, v)| std::iter::once((k.to_string(), v.clone())).collect()),
         frame: frame.number,
         skeleton: skeleton.name(),
         pose2sim_model: skeleton.pose2sim().map(|m| m.name),
@@ -85,9 +100,18 @@ impl<W: Write> JsonlWriter<W> {
 
 impl<W: Write> PoseWriter for JsonlWriter<W> {
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()> {
+        self.write_frame_noted(frame, skeleton, None)
+    }
+
+    fn write_frame_noted(
+        &mut self,
+        frame: &Frame3d,
+        skeleton: Skeleton,
+        note: Option<(&str, &serde_json::Value)>,
+    ) -> std::io::Result<()> {
         // One write of the whole line: a buffered writer then only ever
         // flushes at line ends, so a crash leaves whole lines (a valid prefix).
-        let mut line = frame_to_line(frame, skeleton);
+        let mut line = noted_line(frame, skeleton, note);
         line.push('\n');
         self.out.write_all(line.as_bytes())?;
         if self.flush_each_line {

@@ -17,6 +17,18 @@ use sweeppose_core::skeleton::Skeleton;
 pub trait PoseWriter {
     /// Writes one frame.
     fn write_frame(&mut self, frame: &Frame3d, skeleton: Skeleton) -> std::io::Result<()>;
+    /// Writes one frame with a note on how it was made (a stream's
+    /// `dropped`: what a frame left out), where the format has room for one;
+    /// formats without it write the frame alone.
+    fn write_frame_noted(
+        &mut self,
+        frame: &Frame3d,
+        skeleton: Skeleton,
+        note: Option<(&str, &serde_json::Value)>,
+    ) -> std::io::Result<()> {
+        let _ = note;
+        self.write_frame(frame, skeleton)
+    }
     /// Finishes the output (flushes; formats with a header/footer write it).
     fn finish(&mut self) -> std::io::Result<()>;
 }
