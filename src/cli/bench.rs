@@ -62,6 +62,12 @@ pub struct Args {
     /// separate by ';'): e.g. '31,8;5,8'.
     #[arg(long, value_name = "CAMERAS,PEOPLE", value_delimiter = ';', value_parser = parse_cell)]
     scale_cells: Vec<(usize, usize)>,
+    /// Write the scenes of `--scale-cells` instead of timing them: per cell a
+    /// folder `C-cameras-P-people` under this one, with its rig
+    /// (`calibration.toml`, Pose2Sim) and detections (`detections.jsonl`,
+    /// the input of `infer` and `stream`).
+    #[arg(long, value_name = "DIR", requires = "scale_cells")]
+    scale_write: Option<PathBuf>,
     /// The fitted detector model the scaling table's scenes are seen with.
     #[arg(long, default_value = "models/detector-noise.json")]
     detector: PathBuf,
@@ -112,6 +118,19 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         }
         None => Options::default(),
     };
+    if let Some(dir) = &args.scale_write {
+        use sweeppose_eval::speed::scale::cell_scenes;
+        for &(c, p) in &args.scale_cells {
+            cell_scenes(&rig, &clips, &observation, args.scale_frames, &[c], &[p], 1, &mut |s| {
+                let folder = dir.join(format!("{}-cameras-{}-people", s.cameras, s.people));
+                write_scene(&folder, &s.rig, &s.detections)
+                    .map_err(|e| sweeppose_eval::speed::scale::ScaleError::Write(e.to_string()))?;
+                out.note(&format!("wrote {}", folder.display()));
+                Ok(())
+            })?;
+        }
+        return Ok(());
+    }
     let report = if args.scale_cells.is_empty() {
         let bar = out.progress((SCALE_CAMERAS.len() * SCALE_PEOPLE.len()) as u64, "scale");
         let report = scale(
@@ -167,6 +186,29 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         out.note(&format!("wrote {}", path.display()));
     }
     print_report(&report, args.json)
+}
+
+/// One cell's rig and detections, as `infer` and `stream` read them.
+fn write_scene(
+    folder: &std::path::Path,
+    rig: &sweeppose_core::Rig,
+    detections: &[sweeppose_core::Frame],
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(folder).with_context(|| format!("creating {}", folder.display()))?;
+    sweeppose_io::calibration::write_calibration(
+        &folder.join("calibration.toml"),
+        rig,
+        sweeppose_io::calibration::CalibrationFormat::Auto,
+    )?;
+    let path = folder.join("detections.jsonl");
+    let file =
+        std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?;
+    let mut out = std::io::BufWriter::new(file);
+    sweeppose_io::detections::jsonl::write(&mut out, rig, detections)
+        .and_then(|()| std::io::Write::flush(&mut out))
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 fn kernels(args: &Args) -> anyhow::Result<Vec<Kernel>> {

@@ -9,7 +9,7 @@
 //! each frame). A malformed line gives one `error: <stdin>: line N...` line on
 //! stderr and the stream goes on; blank lines are skipped. At the end, unless
 //! `--quiet`, one line on stderr gives the latency per frame (from the line
-//! read to its output flushed; p50 and p99, ms) and the frames per second of
+//! read to its output flushed; p50, p99 and max, ms) and the frames per second of
 //! processing (waiting for input not counted).
 //!
 //! A frame's work is bounded (`core::budget`): at most `--max-poses-per-view`
@@ -185,11 +185,12 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let busy: Duration = latencies.iter().sum();
     latencies.sort_unstable();
     out.note(&format!(
-        "stream: {} frames, {} bad lines; latency p50 {:.2} ms, p99 {:.2} ms; {:.1} frames/s",
+        "stream: {} frames, {} bad lines; latency p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms; {:.1} frames/s",
         latencies.len(),
         bad_lines,
         percentile(&latencies, 0.5).as_secs_f64() * 1e3,
         percentile(&latencies, 0.99).as_secs_f64() * 1e3,
+        percentile(&latencies, 1.0).as_secs_f64() * 1e3,
         latencies.len() as f64 / busy.as_secs_f64().max(1e-9)
     ));
     if reduced.frames > 0 {

@@ -126,7 +126,7 @@ impl Planner {
     }
 
     fn rate(&self, model: usize) -> f64 {
-        self.rates[model].or(self.rates[0]).unwrap_or(PRIOR_MS_PER_UNIT)
+        self.rates[model].or(self.rates[1 - model]).unwrap_or(PRIOR_MS_PER_UNIT)
     }
 
     /// The plan for a frame of `counts` poses per view: the pipeline's model

@@ -88,6 +88,8 @@ pub enum ScaleError {
     Options(#[from] sweeppose_core::OptionsError),
     #[error(transparent)]
     Pipeline(#[from] sweeppose_core::PipelineError),
+    #[error("{0}")]
+    Write(String),
 }
 
 /// The first `n` cameras of `rig` in farthest-point order from camera 0.
@@ -162,10 +164,74 @@ pub fn peak_rss_mib() -> Option<f64> {
     Some(kib / 1024.0)
 }
 
-/// Runs every cell of `cameras` x `people` (each ascending) on `rig`:
-/// `frames` frames (at the clips' rate) of people moving with `clips`, seen
-/// as `observation` says, through `options` (tracked and smoothed where
-/// they say: the frames are a recording); `done` is called after each cell.
+/// One cell's scene: the cameras taken, what they saw, and the truth.
+pub struct CellScene {
+    pub cameras: usize,
+    pub people: usize,
+    /// The cell's cameras of the big rig, in spread order.
+    pub rig: Rig,
+    pub detections: Vec<Frame>,
+    /// `[frame][person]`.
+    pub truth: Vec<Vec<Joints>>,
+}
+
+/// Makes the scene of every cell of `cameras` x `people` on `rig`, people
+/// by people: `frames` frames (at the clips' rate) of people moving with
+/// `clips`, seen as `observation` says; `each` takes them one by one. A cell
+/// is the same scene whatever other cells are asked for.
+#[allow(clippy::too_many_arguments)]
+pub fn cell_scenes(
+    rig: &Rig,
+    clips: &[Vec<Joints>],
+    observation: &SceneConfig,
+    frames: usize,
+    cameras: &[usize],
+    people: &[usize],
+    seed: u64,
+    each: &mut dyn FnMut(CellScene) -> Result<(), ScaleError>,
+) -> Result<(), ScaleError> {
+    let want = cameras.iter().copied().max().unwrap_or(0);
+    if rig.len() < want {
+        return Err(ScaleError::TooFewCameras { have: rig.len(), want });
+    }
+    if clips.is_empty() {
+        return Err(ScaleError::EmptyPool);
+    }
+    // Farthest-point order is greedy, so its first n cameras are the same
+    // whatever the largest cell.
+    let order = spread_cameras(rig, want.max(REGION_CAMERAS));
+    // Where a 5-camera rig of the same cameras sees people: the whole dome's
+    // region (anywhere two of 31 cameras see) reaches far beyond the area a
+    // smaller subset covers, which would measure the floor, not the cost.
+    let five =
+        Rig::new(order.iter().take(REGION_CAMERAS).map(|&i| rig.cameras[i].clone()).collect());
+    let region = derive_ground_region(&five).ok_or(ScaleError::NoFloor)?;
+    for &p in people {
+        // The same people for every camera count, moving with the clips
+        // where the region's cameras see them (fewer where the floor is full).
+        let mut rng = StdRng::seed_from_u64(seed ^ p as u64);
+        let tracks = moving_people(clips, &five, &region, p, frames, &mut rng)?;
+        let truth: Vec<Vec<Joints>> =
+            (0..frames).map(|t| tracks.iter().map(|person| person[t]).collect()).collect();
+        for &c in cameras {
+            let sub = Rig::new(order[..c].iter().map(|&i| rig.cameras[i].clone()).collect());
+            let mut rng = StdRng::seed_from_u64(seed ^ ((c as u64) << 8) ^ p as u64);
+            let detections: Vec<Frame> = truth
+                .iter()
+                .enumerate()
+                .map(|(t, people)| {
+                    observe_scene(&sub, people, observation, t as u64, &mut rng).frame
+                })
+                .collect();
+            each(CellScene { cameras: c, people: p, rig: sub, detections, truth: truth.clone() })?;
+        }
+    }
+    Ok(())
+}
+
+/// Runs every cell of `cameras` x `people` (each ascending) on `rig`
+/// ([`cell_scenes`]) through `options` (tracked and smoothed where they say:
+/// the frames are a recording); `done` is called after each cell.
 #[allow(clippy::too_many_arguments)]
 pub fn scale(
     rig: &Rig,
@@ -179,78 +245,49 @@ pub fn scale(
     seed: u64,
     done: &mut dyn FnMut(&ScaleCell),
 ) -> Result<ScaleReport, ScaleError> {
-    let want = cameras.iter().copied().max().unwrap_or(0);
-    if rig.len() < want {
-        return Err(ScaleError::TooFewCameras { have: rig.len(), want });
-    }
-    if clips.is_empty() {
-        return Err(ScaleError::EmptyPool);
-    }
-    let order = spread_cameras(rig, want.max(REGION_CAMERAS));
-    // Where a 5-camera rig of the same cameras sees people: the whole dome's
-    // region (anywhere two of 31 cameras see) reaches far beyond the area a
-    // smaller subset covers, which would measure the floor, not the cost.
-    let five =
-        Rig::new(order.iter().take(REGION_CAMERAS).map(|&i| rig.cameras[i].clone()).collect());
-    let region = derive_ground_region(&five).ok_or(ScaleError::NoFloor)?;
     let mut cells = Vec::new();
-    for &p in people {
-        // The same people for every camera count, moving with the clips
-        // where the region's cameras see them (fewer where the floor is full).
-        let mut rng = StdRng::seed_from_u64(seed ^ p as u64);
-        let tracks = moving_people(clips, &five, &region, p, frames, &mut rng)?;
-        let truth: Vec<Vec<Joints>> =
-            (0..frames).map(|t| tracks.iter().map(|person| person[t]).collect()).collect();
-        let config = observation.clone();
-        for &c in cameras {
-            let kept: Vec<usize> = order[..c].to_vec();
-            let sub = Rig::new(kept.iter().map(|&i| rig.cameras[i].clone()).collect());
-            let mut rng = StdRng::seed_from_u64(seed ^ ((c as u64) << 8) ^ p as u64);
-            let detections: Vec<Frame> = truth
-                .iter()
-                .enumerate()
-                .map(|(t, people)| observe_scene(&sub, people, &config, t as u64, &mut rng).frame)
-                .collect();
-            let pipeline = options.pipeline(sub.clone())?;
-            let started = Instant::now();
-            let mut stream = pipeline.stream();
-            for f in &detections {
-                std::hint::black_box(stream.estimate(f)?);
-            }
-            let fps_stream = frames as f64 / started.elapsed().as_secs_f64();
-            let started = Instant::now();
-            let poses = pipeline.run(&detections)?;
-            let fps_batched = frames as f64 / started.elapsed().as_secs_f64();
-            let mut score = SyntheticScore::default();
-            for (f, people) in poses.iter().zip(&truth) {
-                score.add_frame(people, &f.poses);
-            }
-            let placed = truth.iter().map(Vec::len).sum::<usize>() as f64 / frames.max(1) as f64;
-            let seen = truth
-                .iter()
-                .flatten()
-                .filter(|j| {
-                    let hip = nalgebra::Point3::from((j[11].coords + j[12].coords) / 2.0);
-                    cameras_seeing(&sub, &hip, 0.0) >= 2
-                })
-                .count() as f64
-                / frames.max(1) as f64;
-            let cell = ScaleCell {
-                cameras: c,
-                people: p,
-                people_placed: placed,
-                people_seen: seen,
-                fps_stream,
-                fps_batched,
-                mpjpe_mm: score.mpjpe_mm(),
-                recall: score.recall(),
-                ghosts_per_frame: score.ghosts_per_frame(),
-                peak_rss_mib: peak_rss_mib(),
-            };
-            done(&cell);
-            cells.push(cell);
+    cell_scenes(rig, clips, observation, frames, cameras, people, seed, &mut |scene| {
+        let CellScene { cameras: c, people: p, rig: sub, detections, truth } = scene;
+        let pipeline = options.pipeline(sub.clone())?;
+        let started = Instant::now();
+        let mut stream = pipeline.stream();
+        for f in &detections {
+            std::hint::black_box(stream.estimate(f)?);
         }
-    }
+        let fps_stream = frames as f64 / started.elapsed().as_secs_f64();
+        let started = Instant::now();
+        let poses = pipeline.run(&detections)?;
+        let fps_batched = frames as f64 / started.elapsed().as_secs_f64();
+        let mut score = SyntheticScore::default();
+        for (f, people) in poses.iter().zip(&truth) {
+            score.add_frame(people, &f.poses);
+        }
+        let placed = truth.iter().map(Vec::len).sum::<usize>() as f64 / frames.max(1) as f64;
+        let seen = truth
+            .iter()
+            .flatten()
+            .filter(|j| {
+                let hip = nalgebra::Point3::from((j[11].coords + j[12].coords) / 2.0);
+                cameras_seeing(&sub, &hip, 0.0) >= 2
+            })
+            .count() as f64
+            / frames.max(1) as f64;
+        let cell = ScaleCell {
+            cameras: c,
+            people: p,
+            people_placed: placed,
+            people_seen: seen,
+            fps_stream,
+            fps_batched,
+            mpjpe_mm: score.mpjpe_mm(),
+            recall: score.recall(),
+            ghosts_per_frame: score.ghosts_per_frame(),
+            peak_rss_mib: peak_rss_mib(),
+        };
+        done(&cell);
+        cells.push(cell);
+        Ok(())
+    })?;
     Ok(ScaleReport { cpu: crate::cpu::Cpu::this_machine(), rig: rig_name.into(), frames, cells })
 }
 
