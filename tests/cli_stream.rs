@@ -197,3 +197,44 @@ fn offline_smoothing_is_refused_by_a_stream_and_named() {
     assert!(stderr.contains("--smooth-offline") && stderr.contains("--smooth"), "{stderr}");
     assert!(out.stdout.is_empty(), "nothing written before the refusal");
 }
+
+#[test]
+fn a_view_over_the_pose_bound_is_cut_to_its_most_confident_and_each_line_says_so() {
+    // Frame 0 of the input with view "0" holding 150 weak copies of its first
+    // pose beside its people: over the default bound of 100 a view.
+    let line = input().lines().next().unwrap().to_string();
+    let mut frame: serde_json::Value = serde_json::from_str(&line).unwrap();
+    let view = frame["views"]["0"].as_array_mut().unwrap();
+    let people = view.len();
+    let mut copy = view[0].clone();
+    for k in copy["keypoints"].as_array_mut().unwrap() {
+        k[2] = serde_json::json!(k[2].as_f64().unwrap() * 0.01);
+    }
+    view.extend(std::iter::repeat_n(copy, 150));
+    let crowded = format!("{frame}\n{line}\n");
+    let out = stream(&[], &crowded);
+    assert!(out.status.success());
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<serde_json::Value> =
+        stdout.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 2);
+    let left_out = 150 + people - 100;
+    assert_eq!(lines[0]["dropped"]["poses"]["0"], left_out, "{}", lines[0]);
+    assert_eq!(lines[0]["dropped"]["fast_model"], false);
+    assert!(lines[1].get("dropped").is_none(), "the second frame ran whole");
+    // The people were kept (the copies are the least confident): the frame
+    // gives what the frame without the copies gives.
+    let keypoints = |l: &serde_json::Value| -> Vec<serde_json::Value> {
+        l["poses"].as_array().unwrap().iter().map(|p| p["keypoints"].clone()).collect()
+    };
+    assert_eq!(keypoints(&lines[0]), keypoints(&lines[1]));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("warning: frame 0: not run whole"), "{stderr}");
+    assert!(stderr.contains(&format!("1 frames not run whole (0 on the fast model, {left_out} poses left out)")), "{stderr}");
+    // Flags out of range are refused before any line is read.
+    for bad in [["--max-poses-per-view", "0"], ["--max-latency-ms", "-5"]] {
+        let out = stream(&bad, &crowded);
+        assert!(!out.status.success(), "{bad:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains(bad[0]), "{bad:?}");
+    }
+}

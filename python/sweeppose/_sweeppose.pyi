@@ -255,10 +255,14 @@ class Pipeline:
         """Every frame, in parallel with the GIL released, then tracked and smoothed in order (by default);
         output_skeleton="input" keeps Detections' own joint set (default "coco17", unless the
         pipeline was given output_skeleton)."""
-    def stream(self) -> "Stream":
+    def stream(
+        self, *, max_latency_ms: Optional[float] = None, max_poses_per_view: Optional[int] = None
+    ) -> "Stream":
         """A live stream: push frames one at a time, tracked over the pushes when the pipeline tracks.
         Refused for a pipeline given smooth_offline=True (it needs the whole run); by default
-        a stream leaves run's offline smoothing out."""
+        a stream leaves run's offline smoothing out. A frame's work is bounded: at most
+        max_poses_per_view poses of a view (default 100, the most confident), and within
+        max_latency_ms the fast model, then fewer poses; Stream.dropped says what was left out."""
     @property
     def rig(self) -> Rig:
         """The rig this pipeline runs on."""
@@ -302,6 +306,9 @@ class Stream:
     @property
     def next_frame(self) -> int:
         """The number the next push of a dict without frame= gets."""
+    @property
+    def dropped(self) -> Dict[str, object]:
+        """What the last frame left out: {"fast_model": bool, "poses": {camera: n}, "planned_ms": float | None}."""
     @property
     def pipeline(self) -> Pipeline:
         """The Pipeline the frames go through."""

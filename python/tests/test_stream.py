@@ -223,3 +223,48 @@ def test_the_stream_writes_what_sweeppose_stream_writes(tmp_path, cli, shelf_rig
     assert any(re.search(r'"track_id": ?\d', line) for line in cli_lines), "the CLI tracked"
     for number, (p, c) in enumerate(zip(out.read_text().splitlines(), cli_lines)):
         assert p == c, f"frame {number}"
+
+
+def test_a_view_over_the_pose_bound_sweeps_its_most_confident_and_says_so(shelf_rig, views):
+    # Frame 0 with view "1" holding its people and two weak copies: bound at the
+    # people's count, the copies are left out, and the frame is the frame without them.
+    frame = {c: np.asarray(p, dtype=np.float64) for c, p in views[0].items()}
+    people = frame["1"]
+    weak = people[:2].copy()
+    weak[:, :, :2] += 7.0
+    weak[:, :, 2] *= 0.1
+    crowded = dict(frame, **{"1": np.concatenate([weak, people])})
+    bound = max(len(p) for p in frame.values())
+    stream = sp.Pipeline(shelf_rig, model="shelf").stream(max_poses_per_view=bound)
+    got = stream.push(crowded)
+    assert stream.dropped == {"fast_model": False, "poses": {"1": 2}, "planned_ms": None}
+    want = sp.Pipeline(shelf_rig, model="shelf").stream().push(frame)
+    np.testing.assert_array_equal(got.poses, want.poses)
+    stream.push(frame)
+    assert stream.dropped == {"fast_model": False, "poses": {}, "planned_ms": None}
+    with pytest.raises(sp.Error, match="max_poses_per_view"):
+        sp.Pipeline(shelf_rig, model="shelf").stream(max_poses_per_view=0)
+    with pytest.raises(sp.Error, match="max_latency_ms"):
+        sp.Pipeline(shelf_rig, model="shelf").stream(max_latency_ms=-1.0)
+
+
+def test_a_latency_budget_says_what_each_line_left_out_as_the_cli_does(cli, shelf_rig, views):
+    # A budget no frame can meet: every frame runs on the fast model with one pose a
+    # view, in Python and in `sweeppose stream` alike.
+    proc = subprocess.run(
+        [str(cli), "stream", "--calibration", str(SHELF_CALIB), "--model", SHELF,
+         "--max-latency-ms", "0.001"],
+        cwd=ROOT, input=detections_jsonl(views), capture_output=True, text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "not run whole" in proc.stderr and f"{len(views)} frames not run whole" in proc.stderr
+    stream = sp.Pipeline(shelf_rig, model="shelf").stream(max_latency_ms=0.001)
+    for number, (v, line) in enumerate(zip(views, proc.stdout.splitlines())):
+        out = stream.push(v)
+        cli_line = json.loads(line)
+        dropped = dict(stream.dropped)
+        assert dropped.pop("planned_ms") > 0 and cli_line["dropped"].pop("planned_ms") > 0
+        assert cli_line["dropped"] == dropped and dropped["fast_model"], f"frame {number}"
+        assert all(n == len(v[c]) - 1 for c, n in dropped["poses"].items()), dropped
+        cli_poses = np.array([p["keypoints"] for p in cli_line["poses"]]).reshape(-1, 17, 4)
+        np.testing.assert_allclose(cli_poses, out.poses, rtol=0, atol=1e-9)

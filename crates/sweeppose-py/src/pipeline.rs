@@ -338,6 +338,16 @@ impl PyPipeline {
     /// for the whole sequence. Each call makes a new stream with no tracks;
     /// the pipeline can serve many streams at once.
     ///
+    /// A frame's work is bounded, as `sweeppose stream`'s is: at most
+    /// `max_poses_per_view` poses of a view go in (the most confident), and
+    /// with `max_latency_ms` a frame the model would not finish within the
+    /// budget runs on the model's fast variant, then with fewer poses.
+    /// `Stream.dropped` says what the last frame left out.
+    ///
+    /// Args:
+    ///     max_latency_ms: the budget per frame, ms (default: none).
+    ///     max_poses_per_view: default 100 (`sweeppose stream`'s).
+    ///
     /// Returns:
     ///     Stream: `push(views, *, skeleton, frame)` per frame.
     ///
@@ -345,10 +355,50 @@ impl PyPipeline {
     ///     sweeppose.Error: the pipeline was asked to smooth offline
     ///         (`smooth_offline=True`), which needs the whole run: use
     ///         `smooth=True` for a stream. (By default a stream leaves the
-    ///         offline smoothing of `run` out.)
-    fn stream(slf: &Bound<'_, Self>) -> PyResult<PyStream> {
-        slf.get().options.check_stream().map_err(options_error)?;
-        Ok(PyStream::new(slf))
+    ///         offline smoothing of `run` out.) A budget that is not a
+    ///         positive number.
+    #[pyo3(signature = (*, max_latency_ms = None, max_poses_per_view = None))]
+    fn stream(
+        slf: &Bound<'_, Self>,
+        max_latency_ms: Option<f64>,
+        max_poses_per_view: Option<usize>,
+    ) -> PyResult<PyStream> {
+        use sweeppose_core::budget::FrameBudget;
+        let this = slf.get();
+        this.options.check_stream().map_err(options_error)?;
+        if let Some(ms) = max_latency_ms
+            && !(ms > 0.0 && ms.is_finite())
+        {
+            return Err(value_error(format!("max_latency_ms = {ms}: must be a positive number")));
+        }
+        if max_poses_per_view == Some(0) {
+            return Err(value_error("max_poses_per_view = 0: must be at least 1".to_string()));
+        }
+        let budget = FrameBudget {
+            max_poses_per_view: max_poses_per_view
+                .unwrap_or(FrameBudget::default().max_poses_per_view),
+            max_latency_ms,
+        };
+        // The fast variant to fall back on, as the command line's stream has.
+        let fast = match (max_latency_ms, this.options.method, this.options.fast) {
+            (Some(_), Method::Sweep, false) => {
+                let options = Options { fast: true, ..this.options.clone() };
+                match options.pipeline(this.inner.rig().clone()) {
+                    Ok(p) => Some(std::sync::Arc::new(p)),
+                    Err(e) => {
+                        let py = slf.py();
+                        let warning = py.get_type::<pyo3::exceptions::PyUserWarning>();
+                        let text = format!(
+                            "max_latency_ms: no fast model to fall back on ({e}); frames over the budget leave poses out"
+                        );
+                        PyErr::warn(py, &warning, &std::ffi::CString::new(text)?, 1)?;
+                        None
+                    }
+                }
+            }
+            _ => None,
+        };
+        Ok(PyStream::new(slf, budget, fast))
     }
 
     /// The rig this pipeline runs on.

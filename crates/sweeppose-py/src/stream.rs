@@ -6,10 +6,11 @@
 //! pipeline through it on each frame.
 
 use std::borrow::Borrow;
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
+use sweeppose_core::budget::FrameBudget;
 use sweeppose_core::pipeline::{Pipeline, Stream};
 use sweeppose_core::pose::Frame3d;
 
@@ -72,11 +73,16 @@ pub struct PyStream {
 }
 
 impl PyStream {
-    pub fn new(pipeline: &Bound<'_, PyPipeline>) -> Self {
+    pub fn new(
+        pipeline: &Bound<'_, PyPipeline>,
+        budget: FrameBudget,
+        fast: Option<Arc<Pipeline>>,
+    ) -> Self {
         let held = Held(pipeline.clone().unbind());
+        let stream = Stream::new(held).with_budget(budget, fast);
         PyStream {
             pipeline: pipeline.clone().unbind(),
-            state: Mutex::new(State { stream: Stream::new(held), pushed: 0, next_number: 0 }),
+            state: Mutex::new(State { stream, pushed: 0, next_number: 0 }),
         }
     }
 
@@ -165,6 +171,26 @@ impl PyStream {
     #[getter]
     fn next_frame(&self) -> u64 {
         self.counters().1
+    }
+
+    /// What the last frame pushed left out of the method: a dict
+    /// `{"fast_model": bool, "poses": {camera: n}, "planned_ms": float or
+    /// None}` (`poses` empty and `fast_model` False where it ran whole), as
+    /// `sweeppose stream`'s `"dropped"`.
+    #[getter]
+    fn dropped<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let state = self.state.lock().unwrap_or_else(PoisonError::into_inner);
+        let dropped = state.stream.dropped();
+        let rig = state.stream.pipeline().rig();
+        let poses = pyo3::types::PyDict::new(py);
+        for &(c, n) in &dropped.poses {
+            poses.set_item(&rig.cameras[c].name, n)?;
+        }
+        let out = pyo3::types::PyDict::new(py);
+        out.set_item("fast_model", dropped.fast_model)?;
+        out.set_item("poses", poses)?;
+        out.set_item("planned_ms", dropped.planned_ms)?;
+        Ok(out)
     }
 
     /// The `Pipeline` the frames go through.
