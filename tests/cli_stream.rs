@@ -222,17 +222,31 @@ fn a_view_over_the_pose_bound_is_cut_to_its_most_confident_and_each_line_says_so
     assert_eq!(lines[0]["dropped"]["poses"]["0"], left_out, "{}", lines[0]);
     assert_eq!(lines[0]["dropped"]["fast_model"], false);
     assert!(lines[1].get("dropped").is_none(), "the second frame ran whole");
-    // The people were kept (the copies are the least confident): the frame
-    // gives what the frame without the copies gives.
+    // Bound at the people's count, every copy (the least confident) is left
+    // out and the frame gives what the frame without them gives.
+    let bound = people.to_string();
+    let exact = stream(&["--max-poses-per-view", &bound], &crowded);
+    let exact: Vec<serde_json::Value> = String::from_utf8(exact.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(exact[0]["dropped"]["poses"]["0"], 150);
     let keypoints = |l: &serde_json::Value| -> Vec<serde_json::Value> {
         l["poses"].as_array().unwrap().iter().map(|p| p["keypoints"].clone()).collect()
     };
-    assert_eq!(keypoints(&lines[0]), keypoints(&lines[1]));
+    assert_eq!(keypoints(&exact[0]), keypoints(&exact[1]));
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("warning: frame 0: not run whole"), "{stderr}");
-    assert!(stderr.contains(&format!("1 frames not run whole (0 on the fast model, {left_out} poses left out)")), "{stderr}");
+    let first = format!("warning: frame {}: not run whole", lines[0]["frame"]);
+    assert!(stderr.contains(&first), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "1 frames not run whole (0 on the fast model, {left_out} poses left out)"
+        )),
+        "{stderr}"
+    );
     // Flags out of range are refused before any line is read.
-    for bad in [["--max-poses-per-view", "0"], ["--max-latency-ms", "-5"]] {
+    for bad in [["--max-poses-per-view", "0"], ["--max-latency-ms", "0"]] {
         let out = stream(&bad, &crowded);
         assert!(!out.status.success(), "{bad:?}");
         assert!(String::from_utf8_lossy(&out.stderr).contains(bad[0]), "{bad:?}");

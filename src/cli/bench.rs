@@ -64,8 +64,10 @@ pub struct Args {
     scale_cells: Vec<(usize, usize)>,
     /// Write the scenes of `--scale-cells` instead of timing them: per cell a
     /// folder `C-cameras-P-people` under this one, with its rig
-    /// (`calibration.toml`, Pose2Sim) and detections (`detections.jsonl`,
-    /// the input of `infer` and `stream`).
+    /// (`calibration.toml`, Pose2Sim), detections (`detections.jsonl`, the
+    /// input of `infer` and `stream`) and the people's true joints
+    /// (`truth.jsonl`, the pose JSON Lines `infer` writes, COCO-17 mm; each
+    /// person's `track_id` is who it is).
     #[arg(long, value_name = "DIR", requires = "scale_cells")]
     scale_write: Option<PathBuf>,
     /// The fitted detector model the scaling table's scenes are seen with.
@@ -123,7 +125,7 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         for &(c, p) in &args.scale_cells {
             cell_scenes(&rig, &clips, &observation, args.scale_frames, &[c], &[p], 1, &mut |s| {
                 let folder = dir.join(format!("{}-cameras-{}-people", s.cameras, s.people));
-                write_scene(&folder, &s.rig, &s.detections)
+                write_scene(&folder, &s.rig, &s.detections, &s.truth)
                     .map_err(|e| sweeppose_eval::speed::scale::ScaleError::Write(e.to_string()))?;
                 out.note(&format!("wrote {}", folder.display()));
                 Ok(())
@@ -193,6 +195,7 @@ fn write_scene(
     folder: &std::path::Path,
     rig: &sweeppose_core::Rig,
     detections: &[sweeppose_core::Frame],
+    truth: &[Vec<sweeppose_core::pose::Joints>],
 ) -> anyhow::Result<()> {
     use anyhow::Context;
     std::fs::create_dir_all(folder).with_context(|| format!("creating {}", folder.display()))?;
@@ -208,6 +211,39 @@ fn write_scene(
     sweeppose_io::detections::jsonl::write(&mut out, rig, detections)
         .and_then(|()| std::io::Write::flush(&mut out))
         .with_context(|| format!("writing {}", path.display()))?;
+    let frames: Vec<sweeppose_core::Frame3d> = truth
+        .iter()
+        .zip(detections)
+        .map(|(people, f)| sweeppose_core::Frame3d {
+            number: f.number,
+            poses: people
+                .iter()
+                .enumerate()
+                .map(|(who, joints)| sweeppose_core::Pose3d {
+                    keypoints: joints
+                        .iter()
+                        .map(|p| sweeppose_core::Keypoint3d {
+                            x: p.x,
+                            y: p.y,
+                            z: p.z,
+                            confidence: 1.0,
+                        })
+                        .collect(),
+                    score: 1.0,
+                    track_id: Some(who as u64),
+                })
+                .collect(),
+        })
+        .collect();
+    let path = folder.join("truth.jsonl");
+    sweeppose_io::output::write_poses(
+        &path,
+        sweeppose_io::output::OutputFormat::Jsonl,
+        Default::default(),
+        &frames,
+        sweeppose_core::Skeleton::Coco17,
+    )
+    .with_context(|| format!("writing {}", path.display()))?;
     Ok(())
 }
 

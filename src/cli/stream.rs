@@ -163,7 +163,8 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
                 continue;
             }
         };
-        let poses = match stream.estimate(&parsed.into_frame(rig)) {
+        let frame = parsed.into_frame(rig);
+        let poses = match stream.estimate_after(&frame, started.elapsed()) {
             Ok(poses) => poses,
             Err(e) => {
                 eprintln!("error: {}: line {line_no}: {e}", source.display());

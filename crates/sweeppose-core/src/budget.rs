@@ -21,16 +21,20 @@ pub const STREAM_MAX_POSES_PER_VIEW: usize = 100;
 
 /// Units of work of one target pose's two networks, in matches of one
 /// reference pose over both levels' planes, and of a reference view's fixed
-/// cost (projecting and scoring the target's joints): measured on the
-/// generic model and its fast variant (docs/performance.md, "A latency
-/// budget"). Relative costs only; the rate learnt per model scales them.
-const NETWORK_UNITS: [f64; 2] = [1200.0, 120.0];
+/// cost (projecting and scoring the target's joints), from the shares of a
+/// frame's time on the 2-core Zen 3 (docs/performance.md, "A latency
+/// budget"): a target pose's networks take about 0.5 ms (the generic model)
+/// or a tenth of it (its fast variant), a match and the support test of a
+/// reference pose about 1 µs. Relative costs only; the rate learnt per model
+/// scales them.
+const NETWORK_UNITS: [f64; 2] = [500.0, 50.0];
 const VIEW_UNITS: f64 = 12.0;
+const POSE_UNITS: f64 = 2.0;
 
 /// Milliseconds per unit before a model has run a frame: what the 2-core
 /// development machine (Zen 3) measured, so that a first frame is planned
 /// as well as the ones after it.
-const PRIOR_MS_PER_UNIT: f64 = 4e-4;
+const PRIOR_MS_PER_UNIT: f64 = 5e-4;
 
 /// The share of the budget a plan may fill: the rest is room for the
 /// machine's own noise (the same frame can take twice as long a minute
@@ -96,7 +100,7 @@ pub(crate) fn work(counts: &[usize], references: Option<&[Vec<bool>]>, model: us
             .filter(|&(v, &n)| {
                 v != t && n > 0 && references.is_none_or(|r| r.get(t).is_none_or(|m| m[v]))
             })
-            .map(|(_, &n)| VIEW_UNITS + n as f64)
+            .map(|(_, &n)| VIEW_UNITS + POSE_UNITS * n as f64)
             .sum();
         units += n_t as f64 * (NETWORK_UNITS[model] + swept);
     }
@@ -133,17 +137,20 @@ impl Planner {
     /// with every pose up to the cap where it fits the budget, else the fast
     /// model (where `fast` says there is one), else the most poses per view
     /// that fit (one at least).
+    /// `spent_ms` of the budget went before the frame reached the stream
+    /// (reading and parsing its line).
     pub(crate) fn plan(
         &self,
         counts: &[usize],
         references: Option<&[Vec<bool>]>,
         fast: bool,
+        spent_ms: f64,
     ) -> Plan {
         let cap = self.budget.max_poses_per_view.max(1);
         let Some(budget) = self.budget.max_latency_ms else {
             return Plan { model: 0, cap, planned_ms: None };
         };
-        let allowed = budget * PLAN_SHARE;
+        let allowed = (budget - spent_ms.max(0.0)) * PLAN_SHARE;
         let ms = |model: usize, cap: usize| {
             let kept: Vec<usize> = counts.iter().map(|&n| n.min(cap)).collect();
             work(&kept, references, model) * self.rate(model)
@@ -209,19 +216,22 @@ mod tests {
         // view 1 (its fixed cost and 2 matches), and each of view 1's two
         // against view 0 (3 matches).
         let w = work(&[3, 2], None, 0);
-        let want = 3.0 * (NETWORK_UNITS[0] + VIEW_UNITS + 2.0)
-            + 2.0 * (NETWORK_UNITS[0] + VIEW_UNITS + 3.0);
+        let want = 3.0 * (NETWORK_UNITS[0] + VIEW_UNITS + 2.0 * POSE_UNITS)
+            + 2.0 * (NETWORK_UNITS[0] + VIEW_UNITS + 3.0 * POSE_UNITS);
         assert_eq!(w, want);
         // A view its target is not swept against costs it nothing.
         let refs = vec![vec![false, false], vec![true, false]];
         let w = work(&[3, 2], Some(&refs), 0);
-        assert_eq!(w, 3.0 * NETWORK_UNITS[0] + 2.0 * (NETWORK_UNITS[0] + VIEW_UNITS + 3.0));
+        assert_eq!(
+            w,
+            3.0 * NETWORK_UNITS[0] + 2.0 * (NETWORK_UNITS[0] + VIEW_UNITS + 3.0 * POSE_UNITS)
+        );
     }
 
     #[test]
     fn without_a_time_budget_the_plan_is_the_cap_alone() {
         let p = Planner::new(FrameBudget::default());
-        let plan = p.plan(&[999, 999], None, true);
+        let plan = p.plan(&[999, 999], None, true, 0.0);
         assert_eq!(plan, Plan { model: 0, cap: STREAM_MAX_POSES_PER_VIEW, planned_ms: None });
     }
 
@@ -229,26 +239,28 @@ mod tests {
     fn a_budget_takes_the_fast_model_then_fewer_poses() {
         let mut p =
             Planner::new(FrameBudget { max_poses_per_view: 100, max_latency_ms: Some(50.0) });
-        // Learnt: 0.25 µs per unit on both models.
-        let rate = 2.5e-4;
+        // Learnt: 0.4 µs per unit on both models.
+        let rate = 4e-4;
         p.learn(&[8; 16], None, 0, work(&[8; 16], None, 0) * rate);
         p.learn(&[8; 16], None, 1, work(&[8; 16], None, 1) * rate);
-        let small = p.plan(&[2, 2, 2], None, true);
+        let small = p.plan(&[2, 2, 2], None, true, 0.0);
         assert_eq!((small.model, small.cap), (0, 100));
         let fits_fast = |counts: &[usize]| {
             work(counts, None, 0) * rate > 30.0 && work(counts, None, 1) * rate <= 30.0
         };
         assert!(fits_fast(&[8; 16]), "16 x 8 should need the fast model at 50 ms");
-        assert_eq!(p.plan(&[8; 16], None, true).model, 1);
+        assert_eq!(p.plan(&[8; 16], None, true, 0.0).model, 1);
         // Without a fast model, fewer poses: the most that fit.
-        let plan = p.plan(&[8; 16], None, false);
+        let plan = p.plan(&[8; 16], None, false, 0.0);
         assert_eq!(plan.model, 0);
         assert!(plan.cap < 8 && plan.planned_ms.unwrap() <= 30.0, "{plan:?}");
         let one_more: Vec<usize> = [8; 16].iter().map(|&n: &usize| n.min(plan.cap + 1)).collect();
         assert!(work(&one_more, None, 0) * rate > 30.0, "the cap is the largest that fits");
         // A hostile frame on the fast model: capped, one pose at least.
-        let plan = p.plan(&[999; 31], None, true);
+        let plan = p.plan(&[999; 31], None, true, 0.0);
         assert!(plan.cap >= 1 && plan.cap < 100, "{plan:?}");
+        // Time spent before the frame came (parsing its line) is budget gone.
+        assert_eq!(p.plan(&[2, 2, 2], None, true, 60.0).cap, 1);
     }
 
     #[test]

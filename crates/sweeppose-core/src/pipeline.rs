@@ -656,6 +656,19 @@ impl<P: Borrow<Pipeline>> Stream<P> {
     /// # Errors
     /// As [`Pipeline::estimate`]; the stream goes on after an error.
     pub fn estimate(&mut self, frame: &Frame) -> Result<Frame3d, PipelineError> {
+        self.estimate_after(frame, std::time::Duration::ZERO)
+    }
+
+    /// [`Stream::estimate`] for a frame that took `spent` to arrive (its
+    /// line read and parsed): a latency budget counts that time as gone.
+    ///
+    /// # Errors
+    /// As [`Pipeline::estimate`]; the stream goes on after an error.
+    pub fn estimate_after(
+        &mut self,
+        frame: &Frame,
+        spent: std::time::Duration,
+    ) -> Result<Frame3d, PipelineError> {
         let pipeline = self.pipeline.borrow();
         pipeline.check(frame)?;
         let views = frame.views.len().min(pipeline.rig.len());
@@ -664,7 +677,8 @@ impl<P: Borrow<Pipeline>> Stream<P> {
             Method::Sweep(e) => Some(e.references()),
             Method::Triangulation(_) => None,
         };
-        let plan = self.planner.plan(&counts, references, self.fast.is_some());
+        let plan =
+            self.planner.plan(&counts, references, self.fast.is_some(), spent.as_secs_f64() * 1e3);
         let mut dropped = Dropped {
             fast_model: plan.model == 1,
             planned_ms: plan.planned_ms,

@@ -138,6 +138,8 @@ impl PyStream {
         frame: Option<u64>,
     ) -> PyResult<PyFrame3d> {
         let pipeline = self.pipeline.get();
+        // A latency budget counts the conversion from the arrays as spent.
+        let started = std::time::Instant::now();
         // The number here is for the errors of the conversion; the one the
         // frame gets is taken under the lock.
         let (mut input, numbered) =
@@ -150,7 +152,10 @@ impl PyStream {
                 guard(|| -> PyResult<Frame3d> {
                     let mut state = self.state.lock().map_err(broken)?;
                     input.number = number.unwrap_or(state.next_number);
-                    let out = state.stream.estimate(&input).map_err(pipeline_error)?;
+                    let out = state
+                        .stream
+                        .estimate_after(&input, started.elapsed())
+                        .map_err(pipeline_error)?;
                     state.pushed += 1;
                     state.next_number = input.number.saturating_add(1);
                     Ok(out)
