@@ -423,18 +423,18 @@ def cmd_check(scene, trc_dir, name, out=sys.stdout):
 # Table
 
 
-def fmt_score(s):
+def fmt_score(s, t):
     if s is None:
-        return "failed"
+        return "timed out" if t.get("timed_out") else "failed"
     if s.get("error"):
-        return "failed"
+        return "scoring failed"
     mp = "n/a" if s["mpjpe_mm"] is None else f"{s['mpjpe_mm']:.1f}"
     return f"{mp} ({100 * s['recall']:.0f})"
 
 
 def cmd_table(work, cells):
     work = Path(work)
-    rows, notes = [], []
+    notes = []
     print("| cameras | people | frames | Pose2Sim time s | sweeppose time s | speed ratio "
           "| Pose2Sim MPJPE mm (recall %) | sweeppose MPJPE mm (recall %) "
           "| persons/frame out (Pose2Sim / sweeppose; true) |")
@@ -454,7 +454,7 @@ def cmd_table(work, cells):
                 except Exception as e:  # noqa: BLE001
                     s = {"error": str(e)}
             else:
-                notes.append(f"{c} cameras x {p} people: {tool} failed (rc {t.get('rc')}): {t.get('error', '')}")
+                notes.append(f"{c} cameras x {p} people: {tool} " + ("" if t.get("timed_out") else f"failed (rc {t.get('rc')}): ") + t.get("error", ""))
             res[tool] = (t, s)
         # score both on the markers both wrote
         both = None
@@ -472,18 +472,29 @@ def cmd_table(work, cells):
         frames = len(frame_numbers_of(cdir / "pose2sim"))
         pt = tp[0].get("wall_s")
         st = sp[0].get("wall_s")
-        pt_s = f"{pt:.2f}" if tp[0].get("rc") == 0 else "failed"
-        if tp[0].get("rc") == 0 and tp[0].get("calls_s") is not None:
-            pt_s += f" ({tp[0]['calls_s']:.2f})"
+        if tp[0].get("rc") == 0:
+            pt_s = f"{pt:.2f}"
+            if tp[0].get("calls_s") is not None:
+                pt_s += f" ({tp[0]['calls_s']:.2f})"
+        elif tp[0].get("timed_out"):
+            pt_s = f"> {pt:.0f} (timed out)"
+        else:
+            pt_s = "failed"
         st_s = f"{st:.2f}" if sp[0].get("rc") == 0 else "failed"
-        ratio = f"{pt / st:.1f}x" if tp[0].get("rc") == 0 and sp[0].get("rc") == 0 else "-"
-        true_pf = None
-        for _, s in (tp, sp):
-            if s and not s.get("error"):
-                true_pf = s["true_person_frames"] / frames
+        if sp[0].get("rc") != 0:
+            ratio = "-"
+        elif tp[0].get("rc") == 0:
+            ratio = f"{pt / st:.1f}x"
+        elif tp[0].get("timed_out"):
+            ratio = f"> {pt / st:.0f}x"
+        else:
+            ratio = "-"
+        numbers = frame_numbers_of(cdir / "pose2sim")
+        truth = read_truth(scene)
+        true_pf = sum(len(truth.get(f, [])) for f in numbers) / max(len(numbers), 1)
         ppf = " / ".join(f"{s['persons_per_frame']:.2f}" if s and not s.get("error") else "-" for _, s in (tp, sp))
-        ppf += f"; {true_pf:.0f}" if true_pf is not None else ""
-        print(f"| {c} | {p} | {frames} | {pt_s} | {st_s} | {ratio} | {fmt_score(tp[1])} | {fmt_score(sp[1])} | {ppf} |")
+        ppf += f"; {true_pf:.0f}"
+        print(f"| {c} | {p} | {frames} | {pt_s} | {st_s} | {ratio} | {fmt_score(tp[1], tp[0])} | {fmt_score(sp[1], sp[0])} | {ppf} |")
         for tool, (t, s) in res.items():
             if s and s.get("error"):
                 notes.append(f"{c} cameras x {p} people: scoring {tool} failed: {s['error']}")
@@ -499,16 +510,39 @@ def cmd_table(work, cells):
         print(f"- {n}")
 
 
+def tqdm_bars(text):
+    """Pose2Sim's tqdm progress bars in a log: [(done, total, elapsed_s)], the
+    last state of each bar, in order."""
+    bars = []
+    for m in re.finditer(r"(\d+)/(\d+) \[(?:(\d+):)?(\d+):(\d+)<", text):
+        k, n = int(m.group(1)), int(m.group(2))
+        t = int(m.group(3) or 0) * 3600 + int(m.group(4)) * 60 + int(m.group(5))
+        if not bars or k < bars[-1][0] or n != bars[-1][1]:
+            bars.append((k, n, t))
+        else:
+            bars[-1] = (k, n, t)
+    return bars
+
+
 def cmd_record(out, rc, wall, log, calls=None):
     r = {"rc": int(rc), "wall_s": float(wall)}
     if calls and Path(calls).is_file():
-        c = json.loads(Path(calls).read_text())
-        r.update(c)
+        r.update(json.loads(Path(calls).read_text()))
     if r["rc"] != 0:
         text = Path(log).read_text(errors="replace").replace("\r", "\n") if Path(log).is_file() else ""
-        lines = [l.strip() for l in text.splitlines() if l.strip()]
-        errs = [l for l in lines if re.search(r"(Error|Exception|error:)", l)]
-        r["error"] = (errs or lines or ["(no output)"])[-1][:500]
+        if r["rc"] in (124, 137):
+            bars = tqdm_bars(text)
+            steps = ["personAssociation", "triangulation"]
+            where = "; ".join(
+                f"{steps[i] if i < len(steps) else 'step'} {k}/{n} frames in {t} s"
+                + (f" (~{t / k:.0f} s/frame)" if k and k < n else "")
+                for i, (k, n, t) in enumerate(bars))
+            r["error"] = f"timed out after {float(wall):.0f} s" + (f": {where}" if where else "")
+            r["timed_out"] = True
+        else:
+            lines = [l.strip() for l in text.splitlines() if l.strip()]
+            errs = [l for l in lines if re.search(r"(Error|Exception|error:)", l)]
+            r["error"] = (errs or lines or ["(no output)"])[-1][:500]
     Path(out).write_text(json.dumps(r))
 
 

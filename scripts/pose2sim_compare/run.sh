@@ -7,7 +7,8 @@
 #   scripts/pose2sim_compare/run.sh [CELL...]     CELL = cameras,people
 #
 # Environment: SWEEPPOSE (binary, default target/release/sweeppose), FRAMES
-# (default 100), VENV (default /tmp/p2s/venv, made with pip install
+# (default 100), P2S_TIMEOUT (seconds a Pose2Sim run may take, default 600;
+# on a 16-camera rig its triangulation can take minutes a frame), VENV (default /tmp/p2s/venv, made with pip install
 # pose2sim==$POSE2SIM_VERSION if absent), WORK (default /tmp/p2s/work; its
 # scenes/ and trials/ are remade each run).
 set -euo pipefail
@@ -19,6 +20,7 @@ cd "$ROOT"
 POSE2SIM_VERSION=0.10.49
 SWEEPPOSE=${SWEEPPOSE:-target/release/sweeppose}
 FRAMES=${FRAMES:-100}
+P2S_TIMEOUT=${P2S_TIMEOUT:-600}
 VENV=${VENV:-/tmp/p2s/venv}
 WORK=${WORK:-/tmp/p2s/work}
 if [ "$#" -gt 0 ]; then CELLS=("$@"); else CELLS=(4,2 4,4 8,2 8,4 16,2 16,4); fi
@@ -58,7 +60,7 @@ elapsed() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.3f", b - a }'; }
 run_pose2sim() { # cell_dir
     local d=$1 rc=0 t0 t1
     t0=$(now)
-    (cd "$d/pose2sim/trial" && "$PY" -c "$P2S_RUN" "$d/pose2sim/calls.json") >"$d/pose2sim/log.txt" 2>&1 || rc=$?
+    (cd "$d/pose2sim/trial" && timeout "$P2S_TIMEOUT" "$PY" -c "$P2S_RUN" "$d/pose2sim/calls.json") >"$d/pose2sim/log.txt" 2>&1 || rc=$?
     t1=$(now)
     $COMPARE record "$d/pose2sim/time.json" "$rc" "$(elapsed "$t0" "$t1")" "$d/pose2sim/log.txt" "$d/pose2sim/calls.json"
     echo "  pose2sim:  rc $rc, $(elapsed "$t0" "$t1") s" >&2
@@ -119,4 +121,4 @@ scene="$WORK/scenes/$(basename "$first")"
 echo
 $COMPARE table "$WORK" "${CELLS[@]}" | tee "$WORK/table.md"
 echo
-echo "Pose2Sim $("$PY" -c "import importlib.metadata as m; print(m.version('pose2sim'))"); CPU: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $FRAMES frames"
+echo "Pose2Sim timeout ${P2S_TIMEOUT} s a run. Pose2Sim $("$PY" -c "import importlib.metadata as m; print(m.version('pose2sim'))"); CPU: $(lscpu | sed -n 's/^Model name: *//p' | head -1), $(nproc) cores; $FRAMES frames"

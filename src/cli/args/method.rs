@@ -51,7 +51,9 @@ pub struct MethodArgs {
     #[arg(long, conflicts_with = "refine")]
     pub no_refine: bool,
     /// Run the joint stage (JointNet) on at most K target views per person,
-    /// the best by 2D confidence: less work per frame (beyond the paper).
+    /// the best by 2D confidence: less work per frame (beyond the paper;
+    /// default: every view on a rig of up to 8 cameras, 5 on a larger one; 64
+    /// is every view on any rig).
     #[arg(long, value_name = "K")]
     pub joint_views: Option<usize>,
     /// Sweep each target view against at most K reference views, those whose
