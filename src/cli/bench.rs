@@ -133,47 +133,35 @@ fn run_scale(args: &Args, out: Output) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let report = if args.scale_cells.is_empty() {
-        let bar = out.progress((SCALE_CAMERAS.len() * SCALE_PEOPLE.len()) as u64, "scale");
-        let report = scale(
+    // Cell by cell, each with the seed and people the whole table gives it
+    // (people outer, as the table's JSON lists them).
+    let cells: Vec<(usize, usize)> = if args.scale_cells.is_empty() {
+        SCALE_PEOPLE.iter().flat_map(|&p| SCALE_CAMERAS.iter().map(move |&c| (c, p))).collect()
+    } else {
+        args.scale_cells.clone()
+    };
+    let bar = out.progress(cells.len() as u64, "scale");
+    let mut whole: Option<sweeppose_eval::speed::scale::ScaleReport> = None;
+    for &(c, p) in &cells {
+        let one = scale(
             &rig,
             &name,
             &clips,
             &observation,
             &options,
             args.scale_frames,
-            &SCALE_CAMERAS,
-            &SCALE_PEOPLE,
+            &[c],
+            &[p],
             1,
             &mut |_| bar.inc(1),
         )?;
-        bar.finish_and_clear();
-        report
-    } else {
-        // Cell by cell, each with the seed and people the whole table gives it.
-        let bar = out.progress(args.scale_cells.len() as u64, "scale");
-        let mut whole: Option<sweeppose_eval::speed::scale::ScaleReport> = None;
-        for &(c, p) in &args.scale_cells {
-            let one = scale(
-                &rig,
-                &name,
-                &clips,
-                &observation,
-                &options,
-                args.scale_frames,
-                &[c],
-                &[p],
-                1,
-                &mut |_| bar.inc(1),
-            )?;
-            match &mut whole {
-                Some(w) => w.cells.extend(one.cells),
-                None => whole = Some(one),
-            }
+        match &mut whole {
+            Some(w) => w.cells.extend(one.cells),
+            None => whole = Some(one),
         }
-        bar.finish_and_clear();
-        whole.ok_or_else(|| anyhow::anyhow!("--scale-cells: no cell given"))?
-    };
+    }
+    bar.finish_and_clear();
+    let report = whole.ok_or_else(|| anyhow::anyhow!("--scale-cells: no cell given"))?;
     if let Some(path) = &args.scale_png {
         let points: Vec<_> = report
             .cells
@@ -219,19 +207,7 @@ fn write_scene(
             poses: people
                 .iter()
                 .enumerate()
-                .map(|(who, joints)| sweeppose_core::Pose3d {
-                    keypoints: joints
-                        .iter()
-                        .map(|p| sweeppose_core::Keypoint3d {
-                            x: p.x,
-                            y: p.y,
-                            z: p.z,
-                            confidence: 1.0,
-                        })
-                        .collect(),
-                    score: 1.0,
-                    track_id: Some(who as u64),
-                })
+                .map(|(who, joints)| sweeppose_core::Pose3d::certain(joints, Some(who as u64)))
                 .collect(),
         })
         .collect();

@@ -126,6 +126,14 @@ pub struct Pose3d {
 }
 
 impl Pose3d {
+    /// A pose known for certain (a ground truth written as poses): every
+    /// point placed with confidence 1, score 1.
+    pub fn certain(points: &[Point3<f64>], track_id: Option<u64>) -> Pose3d {
+        let keypoints =
+            points.iter().map(|p| Keypoint3d { x: p.x, y: p.y, z: p.z, confidence: 1.0 }).collect();
+        Pose3d { keypoints, score: 1.0, track_id }
+    }
+
     /// Joint `j` as a world point, mm (a joint of confidence 0 is at the origin).
     pub fn point(&self, j: usize) -> Point3<f64> {
         let k = &self.keypoints[j];

@@ -380,20 +380,7 @@ mod tests {
         assert_eq!(gt[0], None, "no neck without both shoulders");
         assert_eq!(gt[2], None, "the left shoulder itself");
         // A perfect prediction scores AP 1 at every threshold.
-        let pose = sweeppose_core::pose::Pose3d {
-            keypoints: body
-                .joints
-                .iter()
-                .map(|p| sweeppose_core::pose::Keypoint3d {
-                    x: p.x,
-                    y: p.y,
-                    z: p.z,
-                    confidence: 1.0,
-                })
-                .collect(),
-            score: 1.0,
-            track_id: None,
-        };
+        let pose = sweeppose_core::pose::Pose3d::certain(&body.joints, None);
         let report = evaluate(&[(vec![pose], vec![gt])]);
         assert!(report.ap.iter().all(|ap| (ap - 1.0).abs() < 1e-6), "{:?}", report.ap);
         assert_eq!((report.mpjpe_mm, report.recall_500, report.bodies), (0.0, 1.0, 1));
