@@ -226,18 +226,20 @@ def test_the_stream_writes_what_sweeppose_stream_writes(tmp_path, cli, shelf_rig
 
 
 def test_a_view_over_the_pose_bound_sweeps_its_most_confident_and_says_so(shelf_rig, views):
-    # Frame 0 with view "1" holding its people and two weak copies: bound at the
-    # people's count, the copies are left out, and the frame is the frame without them.
+    # Frame 0 with its most crowded view holding two weak copies beside its people:
+    # bound at that view's count, the copies are left out, and the frame is the frame
+    # without them.
     frame = {c: np.asarray(p, dtype=np.float64) for c, p in views[0].items()}
-    people = frame["1"]
+    cam = max(frame, key=lambda c: len(frame[c]))
+    people = frame[cam]
     weak = people[:2].copy()
     weak[:, :, :2] += 7.0
-    weak[:, :, 2] *= 0.1
-    crowded = dict(frame, **{"1": np.concatenate([weak, people])})
-    bound = max(len(p) for p in frame.values())
+    weak[:, :, 2] *= 0.01
+    crowded = dict(frame, **{cam: np.concatenate([weak, people])})
+    bound = len(people)
     stream = sp.Pipeline(shelf_rig, model="shelf").stream(max_poses_per_view=bound)
     got = stream.push(crowded)
-    assert stream.dropped == {"fast_model": False, "poses": {"1": 2}, "planned_ms": None}
+    assert stream.dropped == {"fast_model": False, "poses": {cam: 2}, "planned_ms": None}
     want = sp.Pipeline(shelf_rig, model="shelf").stream().push(frame)
     np.testing.assert_array_equal(got.poses, want.poses)
     stream.push(frame)
