@@ -108,22 +108,16 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
     let mut parser = LineParser::new(rig, &options);
     let budget = budget(&args)?;
     // The fast variant, for a time budget to fall back on where it exists.
-    let asked = args.options();
-    let fast = if budget.max_latency_ms.is_some()
-        && !asked.fast
-        && asked.method == sweeppose_core::Method::Sweep
-    {
-        match super::args::pipeline(&Options { fast: true, ..asked }, rig) {
-            Ok(p) => Some(std::sync::Arc::new(p)),
-            Err(e) => {
-                out.note(&format!(
-                    "warning: --max-latency-ms: no fast model to fall back on ({e}); frames over the budget leave poses out"
-                ));
-                None
-            }
+    let fallback = budget.max_latency_ms.and(args.options().fast_fallback());
+    let fast = match fallback.map(|o| super::args::pipeline(&o, rig)) {
+        Some(Ok(p)) => Some(std::sync::Arc::new(p)),
+        Some(Err(e)) => {
+            out.note(&format!(
+                "warning: --max-latency-ms: no fast model to fall back on ({e}); frames over the budget leave poses out"
+            ));
+            None
         }
-    } else {
-        None
+        None => None,
     };
     let mut stream = pipeline.stream().with_budget(budget, fast);
     let mut reduced = Reduced::default();

@@ -686,19 +686,23 @@ impl<P: Borrow<Pipeline>> Stream<P> {
         };
         let capped;
         let frame = if counts.iter().any(|&n| n > plan.cap) {
-            let mut kept = frame.clone();
-            for (v, poses) in kept.views.iter_mut().enumerate().take(views) {
-                if poses.len() > plan.cap {
-                    let confidences: Vec<f64> = poses
-                        .iter()
-                        .map(|p| p.keypoints.iter().map(|k| k.confidence.max(0.0)).sum())
-                        .collect();
-                    let keep = most_confident(&confidences, plan.cap);
-                    dropped.poses.push((v, poses.len() - keep.len()));
-                    *poses = keep.into_iter().map(|i| poses[i].clone()).collect();
+            // Only the poses kept are copied (views beyond the rig are
+            // ignored by the method and go as they are).
+            let mut kept = Vec::with_capacity(frame.views.len());
+            for (v, poses) in frame.views.iter().enumerate() {
+                if v >= views || poses.len() <= plan.cap {
+                    kept.push(poses.clone());
+                    continue;
                 }
+                let confidences: Vec<f64> = poses
+                    .iter()
+                    .map(|p| p.keypoints.iter().map(|k| k.confidence.max(0.0)).sum())
+                    .collect();
+                let keep = most_confident(&confidences, plan.cap);
+                dropped.poses.push((v, poses.len() - keep.len()));
+                kept.push(keep.into_iter().map(|i| poses[i].clone()).collect());
             }
-            capped = kept;
+            capped = Frame { number: frame.number, views: kept };
             &capped
         } else {
             frame
@@ -709,7 +713,7 @@ impl<P: Borrow<Pipeline>> Stream<P> {
         };
         let started = std::time::Instant::now();
         let mut out = run.estimate_checked(frame, &mut self.workspace);
-        let used: Vec<usize> = frame.views[..views].iter().map(Vec::len).collect();
+        let used: Vec<usize> = counts.iter().map(|&n| n.min(plan.cap)).collect();
         self.planner.learn(&used, references, plan.model, started.elapsed().as_secs_f64() * 1e3);
         if let Some(t) = self.tracker.as_mut() {
             t.update(&mut out);

@@ -380,23 +380,19 @@ impl PyPipeline {
             max_latency_ms,
         };
         // The fast variant to fall back on, as the command line's stream has.
-        let fast = match (max_latency_ms, this.options.method, this.options.fast) {
-            (Some(_), Method::Sweep, false) => {
-                let options = Options { fast: true, ..this.options.clone() };
-                match options.pipeline(this.inner.rig().clone()) {
-                    Ok(p) => Some(std::sync::Arc::new(p)),
-                    Err(e) => {
-                        let py = slf.py();
-                        let warning = py.get_type::<pyo3::exceptions::PyUserWarning>();
-                        let text = format!(
-                            "max_latency_ms: no fast model to fall back on ({e}); frames over the budget leave poses out"
-                        );
-                        PyErr::warn(py, &warning, &std::ffi::CString::new(text)?, 1)?;
-                        None
-                    }
-                }
+        let fallback = max_latency_ms.and(this.options.fast_fallback());
+        let fast = match fallback.map(|o| o.pipeline(this.inner.rig().clone())) {
+            Some(Ok(p)) => Some(std::sync::Arc::new(p)),
+            Some(Err(e)) => {
+                let py = slf.py();
+                let warning = py.get_type::<pyo3::exceptions::PyUserWarning>();
+                let text = format!(
+                    "max_latency_ms: no fast model to fall back on ({e}); frames over the budget leave poses out"
+                );
+                PyErr::warn(py, &warning, &std::ffi::CString::new(text)?, 1)?;
+                None
             }
-            _ => None,
+            None => None,
         };
         Ok(PyStream::new(slf, budget, fast))
     }

@@ -216,6 +216,14 @@ impl Default for Options {
 }
 
 impl Options {
+    /// The options of the fast model a stream's latency budget falls back
+    /// on ([`crate::budget`]): the same with `fast`, where these run the
+    /// sweep on a model's full networks; `None` where there is nothing to
+    /// fall back to (no networks, or already the fast ones).
+    pub fn fast_fallback(&self) -> Option<Options> {
+        (self.method == Method::Sweep && !self.fast).then(|| Options { fast: true, ..self.clone() })
+    }
+
     /// The joint views a rig of `cameras` cameras runs with: the option
     /// where given, else the rig-size rule ([`LARGE_RIG_CAMERAS`]); `None`
     /// is every view. The triangulation baseline has no joint stage.
