@@ -153,6 +153,12 @@ pub struct SweepConfig {
     /// (the paper). A setting of the run, as `joint_views` is.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reference_views: Option<usize>,
+    /// Sweep first the detections of this many seed cameras, spread over
+    /// the rig, then only the other cameras' detections their poses do not
+    /// explain ([`crate::target_views`]); `None`: every detection is a
+    /// target (the paper). A setting of the run, as `joint_views` is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_views: Option<usize>,
 }
 
 impl Default for SweepConfig {
@@ -174,6 +180,7 @@ impl Default for SweepConfig {
             fusion: FusionConfig::default(),
             joint_views: None,
             reference_views: None,
+            target_views: None,
         }
     }
 }

@@ -122,8 +122,20 @@ pub struct Estimator<R: DepthReader> {
     /// Per target camera, the cameras it sweeps against
     /// ([`crate::reference_views::reference_views`]).
     references: Vec<Vec<bool>>,
+    /// Per camera, whether its detections are swept first
+    /// ([`crate::target_views::seed_cameras`]).
+    seeds: Vec<bool>,
     undistortion: Undistortion,
     simd: Simd,
+}
+
+/// What the joint stage does with a target alone in its person
+/// ([`crate::joint_views::Choice::Alone`]).
+enum Alone<'a> {
+    Keep,
+    /// Left for later: pushed here.
+    Defer(&'a mut Vec<(usize, usize)>),
+    Drop,
 }
 
 /// One target detection's person depth ([`Estimator::person_depths`]).
@@ -157,12 +169,14 @@ impl<R: DepthReader> Estimator<R> {
     pub fn shared(rig: Arc<Rig>, config: SweepConfig, reader: R) -> Result<Self, EstimateError> {
         let person_planes = person_planes(&rig, &config)?;
         let references = crate::reference_views::reference_views(&rig, config.reference_views);
+        let seeds = crate::target_views::seed_cameras(&rig, config.target_views);
         Ok(Estimator {
             rig,
             config,
             reader,
             person_planes,
             references,
+            seeds,
             undistortion: Undistortion::Exact,
             simd: Simd::best(),
         })
@@ -260,20 +274,70 @@ impl<R: DepthReader> Estimator<R> {
             .collect()
     }
 
-    /// The 3D pose of every 2D detection of every target view.
+    /// The 3D pose of every 2D detection of every target view; with seed
+    /// cameras ([`crate::target_views`]), those of the seeds first, then
+    /// those of the other cameras that none of the seeds' people explains,
+    /// with the seeds' targets alone in their person (tried again beside
+    /// the others: a person the other seeds missed), and targets still alone
+    /// then are left out.
     pub fn view_poses(&self, frame: &Frame, ws: &mut Workspace) -> Vec<ViewPose> {
+        self.collect_targets(frame, ws);
+        if self.seeds.iter().all(|&s| s) {
+            return self.poses_of_targets(frame, ws, Alone::Keep);
+        }
+        let every = std::mem::take(&mut ws.targets);
+        ws.targets.extend(every.iter().filter(|&&(t, _)| self.seeds[t]));
+        let mut alone = Vec::new();
+        let mut poses = self.poses_of_targets(frame, ws, Alone::Defer(&mut alone));
+        let explained = crate::target_views::explained(
+            &self.rig,
+            frame,
+            &poses,
+            &self.config.fusion,
+            REFINE_MAX_MOVE_MM,
+        );
+        ws.targets.clear();
+        ws.targets.extend(every.iter().filter(|&&(t, n)| !self.seeds[t] && !explained[t][n]));
+        ws.targets.extend(alone.iter().filter(|&&(t, n)| !explained[t][n]));
+        if !ws.targets.is_empty() {
+            poses.extend(self.poses_of_targets(frame, ws, Alone::Drop));
+        }
+        ws.targets = every;
+        poses
+    }
+
+    /// The 3D pose of each of `ws.targets` (those the joint stage keeps:
+    /// [`SweepConfig::joint_views`] and `alone`).
+    fn poses_of_targets(
+        &self,
+        frame: &Frame,
+        ws: &mut Workspace,
+        mut alone: Alone<'_>,
+    ) -> Vec<ViewPose> {
+        use crate::joint_views::Choice;
         let (joints, d_rel) = (17, self.config.relative_planes);
         // Stage 1: person depth.
-        self.collect_targets(frame, ws);
         let mut person_depths = self.person_stage(frame, ws);
-        if let Some(k) = self.config.joint_views {
-            let keep = crate::joint_views::best_views(
+        if self.config.joint_views.is_some() || !matches!(alone, Alone::Keep) {
+            let choices = crate::joint_views::best_views(
                 &self.rig,
                 self.undistortion,
                 frame,
                 (&ws.targets, &person_depths, &ws.readings),
-                k,
+                self.config.joint_views.unwrap_or(usize::MAX),
             );
+            let keep: Vec<bool> = choices
+                .iter()
+                .zip(&ws.targets)
+                .map(|(choice, &target)| match (choice, &mut alone) {
+                    (Choice::Kept, _) | (Choice::Alone, Alone::Keep) => true,
+                    (Choice::Alone, Alone::Defer(later)) => {
+                        later.push(target);
+                        false
+                    }
+                    (Choice::Left, _) | (Choice::Alone, Alone::Drop) => false,
+                })
+                .collect();
             let mut kept = keep.iter().copied();
             ws.targets.retain(|_| kept.next() == Some(true));
             let mut kept = keep.iter().copied();

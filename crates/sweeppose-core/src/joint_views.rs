@@ -19,6 +19,18 @@ use crate::union_find::one_per_camera;
 /// stand farther apart than this.
 const PERSON_GROUP_MM: f64 = 400.0;
 
+/// What [`best_views`] makes of one target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Choice {
+    /// One of its person's best `k` views: on to the joint stage.
+    Kept,
+    /// Its person has `k` better views.
+    Left,
+    /// The only target of its person: no other view's person depth puts a
+    /// person where its own does (kept, unless the caller knows better).
+    Alone,
+}
+
 /// Which of `targets` go on to the joint stage with at most `k` views per
 /// person. Targets are grouped into persons by where their person depth
 /// puts them: the hips' midpoint (else the mean of the placed joints)
@@ -40,7 +52,7 @@ pub(crate) fn best_views(
     frame: &Frame,
     (targets, depths, readings): (&[(usize, usize)], &[f64], &[DepthReading]),
     k: usize,
-) -> Vec<bool> {
+) -> Vec<Choice> {
     let roots: Vec<Option<Point3<f64>>> = targets
         .iter()
         .zip(depths)
@@ -80,12 +92,16 @@ pub(crate) fn best_views(
             conf * r.peak
         })
         .collect();
-    let mut keep = vec![false; targets.len()];
+    let mut keep = vec![Choice::Left; targets.len()];
     let ray = |i: usize| -> Option<Vector3<f64>> {
         let root = roots[i]?;
         Some((root - rig.cameras[targets[i].0].center).normalize())
     };
     for mut group in sets.groups() {
+        if let [alone] = group[..] {
+            keep[alone] = Choice::Alone;
+            continue;
+        }
         group.sort_by(|&a, &b| quality[b].total_cmp(&quality[a]));
         let mut taken: Vec<usize> = vec![group[0]];
         while taken.len() < k.max(1) && taken.len() < group.len() {
@@ -109,7 +125,7 @@ pub(crate) fn best_views(
             }
         }
         for i in taken {
-            keep[i] = true;
+            keep[i] = Choice::Kept;
         }
     }
     keep

@@ -66,6 +66,7 @@ pub mod skeleton;
 pub mod softargmax;
 pub mod sweep;
 pub mod synth;
+pub mod target_views;
 pub mod temporal;
 #[cfg(any(test, feature = "test-support"))]
 #[doc(hidden)]

@@ -126,6 +126,7 @@ struct Overrides {
     refine: Option<bool>,
     joint_views: Option<usize>,
     reference_views: Option<usize>,
+    target_views: Option<usize>,
 }
 
 /// Builds a [`Pipeline`]; see the module doc.
@@ -197,6 +198,13 @@ impl PipelineBuilder {
         self
     }
 
+    /// Sweep first the detections of `k` seed cameras, then only those of
+    /// the others their poses do not explain ([`SweepConfig::target_views`]).
+    pub fn target_views(mut self, k: usize) -> Self {
+        self.overrides.target_views = Some(k);
+        self
+    }
+
     /// The engine's kernel, and the sweep's vector width with it (default:
     /// [`Kernel::best`]).
     pub fn kernel(mut self, kernel: Kernel) -> Self {
@@ -260,17 +268,21 @@ impl PipelineBuilder {
             if let Some(k) = o.reference_views {
                 config.reference_views = Some(k);
             }
+            if let Some(k) = o.target_views {
+                config.target_views = Some(k);
+            }
             config
         };
         let method = match self.source {
             Source::Triangulation(config) => {
-                let set: [(&'static str, bool); 6] = [
+                let set: [(&'static str, bool); 7] = [
                     ("depth_range_mm", o.depth_range_mm.is_some()),
                     ("fusion_threshold_mm", o.fusion_threshold_mm.is_some()),
                     ("min_views", o.min_views.is_some()),
                     ("refine", o.refine.is_some()),
                     ("joint_views", o.joint_views.is_some()),
                     ("reference_views", o.reference_views.is_some()),
+                    ("target_views", o.target_views.is_some()),
                 ];
                 if let Some((setting, _)) = set.iter().find(|(_, on)| *on) {
                     return Err(PipelineError::NotForTriangulation { setting });

@@ -61,6 +61,13 @@ pub struct MethodArgs {
     /// of many cameras (beyond the paper; default: every other view).
     #[arg(long, value_name = "K")]
     pub reference_views: Option<usize>,
+    /// Sweep first the detections of K seed cameras spread over the rig,
+    /// then only those of other cameras that the seeds' people do not
+    /// explain: less work on a rig of many cameras (beyond the paper;
+    /// default: every camera on a rig of up to 8 cameras, 8 on a larger one;
+    /// 64 is every camera on any rig).
+    #[arg(long, value_name = "K")]
+    pub target_views: Option<usize>,
     /// The engine's kernel: portable, avx2, avx512, avx512bf16, avx2int8
     /// (default: SWEEPPOSE_KERNEL where set, else the fastest fp32 kernel of
     /// this CPU).
@@ -102,6 +109,7 @@ impl MethodArgs {
         set(&mut base.min_views, &self.min_views);
         set(&mut base.joint_views, &self.joint_views);
         set(&mut base.reference_views, &self.reference_views);
+        set(&mut base.target_views, &self.target_views);
         set(&mut base.depth_planes, &self.depth_planes);
         set(&mut base.relative_planes, &self.relative_planes);
         set(&mut base.sigmas, &self.sigmas);

@@ -149,6 +149,9 @@ impl Options {
         if let Some(k) = self.reference_views {
             builder = builder.reference_views(k);
         }
+        if let Some(k) = self.target_views_on(cameras) {
+            builder = builder.target_views(k);
+        }
         if let Some(t) = self.tracker() {
             builder = builder.tracking(t);
         }

@@ -32,7 +32,7 @@ impl Options {
                 }
             }
             Method::Triangulation => {
-                let sweep_only: [(&'static str, bool); 9] = [
+                let sweep_only: [(&'static str, bool); 10] = [
                     ("model", self.model.is_some()),
                     ("fast", self.fast),
                     ("depth_range", self.depth_range.is_some()),
@@ -41,6 +41,7 @@ impl Options {
                     ("refine", self.refine.is_some()),
                     ("joint_views", self.joint_views.is_some()),
                     ("reference_views", self.reference_views.is_some()),
+                    ("target_views", self.target_views.is_some()),
                     ("kernel", self.kernel.is_some()),
                 ];
                 if let Some((option, _)) = shape.iter().chain(&sweep_only).find(|(_, set)| *set) {
@@ -106,6 +107,15 @@ impl Options {
         {
             return Err(OptionsError::Invalid {
                 option: "joint_views",
+                value: k.to_string(),
+                why: "must be in 1..=64",
+            });
+        }
+        if let Some(k) = self.target_views
+            && !(1..=64).contains(&k)
+        {
+            return Err(OptionsError::Invalid {
+                option: "target_views",
                 value: k.to_string(),
                 why: "must be in 1..=64",
             });

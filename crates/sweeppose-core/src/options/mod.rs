@@ -47,6 +47,10 @@ pub const LARGE_RIG_CAMERAS: usize = 8;
 /// The joint views per person of a rig of more than [`LARGE_RIG_CAMERAS`].
 pub const LARGE_RIG_JOINT_VIEWS: usize = 5;
 
+/// The seed cameras ([`Options::target_views`]) of a rig of more than
+/// [`LARGE_RIG_CAMERAS`].
+pub const LARGE_RIG_TARGET_VIEWS: usize = 8;
+
 /// Where the 3D poses come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -132,6 +136,13 @@ pub struct Options {
     /// work on a rig of many cameras (beyond the paper; `None`: every other
     /// view).
     pub reference_views: Option<usize>,
+    /// Sweep first the detections of this many seed cameras, spread over the
+    /// rig, then only those of other cameras that the seeds' poses do not
+    /// explain: less work on a rig of many cameras (beyond the paper;
+    /// `None`: every camera on a rig of up to [`LARGE_RIG_CAMERAS`] cameras,
+    /// [`LARGE_RIG_TARGET_VIEWS`] on a larger one; a K of at least the rig's
+    /// cameras is every camera).
+    pub target_views: Option<usize>,
     /// The inference engine's kernel (portable, avx2, avx512, avx512bf16,
     /// avx2int8). `None`: `SWEEPPOSE_KERNEL` where set, else the fastest fp32
     /// kernel this CPU has ([`Kernel::best`]).
@@ -193,6 +204,7 @@ impl Default for Options {
             refine: None,
             joint_views: None,
             reference_views: None,
+            target_views: None,
             kernel: None,
             // Tracked and smoothed: measured better than each frame on its
             // own on every real set with a ground truth (docs/results.md,
@@ -232,6 +244,18 @@ impl Options {
             (Some(k), _) => Some(k),
             (None, Method::Triangulation) => None,
             (None, _) if cameras > LARGE_RIG_CAMERAS => Some(LARGE_RIG_JOINT_VIEWS),
+            (None, _) => None,
+        }
+    }
+
+    /// The seed cameras a rig of `cameras` cameras runs with: the option
+    /// where given, else the rig-size rule ([`LARGE_RIG_CAMERAS`]); `None`
+    /// is every camera. The triangulation baseline has no sweep.
+    pub fn target_views_on(&self, cameras: usize) -> Option<usize> {
+        match (self.target_views, self.method) {
+            (Some(k), _) => Some(k),
+            (None, Method::Triangulation) => None,
+            (None, _) if cameras > LARGE_RIG_CAMERAS => Some(LARGE_RIG_TARGET_VIEWS),
             (None, _) => None,
         }
     }

@@ -1,0 +1,142 @@
+//! The sweep from the target views that matter: on a rig of many cameras a
+//! person seen by all of them needs not be swept from every one. The
+//! estimator sweeps the detections of `K` seed cameras first, spread over the
+//! rig; a detection of another camera becomes a target only where none of
+//! the seeds' 3D poses reprojects onto it (a person the seeds missed, or saw
+//! badly). The person stage, the dearest one, then runs about `K` times per
+//! person instead of once per camera that sees them, and fusion and the
+//! refinement still use every camera's detections through the poses'
+//! support. Opt-in through [`crate::SweepConfig::target_views`]; the
+//! options turn it on above [`crate::options::LARGE_RIG_CAMERAS`].
+//!
+//! The seeds are chosen once per rig by farthest-point sampling on the
+//! camera centres from the first camera: every part of the rig has a seed
+//! near it, so every part of the scene is seen by one. Ties go to the lower
+//! rig index.
+
+use crate::config::FusionConfig;
+use crate::fuse::{ViewPose, average, cluster, reprojection_median_px};
+use crate::pose::Frame;
+use crate::retriangulate::{ViewAgreement, refine};
+use crate::rig::Rig;
+
+/// How many seed poses must agree in 3D (one fusion group) before their
+/// person explains detections. One is not enough: a pose at a wrong depth
+/// still reprojects onto the detections of the cameras beside its target (a
+/// small baseline hardly sees depth), and those would never be swept; two
+/// seeds far apart rarely share one wrong depth.
+pub const EXPLAIN_VOTES: usize = 2;
+
+/// Whether each camera of the rig is a seed: all of them without `k` or
+/// with `k` at least the rig's cameras, else `k` (see the module doc).
+pub fn seed_cameras(rig: &Rig, k: Option<usize>) -> Vec<bool> {
+    let n = rig.len();
+    let Some(k) = k.filter(|&k| k < n) else {
+        return vec![true; n];
+    };
+    let mut seed = vec![false; n];
+    // Distance of each camera to its nearest seed so far.
+    let mut nearest = vec![f64::INFINITY; n];
+    let mut next = 0;
+    for _ in 0..k {
+        seed[next] = true;
+        let chosen = rig.cameras[next].center;
+        for (c, d) in nearest.iter_mut().enumerate() {
+            *d = d.min((rig.cameras[c].center - chosen).norm());
+        }
+        // The camera farthest from every seed; the first such on ties.
+        next = (0..n)
+            .filter(|&c| !seed[c])
+            .fold(None, |best: Option<usize>, c| match best {
+                Some(b) if nearest[b] >= nearest[c] => Some(b),
+                _ => Some(c),
+            })
+            .unwrap_or(next);
+    }
+    seed
+}
+
+/// Per view, per detection of `frame`: whether the seed poses explain it.
+/// The poses are grouped and averaged as fusion does them; each group of at
+/// least [`EXPLAIN_VOTES`] poses, refined from every camera's detections
+/// where `fusion.refine` is on (as the fused person will be), explains in
+/// each camera the nearest detection within `fusion.support_px` of its
+/// reprojection.
+pub fn explained(
+    rig: &Rig,
+    frame: &Frame,
+    poses: &[ViewPose],
+    fusion: &FusionConfig,
+    refine_max_move_mm: f64,
+) -> Vec<Vec<bool>> {
+    let views = &frame.views[..frame.views.len().min(rig.len())];
+    let mut out: Vec<Vec<bool>> = views.iter().map(|poses| vec![false; poses.len()]).collect();
+    let mut errors = Vec::new();
+    for group in cluster(poses, fusion.threshold_mm) {
+        if group.len() < EXPLAIN_VOTES {
+            continue;
+        }
+        let members: Vec<&ViewPose> = group.iter().map(|&i| &poses[i]).collect();
+        let mut person = average(rig, &members, fusion.weighting);
+        if fusion.refine {
+            person = refine(
+                rig,
+                frame,
+                &person,
+                fusion.support_px,
+                refine_max_move_mm,
+                &ViewAgreement::default(),
+            );
+        }
+        for ((cam, detections), out) in rig.cameras.iter().zip(views).zip(&mut out) {
+            let nearest = detections
+                .iter()
+                .enumerate()
+                .filter_map(|(n, d)| {
+                    reprojection_median_px(cam, &person.keypoints, d, &mut errors)
+                        .filter(|&e| e <= fusion.support_px)
+                        .map(|e| (n, e))
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((n, _)) = nearest {
+                out[n] = true;
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::Camera;
+    use nalgebra::{Matrix3, Point3, Vector3};
+
+    /// A camera at `yaw` on a ring, looking at the middle.
+    fn ring(yaw_deg: f64) -> Camera {
+        let a = yaw_deg.to_radians();
+        let center = Point3::new(4000.0 * a.cos(), 4000.0 * a.sin(), 1500.0);
+        let z = (-center.coords).normalize();
+        let x = z.cross(&Vector3::z()).normalize();
+        let y = z.cross(&x);
+        let mut cam = crate::test_support::shelf_rig().cameras[0].clone();
+        cam.name = format!("{yaw_deg}");
+        cam.center = center;
+        cam.rotation = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+        cam
+    }
+
+    #[test]
+    fn the_seeds_spread_over_the_ring_and_are_all_without_k() {
+        // Eight cameras, 45 degrees apart: four seeds are every other one.
+        let rig = Rig::new((0..8).map(|i| ring(45.0 * i as f64)).collect());
+        let four = seed_cameras(&rig, Some(4));
+        assert_eq!(four, [true, false, true, false, true, false, true, false]);
+        let two = seed_cameras(&rig, Some(2));
+        assert_eq!(two.iter().filter(|&&s| s).count(), 2);
+        assert!(two[0] && two[4], "the second seed faces the first: {two:?}");
+        assert_eq!(seed_cameras(&rig, None), vec![true; 8]);
+        assert_eq!(seed_cameras(&rig, Some(8)), vec![true; 8]);
+        assert_eq!(seed_cameras(&rig, Some(20)), vec![true; 8]);
+    }
+}
