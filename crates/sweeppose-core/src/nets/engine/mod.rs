@@ -146,10 +146,18 @@ impl Engine {
             net.forward(volumes, volumes.len() / item, planes, &mut scratch, out);
             self.pool.lock().unwrap_or_else(|e| e.into_inner()).push(scratch);
         };
-        if batch > PASS && rayon::current_num_threads() > 1 {
+        let threads = rayon::current_num_threads();
+        if batch > 1 && threads > 1 {
             // Whole passes on separate cores: no hand-over between layers.
+            // As many passes as make every core's share equal and none
+            // longer than PASS (24 items: 12 + 12, not 16 + 8).
             use rayon::prelude::*;
-            volumes.par_chunks(PASS * item).zip(out.par_chunks_mut(PASS * logits)).for_each(pass);
+            let passes = threads * batch.div_ceil(threads * PASS);
+            let per_pass = batch.div_ceil(passes);
+            volumes
+                .par_chunks(per_pass * item)
+                .zip(out.par_chunks_mut(per_pass * logits))
+                .for_each(pass);
         } else {
             volumes.chunks(PASS * item).zip(out.chunks_mut(PASS * logits)).for_each(pass);
         }
