@@ -190,6 +190,7 @@ class _PipelineOptions(TypedDict, total=False):
     refine: Optional[bool]
     joint_views: Optional[int]
     reference_views: Optional[int]
+    target_views: Optional[int]
     kernel: Optional[str]
     track: bool
     track_max_distance: float

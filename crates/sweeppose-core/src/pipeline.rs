@@ -771,6 +771,56 @@ mod tests {
     }
 
     #[test]
+    fn seed_cameras_sweep_first_and_the_others_only_what_they_miss() {
+        let (rig, people) = (shelf_rig(), shelf_people());
+        let seeds = crate::target_views::seed_cameras(&rig, Some(2));
+        let pipe = Pipeline::builder(rig.clone())
+            .model(shipped("shelf.safetensors"))
+            .target_views(2)
+            .build()
+            .unwrap();
+        let estimator = pipe.estimator().unwrap();
+        let found = |got: &Frame3d, who: &[usize]| {
+            for &p in who {
+                let best = got
+                    .poses
+                    .iter()
+                    .map(|q| crate::pose::mpjpe_mm(&people[p], q))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(best < 100.0, "person {p}: {best:.1} mm");
+            }
+        };
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let (frame, who) = observe(&rig, &people, &ObserveParams { noise_px: 1.0 }, 0, &mut rng);
+        // Everyone is seen by both seeds: their 2 x 3 poses explain every
+        // other camera's detections, which are never swept.
+        let views = estimator.view_poses(&frame, &mut Workspace::default());
+        assert_eq!(views.len(), 6, "{:?}", views.iter().map(|v| v.camera).collect::<Vec<_>>());
+        assert!(views.iter().all(|v| seeds[v.camera]));
+        let got = pipe.estimate(&frame).unwrap();
+        assert_eq!(got.poses.len(), 3);
+        found(&got, &[0, 1, 2]);
+        // Person 0 hidden from the seeds: the other cameras' detections of
+        // them are unexplained, swept, and they are found.
+        let mut hidden = frame.clone();
+        for (c, views) in hidden.views.iter_mut().enumerate() {
+            if seeds[c] {
+                let mut n = 0;
+                views.retain(|_| {
+                    n += 1;
+                    who[c][n - 1] != 0
+                });
+            }
+        }
+        let views = estimator.view_poses(&hidden, &mut Workspace::default());
+        let others = views.iter().filter(|v| !seeds[v.camera]).count();
+        assert_eq!(others, 3, "the three other cameras' views of person 0");
+        let got = pipe.estimate(&hidden).unwrap();
+        assert_eq!(got.poses.len(), 3);
+        found(&got, &[0, 1, 2]);
+    }
+
+    #[test]
     fn joint_views_run_the_joint_stage_on_k_views_per_person_and_find_everyone() {
         let people = shelf_people();
         let frames = frames(2);

@@ -61,7 +61,8 @@ pub fn seed_cameras(rig: &Rig, k: Option<usize>) -> Vec<bool> {
 /// least [`EXPLAIN_VOTES`] poses, refined from every camera's detections
 /// where `fusion.refine` is on (as the fused person will be), explains in
 /// each camera the nearest detection within `fusion.support_px` of its
-/// reprojection.
+/// reprojection, unless that detection sees a joint the person lacks (the
+/// seeds all missed it): swept, it brings the joint in.
 pub fn explained(
     rig: &Rig,
     frame: &Frame,
@@ -99,7 +100,12 @@ pub fn explained(
                 })
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             if let Some((n, _)) = nearest {
-                out[n] = true;
+                let lacks = person
+                    .keypoints
+                    .iter()
+                    .zip(&detections[n].keypoints)
+                    .any(|(k, d)| k.confidence <= 0.0 && d.is_present());
+                out[n] = !lacks;
             }
         }
     }

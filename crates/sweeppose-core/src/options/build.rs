@@ -191,8 +191,8 @@ mod tests {
     use crate::track::TrackerConfig;
 
     #[test]
-    fn a_rig_of_many_cameras_runs_fewer_joint_views_unless_told() {
-        use crate::options::{LARGE_RIG_CAMERAS, LARGE_RIG_JOINT_VIEWS};
+    fn a_rig_of_many_cameras_runs_fewer_joint_and_target_views_unless_told() {
+        use crate::options::{LARGE_RIG_CAMERAS, LARGE_RIG_JOINT_VIEWS, LARGE_RIG_TARGET_VIEWS};
         use rand::SeedableRng;
         let rig = |n: usize| {
             let config =
@@ -210,6 +210,14 @@ mod tests {
         assert_eq!(joint_views(&three, 4), Some(3));
         let baseline = Options { method: crate::Method::Triangulation, ..Options::default() };
         assert_eq!(baseline.joint_views_on(31), None);
+        // The seed cameras follow the same rule.
+        let seeds =
+            |o: &Options, n: usize| o.pipeline(rig(n)).unwrap().config().unwrap().target_views;
+        assert_eq!(seeds(&default, LARGE_RIG_CAMERAS), None);
+        assert_eq!(seeds(&default, LARGE_RIG_CAMERAS + 1), Some(LARGE_RIG_TARGET_VIEWS));
+        let every = Options { target_views: Some(64), ..Options::default() };
+        assert_eq!(seeds(&every, 12), Some(64));
+        assert_eq!(baseline.target_views_on(31), None);
     }
 
     #[test]

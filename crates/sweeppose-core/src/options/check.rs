@@ -190,6 +190,7 @@ mod tests {
             (Options { refine: Some(true), ..tri.clone() }, "refine"),
             (Options { depth_range: Some([1000.0, 9000.0]), ..tri.clone() }, "depth_range"),
             (Options { joint_views: Some(2), ..tri.clone() }, "joint_views"),
+            (Options { target_views: Some(4), ..tri.clone() }, "target_views"),
             (Options { model: Some("shelf".into()), ..tri.clone() }, "model"),
             (Options { depth_planes: Some(32), ..tri.clone() }, "depth_planes"),
             (Options { fast: true, ..free.clone() }, "fast"),
@@ -212,6 +213,8 @@ mod tests {
             (Options { depth_planes: Some(1), ..free.clone() }, "depth_planes"),
             (Options { fusion_threshold: Some(-1.0), ..Options::default() }, "fusion_threshold"),
             (Options { joint_views: Some(0), ..Options::default() }, "joint_views"),
+            (Options { target_views: Some(0), ..Options::default() }, "target_views"),
+            (Options { target_views: Some(65), ..Options::default() }, "target_views"),
             (Options { fps: 0.0, ..Options::default() }, "fps"),
             (Options { track_birth: 0, ..Options::default() }, "track_birth"),
         ];
