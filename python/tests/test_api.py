@@ -190,6 +190,22 @@ def test_joint_views_find_everyone_with_less_work(shelf_rig, shelf_detections):
         sp.Pipeline(shelf_rig, model="shelf", joint_views=0)
 
 
+def test_seed_cameras_find_everyone_and_are_the_clis(shelf_rig, shelf_detections):
+    full = sp.Pipeline(shelf_rig, model="shelf").run(shelf_detections)
+    seeded = sp.Pipeline(shelf_rig, model="shelf", target_views=2)
+    assert seeded.options["target_views"] == 2
+    # The same people: as many poses, each near one of the full run's.
+    for a, b in zip(full, seeded.run(shelf_detections)):
+        assert len(b) == len(a) > 0
+        for pose in b.poses:
+            placed = (pose[:, 3] > 0)[None, :] & (a.poses[:, :, 3] > 0)
+            d = np.linalg.norm(a.poses[:, :, :3] - pose[None, :, :3], axis=2)
+            mean = (d * placed).sum(axis=1) / np.maximum(placed.sum(axis=1), 1)
+            assert mean.min() < 100, mean.min()
+    with pytest.raises(sp.Error, match="target_views"):
+        sp.Pipeline(shelf_rig, model="shelf", target_views=0)
+
+
 def test_fast_swaps_in_the_models_fast_variant(shelf_rig, shelf_detections):
     fast = sp.Pipeline(shelf_rig, model="shelf", fast=True)
     assert fast.model == "shelf-fast"

@@ -220,23 +220,13 @@ pub(crate) fn robust_point(
 /// fitted detector noise 89.8 and 82.6 (docs/results.md, session 11).
 pub const REFINE_MIN_VIEWS: usize = 3;
 
-/// How far from the nearest of a pose's placed joints a joint that no view
-/// pose placed may be filled in by [`refine`], mm: no joint of a person lies
-/// farther than a thigh or a shin (about 450 mm) from every other one of
-/// its joints; farther is another person's.
-pub const FILL_MAX_MM: f64 = 600.0;
-
 /// `pose` with each joint re-triangulated from the detections that support
 /// it: in every camera, the detection onto which the pose reprojects with the
 /// smallest median joint error, if that is at most `support_px`. A joint
 /// keeps its position (and, when re-triangulated, its confidence) unless at
 /// least [`REFINE_MIN_VIEWS`] of those detections (every camera, on a
 /// smaller rig) agree on it (`robust_point`) at most `max_move_mm` from it:
-/// farther is a wrong detection, not a better estimate. A joint the pose
-/// lacks (its target views all missed it) is filled in where at least
-/// [`REFINE_MIN_VIEWS`] of them agree on it, on any rig, within
-/// [`FILL_MAX_MM`] of a joint it has: the detections saw it, and dropping
-/// what they saw would be losing it.
+/// farther is a wrong detection, not a better estimate.
 pub fn refine(
     rig: &Rig,
     frame: &Frame,
@@ -269,15 +259,8 @@ pub fn refine(
     if chosen.len() < min_views {
         return out;
     }
-    let placed: Vec<Point3<f64>> = pose
-        .keypoints
-        .iter()
-        .filter(|k| k.confidence > 0.0)
-        .map(|k| Point3::new(k.x, k.y, k.z))
-        .collect();
     for (j, k) in out.keypoints.iter_mut().enumerate() {
-        let missing = k.confidence <= 0.0;
-        if missing && chosen.len() < REFINE_MIN_VIEWS {
+        if k.confidence <= 0.0 {
             continue;
         }
         let sights: Vec<Sight> = chosen
@@ -286,15 +269,12 @@ pub fn refine(
                 Sight::new(rig, v, frame.views[v][i].keypoints.get(j)?, size, agreement)
             })
             .collect();
-        if sights.len() < min_views || (missing && sights.len() < REFINE_MIN_VIEWS) {
+        if sights.len() < min_views {
             continue;
         }
-        let Some((x, confidence)) = robust_point(rig, sights, agreement) else { continue };
-        if missing {
-            if placed.iter().any(|p| (x - p).norm() <= FILL_MAX_MM) {
-                *k = Keypoint3d { x: x.x, y: x.y, z: x.z, confidence };
-            }
-        } else if (x - Point3::new(k.x, k.y, k.z)).norm() <= max_move_mm {
+        if let Some((x, _)) = robust_point(rig, sights, agreement)
+            && (x - Point3::new(k.x, k.y, k.z)).norm() <= max_move_mm
+        {
             (k.x, k.y, k.z) = (x.x, x.y, x.z);
         }
     }
@@ -424,19 +404,8 @@ mod tests {
         let out = refine(&rig, &frame, &estimate, 30.0, 200.0, &ViewAgreement::default());
         assert!((at(&out.keypoints[13]) - people[0][13]).norm() < 1e-6);
         assert_eq!(out.keypoints[16], estimate.keypoints[16], "beyond the bound: kept");
-        // The views saw the nose the network's views missed: it is filled in,
-        // with their confidence.
-        assert!((at(&out.keypoints[0]) - people[0][0]).norm() < 1e-6, "the nose filled in");
-        assert!((out.keypoints[0].confidence - 0.9).abs() < 1e-12);
+        assert_eq!(out.keypoints[0], estimate.keypoints[0], "a missing joint stays missing");
         assert_eq!((out.score, out.track_id), (estimate.score, estimate.track_id));
-        // Seen by two views only, it stays missing: a pair cannot show that
-        // one of them is wrong.
-        let mut two = frame.clone();
-        for v in 2..rig.len() {
-            two.views[v][0].keypoints[0].confidence = 0.0;
-        }
-        let out = refine(&rig, &two, &estimate, 30.0, 200.0, &ViewAgreement::default());
-        assert_eq!(out.keypoints[0], estimate.keypoints[0], "two views fill nothing");
         // A person no camera's detection supports is left as it is.
         let mut ghost = truth.clone();
         for k in &mut ghost.keypoints {
