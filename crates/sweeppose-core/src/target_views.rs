@@ -115,22 +115,7 @@ pub fn explained(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::camera::Camera;
-    use nalgebra::{Matrix3, Point3, Vector3};
-
-    /// A camera at `yaw` on a ring, looking at the middle.
-    fn ring(yaw_deg: f64) -> Camera {
-        let a = yaw_deg.to_radians();
-        let center = Point3::new(4000.0 * a.cos(), 4000.0 * a.sin(), 1500.0);
-        let z = (-center.coords).normalize();
-        let x = z.cross(&Vector3::z()).normalize();
-        let y = z.cross(&x);
-        let mut cam = crate::test_support::shelf_rig().cameras[0].clone();
-        cam.name = format!("{yaw_deg}");
-        cam.center = center;
-        cam.rotation = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
-        cam
-    }
+    use crate::test_support::ring_camera as ring;
 
     #[test]
     fn the_seeds_spread_over_the_ring_and_are_all_without_k() {

@@ -185,6 +185,22 @@ pub fn shelf_rig() -> Rig {
     Rig::new(cameras)
 }
 
+/// A Shelf camera moved to `yaw_deg` on a ring of radius 4 m, 1.5 m up,
+/// looking at the ring's middle (named by its yaw).
+pub fn ring_camera(yaw_deg: f64) -> Camera {
+    use nalgebra::Vector3;
+    let a = yaw_deg.to_radians();
+    let center = Point3::new(4000.0 * a.cos(), 4000.0 * a.sin(), 1500.0);
+    let z = (-center.coords).normalize();
+    let x = z.cross(&Vector3::z()).normalize();
+    let y = z.cross(&x);
+    let mut cam = shelf_rig().cameras[0].clone();
+    cam.name = format!("{yaw_deg}");
+    cam.center = center;
+    cam.rotation = Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]);
+    cam
+}
+
 /// A rig of identical cameras with these names (1000 x 1000 px, f = 1000 px,
 /// 3 m behind the origin), for tests that need cameras but not geometry.
 pub fn rig_of(names: &[&str]) -> Rig {
