@@ -1,5 +1,7 @@
 //! One frame through the method: target views -> score volumes -> depths ->
-//! 3D poses -> fusion.
+//! 3D poses -> fusion. On a rig with seed cameras ([`crate::target_views`])
+//! the targets run in two passes: the seeds' detections, then those their
+//! people do not explain.
 //!
 //! Depths are read off score volumes by a [`DepthReader`]: the trained
 //! networks (`nets`) or [`LearningFree`], which takes the argmax of the fused
