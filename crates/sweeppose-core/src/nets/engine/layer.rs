@@ -319,6 +319,8 @@ impl<'a> Spec<'a> {
         for (b, s) in bias.iter_mut().zip(&shift) {
             *b = *s as f32;
         }
+        let winograd =
+            if k == 3 { kernel.pack_winograd(&folded, cin, cout, cout_pad) } else { None };
         let half = (k as isize - 1) / 2;
         let taps = (0..k as isize).map(|t| (t - half) * self.dilation as isize).collect();
         Ok(Layer {
@@ -330,6 +332,7 @@ impl<'a> Spec<'a> {
                 packed: kernel.pack(&folded, k, cin, cout, cout_pad),
                 bias,
                 relu: self.batch_norm,
+                winograd,
             },
             src: self.src,
             dst: self.dst,

@@ -14,6 +14,7 @@
 
 mod int8;
 mod portable;
+mod winograd;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
@@ -54,6 +55,9 @@ pub(in crate::nets::engine) struct Weights {
     /// `[cout padded]`, zero beyond `cout`.
     pub bias: Vec<f32>,
     pub relu: bool,
+    /// A 3-tap layer's weights transformed for F(4, 3) (`winograd`) and
+    /// packed as its `N` products, where the kernel runs it so.
+    pub winograd: Option<Packed>,
 }
 
 /// A layer to run on a batch; buffers are `[item][pad + planes + pad][channels]`.
@@ -90,6 +94,8 @@ pub(in crate::nets::engine) enum Packed {
 pub(in crate::nets::engine) struct Lowered {
     pub bf16: Vec<u16>,
     pub int8: int8::Input,
+    /// Not a lower precision: a 3-tap layer's input transformed for F(4, 3).
+    pub winograd: winograd::Scratch,
 }
 
 /// One row block of one task, as a kernel sees it. Pointers are at the
@@ -286,6 +292,24 @@ impl Kernel {
         }
     }
 
+    /// A 3-tap layer's folded weights (`[tap][cin][cout]`) transformed and
+    /// packed for F(4, 3), where this kernel runs such layers so: the fp32
+    /// vector kernels. The portable kernel stays the direct reference, and
+    /// bf16 and int8 keep their own packing.
+    pub(in crate::nets::engine) fn pack_winograd(
+        self,
+        folded: &[f32],
+        cin: usize,
+        cout: usize,
+        cout_pad: usize,
+    ) -> Option<Packed> {
+        if !matches!(self, Kernel::Avx2 | Kernel::Avx512) {
+            return None;
+        }
+        let u = winograd::transform_weights(folded, cin, cout);
+        Some(self.pack(&u, winograd::N, cin, cout, cout_pad))
+    }
+
     /// Runs one layer over the batch: `dst = relu?(conv(src) + bias) (+ residual)`.
     ///
     /// `src`, `residual` and `dst` point at buffers laid out as the job says;
@@ -299,6 +323,11 @@ impl Kernel {
         lowered: &mut Lowered,
     ) {
         let layer = job.weights;
+        if let Some(u) = &layer.winograd
+            && winograd::conv(self, job, u, src, residual, dst, &mut lowered.winograd)
+        {
+            return;
+        }
         let rows_per_item = job.planes + 2 * job.pad;
         let len = job.batch * rows_per_item * job.src_channels;
         // SAFETY: `src` holds `len` values (the engine sized it).
