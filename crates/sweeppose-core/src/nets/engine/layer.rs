@@ -82,6 +82,7 @@ impl Net {
         joints: usize,
         hidden: usize,
         kernel: Kernel,
+        planes: usize,
     ) -> Result<Self, String> {
         // PoseNet's depth is read in a window chosen by argmax, so a bf16
         // or int8 rounding can tip a person onto the next window; it is a
@@ -93,7 +94,7 @@ impl Net {
             Spec::block("posenet.res.1", 3, 1, Buf::A, Buf::X, Some(Buf::A)),
             Spec::output("posenet.output", Buf::X),
         ];
-        Net::build(tensors, &specs, joints, hidden, 1, kernel)
+        Net::build(tensors, &specs, joints, hidden, 1, kernel, planes)
     }
 
     /// JointNet (`nets::jointnet`): input, 2 branches of 7 dilated blocks
@@ -103,6 +104,7 @@ impl Net {
         joints: usize,
         hidden: usize,
         kernel: Kernel,
+        planes: usize,
     ) -> Result<Self, String> {
         let dilations = crate::nets::model::JOINTNET_DILATIONS;
         let mut prefixes = Vec::new();
@@ -132,9 +134,11 @@ impl Net {
             }
         }
         specs.push(Spec::output("jointnet.output", Buf::X));
-        Net::build(tensors, &specs, joints, hidden, joints, kernel)
+        Net::build(tensors, &specs, joints, hidden, joints, kernel, planes)
     }
 
+    /// `planes`: the count the network will run at (the model's), which
+    /// decides each layer's form (`Kernel::pack_layer`).
     fn build(
         tensors: &NamedTensors,
         specs: &[Spec<'_>],
@@ -142,6 +146,7 @@ impl Net {
         hidden: usize,
         outputs: usize,
         kernel: Kernel,
+        planes: usize,
     ) -> Result<Self, String> {
         let mut channels = [round_up(hidden, CHANNEL_BLOCK); BUFS];
         channels[Buf::In.index()] = round_up(inputs, CHANNEL_BLOCK);
@@ -154,7 +159,7 @@ impl Net {
             // part of the work.
             let ends = i == 0 || i + 1 == specs.len();
             let kernel = if ends { kernel.fp32() } else { kernel };
-            let layer = spec.fold(tensors, channels, kernel)?;
+            let layer = spec.fold(tensors, channels, kernel, planes)?;
             pad = pad.max(layer.weights.taps.iter().map(|t| t.unsigned_abs()).max().unwrap_or(0));
             layers.push(layer);
         }
@@ -270,6 +275,7 @@ impl<'a> Spec<'a> {
         tensors: &NamedTensors,
         channels: [usize; BUFS],
         kernel: Kernel,
+        planes: usize,
     ) -> Result<Layer, String> {
         let get = |name: String| -> Result<&(Vec<usize>, Vec<f32>), String> {
             tensors.get(&name).ok_or_else(|| format!("tensor {name} is missing"))
@@ -319,17 +325,17 @@ impl<'a> Spec<'a> {
         for (b, s) in bias.iter_mut().zip(&shift) {
             *b = *s as f32;
         }
-        let winograd =
-            if k == 3 { kernel.pack_winograd(&folded, cin, cout, cout_pad) } else { None };
         let half = (k as isize - 1) / 2;
-        let taps = (0..k as isize).map(|t| (t - half) * self.dilation as isize).collect();
+        let taps: Vec<isize> =
+            (0..k as isize).map(|t| (t - half) * self.dilation as isize).collect();
+        let (packed, winograd) = kernel.pack_layer(&folded, &taps, cin, cout, cout_pad, planes);
         Ok(Layer {
             weights: Weights {
                 kernel,
                 cin,
                 cout,
                 taps,
-                packed: kernel.pack(&folded, k, cin, cout, cout_pad),
+                packed,
                 bias,
                 relu: self.batch_norm,
                 winograd,

@@ -11,6 +11,9 @@
 //!   dilated tap is a shifted view of the same rows and needs no bounds test;
 //! - a row block whose tap reads padding only skips it (for D = 64 and
 //!   dilation 32, one tap in three);
+//! - on the fp32 vector kernels, a 3-tap layer whose chains are long enough
+//!   runs as Winograd F(4, 3): six products for four outputs, not twelve
+//!   (`kernels::winograd`);
 //! - items run in passes of up to 16, layer by layer, so that a pass's
 //!   activations stay in L2; several passes spread over the rayon pool
 //!   whole, and one pass spreads its layers' (item, output block) tasks;
@@ -73,8 +76,10 @@ impl Engine {
         }
         let tensors = &model.tensors;
         let (joints, hidden) = (model.joints(), model.hidden);
-        let posenet = Net::posenet(tensors, joints, hidden, kernel).map_err(EngineError)?;
-        let jointnet = Net::jointnet(tensors, joints, hidden, kernel).map_err(EngineError)?;
+        let (depth, relative) = (model.config.depth_planes, model.config.relative_planes);
+        let posenet = Net::posenet(tensors, joints, hidden, kernel, depth).map_err(EngineError)?;
+        let jointnet =
+            Net::jointnet(tensors, joints, hidden, kernel, relative).map_err(EngineError)?;
         Ok(Engine {
             kernel,
             posenet,

@@ -55,9 +55,9 @@ pub(in crate::nets::engine) struct Weights {
     /// `[cout padded]`, zero beyond `cout`.
     pub bias: Vec<f32>,
     pub relu: bool,
-    /// A 3-tap layer's weights transformed for F(4, 3) (`winograd`) and
-    /// packed as its `N` products, where the kernel runs it so.
-    pub winograd: Option<Packed>,
+    /// Whether `packed` holds a 3-tap layer's weights transformed for
+    /// F(4, 3) (`winograd`, as its `N` products) instead of its taps.
+    pub winograd: bool,
 }
 
 /// A layer to run on a batch; buffers are `[item][pad + planes + pad][channels]`.
@@ -292,22 +292,30 @@ impl Kernel {
         }
     }
 
-    /// A 3-tap layer's folded weights (`[tap][cin][cout]`) transformed and
-    /// packed for F(4, 3), where this kernel runs such layers so: the fp32
-    /// vector kernels. The portable kernel stays the direct reference, and
-    /// bf16 and int8 keep their own packing.
-    pub(in crate::nets::engine) fn pack_winograd(
+    /// Packs a layer's canonical weights `[tap][cin][cout]` (taps at
+    /// row offsets `taps`) in the form it will run in at `planes` planes,
+    /// and says whether that is F(4, 3) (`winograd`). The fp32 vector
+    /// kernels run a 3-tap layer so where it needs fewer row products than
+    /// the direct path ([`winograd::pays`]; a layer keeps one form, so that
+    /// its weights are held once, and other plane counts run it the same
+    /// way, correct if not always fastest). The portable kernel stays the
+    /// direct reference, and bf16 and int8 keep their own packing.
+    pub(in crate::nets::engine) fn pack_layer(
         self,
         folded: &[f32],
+        taps: &[isize],
         cin: usize,
         cout: usize,
         cout_pad: usize,
-    ) -> Option<Packed> {
-        if !matches!(self, Kernel::Avx2 | Kernel::Avx512) {
-            return None;
+        planes: usize,
+    ) -> (Packed, bool) {
+        let fp32_vector = matches!(self, Kernel::Avx2 | Kernel::Avx512);
+        if taps.len() == 3 && fp32_vector && winograd::pays(planes, taps, self.mr()) {
+            let u = winograd::transform_weights(folded, cin, cout);
+            (self.pack(&u, winograd::N, cin, cout, cout_pad), true)
+        } else {
+            (self.pack(folded, taps.len(), cin, cout, cout_pad), false)
         }
-        let u = winograd::transform_weights(folded, cin, cout);
-        Some(self.pack(&u, winograd::N, cin, cout, cout_pad))
     }
 
     /// Runs one layer over the batch: `dst = relu?(conv(src) + bias) (+ residual)`.
@@ -323,9 +331,8 @@ impl Kernel {
         lowered: &mut Lowered,
     ) {
         let layer = job.weights;
-        if let Some(u) = &layer.winograd
-            && winograd::conv(self, job, u, src, residual, dst, &mut lowered.winograd)
-        {
+        if layer.winograd {
+            winograd::conv(self, job, src, residual, dst, &mut lowered.winograd);
             return;
         }
         let rows_per_item = job.planes + 2 * job.pad;

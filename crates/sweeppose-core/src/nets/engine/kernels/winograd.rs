@@ -17,8 +17,9 @@
 //!
 //! The products are the work: `N / M` = 1.5 per output row against 3 taps
 //! (fewer near the padding, which the direct path skips), so a layer uses
-//! it only where that leaves fewer row products ([`Tiles::pays`]): not for
-//! the dilation-32 layer at 64 planes, whose chains are two rows long.
+//! it only where that leaves fewer row products at the model's plane count
+//! ([`pays`]): not for the dilation-32 layer at 64 planes, whose chains
+//! are two rows long.
 //! The transforms' rounding is of the order of a changed summation order
 //! (the engine's test against burn holds it to the fp32 bound).
 
@@ -133,31 +134,32 @@ pub(in crate::nets::engine) struct Scratch {
     tiles: Tiles,
 }
 
-/// Runs a 3-tap layer as F(4, 3) where that pays ([`Tiles::pays`]), and
-/// returns whether it did (else the caller runs it directly).
-///
-/// `u` is the layer's transformed weights packed for `kernel` as `N` taps;
-/// buffers as [`Kernel::conv`] takes them.
+/// Whether a 3-tap layer at row offsets `taps` needs fewer row products
+/// as F(4, 3) at `planes` planes than directly in row blocks of `mr`.
+pub(super) fn pays(planes: usize, taps: &[isize], mr: usize) -> bool {
+    let mut tiles = Tiles::default();
+    tiles.lay_out(planes, taps[2].unsigned_abs());
+    tiles.pays(planes, taps, mr)
+}
+
+/// Runs a 3-tap layer as F(4, 3): its weights are transformed and packed
+/// for `kernel` as `N` taps; buffers as [`Kernel::conv`] takes them.
 pub(super) fn conv(
     kernel: Kernel,
     job: &ConvJob<'_>,
-    u: &Packed,
     src: *const f32,
     residual: Option<*const f32>,
     dst: *mut f32,
     scratch: &mut Scratch,
-) -> bool {
+) {
     let layer = job.weights;
-    let Packed::F32 { nr, data: u } = u else {
+    let Packed::F32 { nr, data: u } = &layer.packed else {
         unreachable!("transformed weights are fp32");
     };
     let nr = *nr;
     let dilation = layer.taps[2].unsigned_abs();
     let Scratch { inputs, products, tiles } = scratch;
     tiles.lay_out(job.planes, dilation);
-    if !tiles.pays(job.planes, &layer.taps, kernel.mr()) {
-        return false;
-    }
     let starts = &tiles.starts;
     let count = starts.len();
     let rows_per_item = job.planes + 2 * job.pad;
@@ -243,7 +245,6 @@ pub(super) fn conv(
     } else {
         products.chunks_mut(per_task).enumerate().for_each(task);
     }
-    true
 }
 
 /// Resizes `buf` to `len`, reserving `pass` at once the first time: a
