@@ -105,7 +105,7 @@ pub fn explained(
                     .iter()
                     .zip(&detections[n].keypoints)
                     .any(|(k, d)| k.confidence <= 0.0 && d.is_present());
-                out[n] = !lacks;
+                out[n] |= !lacks;
             }
         }
     }

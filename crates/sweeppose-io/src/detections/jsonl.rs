@@ -61,10 +61,13 @@ impl<'de: 'a, 'a> Deserialize<'de> for InViews<'a> {
                 mut map: M,
             ) -> Result<Self::Value, M::Error> {
                 let mut views: Vec<(String, &'de serde_json::value::RawValue)> = Vec::new();
+                // The names seen, so that a line of many cameras is not
+                // checked pair by pair.
+                let mut seen = std::collections::HashSet::new();
                 while let Some((camera, poses)) =
                     map.next_entry::<String, &'de serde_json::value::RawValue>()?
                 {
-                    if views.iter().any(|(c, _)| *c == camera) {
+                    if !seen.insert(camera.clone()) {
                         return Err(serde::de::Error::custom(format!(
                             "camera \"{camera}\" appears twice in views"
                         )));
