@@ -130,4 +130,28 @@ mod tests {
         assert_eq!(seed_cameras(&rig, Some(8)), vec![true; 8]);
         assert_eq!(seed_cameras(&rig, Some(20)), vec![true; 8]);
     }
+
+    /// A detection one person explains stays explained when another
+    /// person, who lacks a joint it sees, finds it nearest too; that other
+    /// person alone does not explain it.
+    #[test]
+    fn a_detection_stays_explained_whoever_else_finds_it_nearest() {
+        use crate::pose::Pose3d;
+        use crate::test_support::{exact_views, shelf_people, shelf_rig};
+        let rig = shelf_rig();
+        let a = shelf_people()[0];
+        let frame = Frame { number: 0, views: exact_views(&rig, &[a], 0.9) };
+        // B: A pushed 400 mm along camera 0's rays (the same picture there,
+        // another person in 3D), without a nose.
+        let c0 = rig.cameras[0].center;
+        let pushed: Vec<_> = a.iter().map(|x| x + (x - c0).normalize() * 400.0).collect();
+        let mut b = Pose3d::certain(&pushed, None);
+        b.keypoints[0].confidence = 0.0;
+        let a = Pose3d::certain(&a, None);
+        let view = |camera, pose: &Pose3d| ViewPose { camera, pose: pose.clone(), support: vec![] };
+        let poses = [view(1, &a), view(2, &a), view(3, &b), view(4, &b)];
+        let fusion = FusionConfig { refine: false, ..FusionConfig::default() };
+        assert!(explained(&rig, &frame, &poses, &fusion, 100.0)[0][0], "A explains it");
+        assert!(!explained(&rig, &frame, &poses[2..], &fusion, 100.0)[0][0], "B alone does not");
+    }
 }
