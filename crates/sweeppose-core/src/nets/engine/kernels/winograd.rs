@@ -519,7 +519,7 @@ mod tests {
 
     /// A value of a fixed pseudo-random sequence in [-1, 1).
     fn value(i: usize) -> f32 {
-        ((i as f32 * 0.618_034).fract() * 2.0 - 1.0) * if i % 3 == 0 { 3.0 } else { 1.0 }
+        ((i as f32 * 0.618_034).fract() * 2.0 - 1.0) * if i.is_multiple_of(3) { 3.0 } else { 1.0 }
     }
 
     /// The written-out `Bᵀ` is the matrix's, rows outside the planes zero,
