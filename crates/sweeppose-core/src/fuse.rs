@@ -55,6 +55,30 @@ pub fn reprojection_median_px(
     Some(*median)
 }
 
+/// In `cam`, the detection onto which `keypoints` reproject nearest
+/// ([`reprojection_median_px`]) and that error, if it is at most
+/// `support_px`; the first of equals. A pose's support in one camera, as
+/// refinement (`retriangulate::refine`) and the seed cameras
+/// (`target_views::explained`) both read it.
+pub fn nearest_supporting(
+    cam: &crate::camera::Camera,
+    keypoints: &[Keypoint3d],
+    detections: &[crate::pose::Pose2d],
+    support_px: f64,
+    scratch: &mut Vec<f64>,
+) -> Option<(usize, f64)> {
+    let mut best: Option<(usize, f64)> = None;
+    for (i, detection) in detections.iter().enumerate() {
+        let Some(e) = reprojection_median_px(cam, keypoints, detection, scratch) else {
+            continue;
+        };
+        if e <= support_px && best.is_none_or(|(_, b)| e < b) {
+            best = Some((i, e));
+        }
+    }
+    best
+}
+
 /// Single-linkage clusters at `threshold_mm`: the connected components of
 /// "distance <= threshold", which is what cutting the single-linkage tree
 /// at that height gives. Clusters are listed by their first member.

@@ -239,18 +239,9 @@ pub fn refine(
     let mut errors = Vec::new();
     for (v, (cam, poses)) in rig.cameras.iter().zip(&frame.views).enumerate() {
         let Some(size) = person_size(cam, &pose.keypoints) else { continue };
-        let mut best: Option<(f64, usize)> = None;
-        for (i, det) in poses.iter().enumerate() {
-            let Some(median) =
-                crate::fuse::reprojection_median_px(cam, &pose.keypoints, det, &mut errors)
-            else {
-                continue;
-            };
-            if median <= support_px && best.is_none_or(|(e, _)| median < e) {
-                best = Some((median, i));
-            }
-        }
-        if let Some((_, i)) = best {
+        let nearest =
+            crate::fuse::nearest_supporting(cam, &pose.keypoints, poses, support_px, &mut errors);
+        if let Some((i, _)) = nearest {
             chosen.push((v, i, size));
         }
     }

@@ -15,7 +15,7 @@
 //! rig index.
 
 use crate::config::FusionConfig;
-use crate::fuse::{ViewPose, average, cluster, reprojection_median_px};
+use crate::fuse::{ViewPose, average, cluster, nearest_supporting};
 use crate::pose::Frame;
 use crate::retriangulate::{ViewAgreement, refine};
 use crate::rig::Rig;
@@ -90,15 +90,9 @@ pub fn explained(
             );
         }
         for ((cam, detections), out) in rig.cameras.iter().zip(views).zip(&mut out) {
-            let nearest = detections
-                .iter()
-                .enumerate()
-                .filter_map(|(n, d)| {
-                    reprojection_median_px(cam, &person.keypoints, d, &mut errors)
-                        .filter(|&e| e <= fusion.support_px)
-                        .map(|e| (n, e))
-                })
-                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let support = fusion.support_px;
+            let nearest =
+                nearest_supporting(cam, &person.keypoints, detections, support, &mut errors);
             if let Some((n, _)) = nearest {
                 let lacks = person
                     .keypoints
