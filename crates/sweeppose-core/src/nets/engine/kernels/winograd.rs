@@ -247,9 +247,8 @@ pub(super) fn conv(
     }
 }
 
-/// Resizes `buf` to `len`, reserving `pass` at once the first time: a
-/// pass's batch varies, and growing one item at a time left freed blocks
-/// behind (measured: 13 MiB more peak memory on 31 cameras x 8 people).
+/// Resizes `buf` to `len`, reserving a whole pass (`pass`) the first time,
+/// so that passes of growing batches do not reallocate it item by item.
 fn grow(buf: &mut Vec<f32>, len: usize, pass: usize) {
     if buf.capacity() < len {
         buf.reserve_exact(len.max(pass) - buf.len());
