@@ -107,3 +107,40 @@ fn bad_flags_and_files_fail_with_a_message_naming_them() {
     }
     assert!(!std::path::Path::new(out).exists(), "nothing is written on failure");
 }
+
+/// Issue 30's synthetic dome cut to 5 cameras, 3 people, the fitted detector
+/// (skipped where ../shared/data is absent). A camera placed through two
+/// pairs gets its rotation chained from both, about a degree off, and a near
+/// camera sees the far cameras' triangulation errors magnified: scored with
+/// that rotation held and the plain threshold (the placement before), this
+/// rig came out 0.84° off; with the whole pose refitted, 0.13°.
+#[test]
+fn cameras_placed_through_chained_pairs_come_out_within_the_limit() {
+    let Some(panoptic) = common::shared("panoptic/160906_band1/calibration_160906_band1.json")
+    else {
+        return;
+    };
+    let models = concat!(env!("CARGO_MANIFEST_DIR"), "/models/detector-noise.json");
+    let out = sweeppose(&[
+        "--quiet",
+        "eval",
+        "calibration",
+        "--json",
+        "--no-real",
+        "--persons",
+        "3",
+        "--only",
+        "Panoptic dome 5",
+        "--panoptic",
+        panoptic.to_str().unwrap(),
+        "--detector",
+        models,
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let table: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let row = &table["rows"][0];
+    assert_eq!(row["rig"], "Panoptic dome 5 spread", "{table}");
+    assert_eq!(row["passed"], true, "{row}");
+    let worst = row["worst_rotation_deg"].as_f64().expect("a rotation error");
+    assert!(worst < 0.3, "worst rotation {worst}° (limit 0.3°)");
+}

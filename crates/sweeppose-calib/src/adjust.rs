@@ -40,8 +40,9 @@ impl Default for AdjustOptions {
     }
 }
 
+/// The Cauchy loss's weight of an error (IRLS): 1 at 0, 1/2 at `scale`.
 #[inline]
-fn cauchy(e_px: f64, scale: f64) -> f64 {
+pub fn cauchy(e_px: f64, scale: f64) -> f64 {
     1.0 / (1.0 + (e_px / scale) * (e_px / scale))
 }
 
@@ -179,20 +180,31 @@ fn resect(
             }
         }
     }
-    if points.len() < 6 {
-        return cam;
-    }
     if points.len() > options.max_observations {
         let n = points.len();
         points = (0..options.max_observations)
             .map(|i| points[i * n / options.max_observations])
             .collect();
     }
+    resect_points(cam, obs.focal_px[c], points)
+}
+
+/// The pose from `cam` that best reprojects weighted `(joint, ray, weight)`
+/// correspondences, by Levenberg-Marquardt; `cam` itself where they are
+/// fewer than six or the solve fails.
+pub fn resect_points(
+    cam: CamPose,
+    focal_px: f64,
+    points: Vec<(Point3<f64>, Vector2<f64>, f64)>,
+) -> CamPose {
+    if points.len() < 6 {
+        return cam;
+    }
     let problem = Resection {
         r0: cam.rotation,
         omega: Vector3::zeros(),
         center: cam.center,
-        focal: obs.focal_px[c],
+        focal: focal_px,
         points,
     };
     let (solved, report) = LevenbergMarquardt::new().with_patience(50).minimize(problem);

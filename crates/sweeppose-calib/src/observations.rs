@@ -36,6 +36,19 @@ impl PoseRays {
         })
     }
 
+    /// The diagonal of the seen joints' bounding box, in normalised image
+    /// units (× the focal length: px): how large the person looks.
+    pub fn extent(&self) -> f64 {
+        let (mut lo, mut hi) = (Vector2::repeat(f64::INFINITY), Vector2::repeat(f64::NEG_INFINITY));
+        for (ray, &w) in self.rays.iter().zip(&self.weight) {
+            if w > 0.0 {
+                lo = lo.inf(ray);
+                hi = hi.sup(ray);
+            }
+        }
+        if lo.x.is_finite() { (hi - lo).norm() } else { 0.0 }
+    }
+
     /// Number of joints seen.
     pub fn seen(&self) -> usize {
         self.weight.iter().filter(|&&w| w > 0.0).count()

@@ -5,8 +5,9 @@
 //! The seed's person matches are triangulated into people. Then, while a
 //! camera is left, the one with the strongest pair to a placed camera comes
 //! next: its rotation from that pair, its centre by RANSAC over the people the
-//! pair's matches name (a linear solve per guess, since the rotation is known),
-//! and its poses attach to the people they reproject onto. A camera that no
+//! pair's matches name (a linear solve per guess, since the rotation is
+//! known), then its whole pose refitted on the people that agree, and its
+//! poses attach to the people they reproject onto. A camera that no
 //! placed camera shares enough joints with is left unplaced, and said so.
 
 use std::collections::HashSet;
@@ -14,6 +15,7 @@ use std::collections::HashSet;
 use nalgebra::{Matrix3, Point3};
 
 use crate::Joints3;
+use crate::adjust::{cauchy, resect_points};
 use crate::geometry::{CamPose, center_from_rays, triangulate};
 use crate::observations::{JOINTS, Observations};
 use crate::pairs::{MIN_SHARED_JOINTS, PairModel};
@@ -206,11 +208,10 @@ pub fn place(obs: &Observations, pairs: &[PairModel], thr_px: &[f64]) -> Option<
         let next = links.iter().find_map(|&(c, p, pair)| {
             let p_pose = placement.cameras[p]?;
             let rotation = rotation_via(pair, &p_pose, c);
-            let center = locate_center(obs, &placement, c, p, pair, &rotation, thr_px[c]);
-            center.map(|center| (c, rotation, center))
+            locate(obs, &placement, c, p, pair, &rotation, thr_px[c]).map(|cam| (c, cam))
         });
-        let Some((c, rotation, center)) = next else { break };
-        placement.cameras[c] = Some(CamPose { rotation, center });
+        let Some((c, cam)) = next else { break };
+        placement.cameras[c] = Some(cam);
         assign_camera(obs, &mut placement, c, thr_px[c], false);
         let linked: Vec<&PairModel> = pairs
             .iter()
@@ -270,9 +271,21 @@ pub fn add_pair_people(
     }
 }
 
-/// The centre of camera `c` (rotation known) by RANSAC over the people that
-/// the pair `(p, c)`'s matches name: each guess is one person's joints.
-fn locate_center(
+/// The first pass of [`locate`] counts a guess's people within this many
+/// inlier thresholds: the rotation chained through two pairs can be a degree
+/// or two off (one person, noisy joints), which moves every reprojection by
+/// tens of px, more than the threshold, before the pose is refitted.
+/// Measured on `sweeppose eval calibration`: with 1 (no loose pass), Shelf
+/// and the dome cut to 8 cameras, 3 people each, came out wrong (65° and
+/// 68°); with 4, every rig that passes is right.
+const LOOSE_FACTOR: f64 = 4.0;
+
+/// Camera `c`'s pose by RANSAC over the people that the pair `(p, c)`'s
+/// matches name: each guess is one person's joints, the centre from them with
+/// the pair's rotation held (a linear solve), scored with a loose threshold;
+/// the best guess's people then refit the whole pose (rotation too), scored
+/// with the inlier threshold. `None` if fewer than two people agree.
+fn locate(
     obs: &Observations,
     placement: &Placement,
     c: usize,
@@ -280,7 +293,7 @@ fn locate_center(
     pair: &PairModel,
     rotation: &Matrix3<f64>,
     thr_px: f64,
-) -> Option<Point3<f64>> {
+) -> Option<CamPose> {
     // (person, pose of c) guesses.
     let mut owner = std::collections::HashMap::new();
     for (i, person) in placement.people.iter().enumerate() {
@@ -300,54 +313,77 @@ fn locate_center(
     if guesses.len() < 3 {
         return None;
     }
-    let correspondences = |subset: &[(usize, usize)]| {
+    let correspondences = |subset: &[(usize, usize)], cam: Option<&CamPose>| {
         let mut out = Vec::new();
         for &(i, k) in subset {
             let person = &placement.people[i];
             let pose = &obs.poses[person.frame][c][k];
             for j in 0..JOINTS {
                 if let Some(x) = person.joints[j].filter(|_| pose.weight[j] > 0.0) {
-                    out.push((x, pose.rays[j], pose.weight[j]));
+                    let robust = cam.map_or(1.0, |cam| {
+                        cauchy(cam.error_px(&x, &pose.rays[j], obs.focal_px[c]), thr_px)
+                    });
+                    out.push((x, pose.rays[j], pose.weight[j] * robust));
                 }
             }
         }
         out
     };
-    let cost = |center: &Point3<f64>| -> (f64, Vec<(usize, usize)>) {
-        let cam = CamPose { rotation: *rotation, center: *center };
+    // A person triangulated by cameras that see them small reprojects into a
+    // camera that sees them large (nearer) with its error magnified in px by
+    // about the ratio of the two sizes: a guess's threshold grows with it.
+    let magnification: Vec<f64> = guesses
+        .iter()
+        .map(|&(i, k)| {
+            let person = &placement.people[i];
+            let source = person
+                .members
+                .iter()
+                .enumerate()
+                .filter_map(|(m, pose)| {
+                    Some(obs.poses[person.frame][m][(*pose)?].extent() * obs.focal_px[m])
+                })
+                .fold(0.0, f64::max);
+            let here = obs.poses[person.frame][c][k].extent() * obs.focal_px[c];
+            if source > 0.0 { (here / source).max(1.0) } else { 1.0 }
+        })
+        .collect();
+    let cost = |cam: &CamPose, thr: f64| -> (f64, Vec<(usize, usize)>) {
         let mut total = 0.0;
         let mut inliers = Vec::new();
-        for &(i, k) in &guesses {
-            let e = pose_error(obs, &cam, c, &placement.people[i], k).unwrap_or(f64::INFINITY);
-            total += e.min(thr_px);
-            if e < thr_px {
+        for (&(i, k), &m) in guesses.iter().zip(&magnification) {
+            let e = pose_error(obs, cam, c, &placement.people[i], k).unwrap_or(f64::INFINITY);
+            total += (e / m).min(thr);
+            if e < thr * m {
                 inliers.push((i, k));
             }
         }
         (total, inliers)
     };
+    let loose = LOOSE_FACTOR * thr_px;
     let stride = (guesses.len() / 300).max(1);
-    // (score, centre, inlier (pose, joint) pairs)
-    type Best = (f64, Point3<f64>, Vec<(usize, usize)>);
+    // (score, pose, inlier (person, pose) pairs)
+    type Best = (f64, CamPose, Vec<(usize, usize)>);
     let mut best: Option<Best> = None;
     for g in guesses.iter().step_by(stride) {
-        let Some(center) = center_from_rays(rotation, &correspondences(std::slice::from_ref(g)))
+        let Some(center) =
+            center_from_rays(rotation, &correspondences(std::slice::from_ref(g), None))
         else {
             continue;
         };
-        let (score, inliers) = cost(&center);
+        let cam = CamPose { rotation: *rotation, center };
+        let (score, inliers) = cost(&cam, loose);
         if best.as_ref().is_none_or(|b| score < b.0) {
-            best = Some((score, center, inliers));
+            best = Some((score, cam, inliers));
         }
     }
-    let (_, mut center, mut inliers) = best?;
+    let (_, mut cam, mut inliers) = best?;
     for _ in 0..3 {
         if inliers.len() < 2 {
             break;
         }
-        let Some(refit) = center_from_rays(rotation, &correspondences(&inliers)) else { break };
-        center = refit;
-        inliers = cost(&center).1;
+        cam = resect_points(cam, obs.focal_px[c], correspondences(&inliers, Some(&cam)));
+        inliers = cost(&cam, thr_px).1;
     }
-    (inliers.len() >= 2).then_some(center)
+    (inliers.len() >= 2).then_some(cam)
 }
