@@ -403,6 +403,8 @@ class _CameraReport(TypedDict):
     frames: int
     time_offset_frames: int
     """Its frame n + offset shows the first camera's frame n (0 without sync)."""
+    focal_scale: float
+    """Its focal length as solved over the starting one (1 without refine_focal)."""
     poses: int
     poses_explained: int
     """Its poses that belong to a person triangulated with other cameras."""
@@ -447,6 +449,7 @@ class _CalibrationOptions(TypedDict):
     hypotheses: int
     seed: int
     refine: bool
+    refine_focal: bool
     sync: Optional[int]
 
 _DetectionsArg = Union[_Path, Detections, Sequence[Union[Frame, _Views]]]
@@ -485,6 +488,7 @@ def calibrate(
     hypotheses: Optional[int] = None,
     seed: Optional[int] = None,
     refine: bool = False,
+    refine_focal: bool = False,
     sync: Optional[int] = None,
     check: bool = True,
     skeleton: Optional[str] = None,
@@ -495,7 +499,8 @@ def calibrate(
     defaults are the command's; None is the library's default (CalibrateOptions::default(),
     not restated here; Calibration.options lists the values used): person_height
     (metres, 0.5 to 2.5) or distance=(cam_a, cam_b, metres) set the scale; refine goes with
-    neither; sync=N also solves each camera's frame offset within N frames (the report's
+    neither; refine_focal=True also refines each camera's focal length (the report's
+    focal_scale); sync=N also solves each camera's frame offset within N frames (the report's
     time_offset_frames). The same request gives the same rig as the command. Raises sweeppose.Error for
     a bad argument (named), input that cannot give a rig, and, with check=True (default),
     residuals past the limit naming the worst camera; check=False returns the Calibration

@@ -87,7 +87,7 @@ def test_campus_gives_the_rig_and_report_of_the_cli(campus_calibration, cli_cali
     assert isinstance(cal, sp.Calibration) and isinstance(cal.rig, sp.Rig)
     assert cal.ok and cal.error is None and "ok" in repr(cal) and "NOT" not in repr(cal)
     # The defaults used are the library's (the CLI's help shows the same values).
-    assert set(cal.options) == {"person_height", "distance", "min_confidence", "hypotheses", "seed", "refine", "sync"}
+    assert set(cal.options) == {"person_height", "distance", "min_confidence", "hypotheses", "seed", "refine", "refine_focal", "sync"}
     assert cal.options["distance"] is None and cal.options["refine"] is False
     assert cal.options["sync"] is None
     assert 0.5 <= cal.options["person_height"] <= 2.5 and 0 <= cal.options["min_confidence"] < 1

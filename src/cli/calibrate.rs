@@ -7,6 +7,7 @@ use super::args::{DetectionArgs, RigArgs};
 use super::output::Output;
 use anyhow::{Context, bail};
 use std::path::PathBuf;
+use sweeppose_calib::adjust::AdjustOptions;
 use sweeppose_calib::align::{compare_rigs, transform_rig};
 use sweeppose_calib::world::{DEFAULT_PERSON_HEIGHT_MM, ScaleSource};
 use sweeppose_calib::{CalibrateOptions, calibrate, check};
@@ -66,6 +67,10 @@ pub struct Args {
     /// solve the rig on the detections shifted by them (offsets in the report).
     #[arg(long, value_name = "MAX_FRAMES", num_args = 0..=1, default_missing_value = "10")]
     sync: Option<usize>,
+    /// Also refine each camera's focal length (fx and fy by one factor) in
+    /// the bundle adjustment; the principal point and distortion are kept.
+    #[arg(long)]
+    refine_focal: bool,
     /// Seed of the RANSAC draws.
     #[arg(long, default_value_t = CalibrateOptions::default().seed)]
     seed: u64,
@@ -114,6 +119,10 @@ impl Args {
             hypotheses: self.hypotheses,
             refine: self.refine,
             sync_max_frames: self.sync,
+            adjust: AdjustOptions {
+                refine_focal: self.refine_focal,
+                ..CalibrateOptions::default().adjust
+            },
             ..CalibrateOptions::default()
         })
     }
@@ -188,6 +197,18 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             .map(|c| format!("{} {:+}", c.name, c.time_offset_frames))
             .collect();
         println!("frame offsets against the first camera: {}", offsets.join(", "));
+    }
+    if args.refine_focal {
+        let focal: Vec<String> = found
+            .report
+            .cameras
+            .iter()
+            .zip(&found.rig.cameras)
+            .map(|(c, cam)| {
+                format!("{} {:.1} px ({:+.2} %)", c.name, cam.fx, 100.0 * (c.focal_scale - 1.0))
+            })
+            .collect();
+        println!("focal lengths (fx) refined: {}", focal.join(", "));
     }
     println!("scale from {}", found.report.scale_from);
     for w in &found.report.warnings {

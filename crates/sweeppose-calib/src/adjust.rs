@@ -32,11 +32,21 @@ pub struct AdjustOptions {
     /// Iterations of the joint adjustment ([`crate::bundle`]) after the
     /// alternation (0: none).
     pub joint_iterations: usize,
+    /// Also refine each camera's focal length (one scale for fx and fy), in
+    /// the joint adjustment: `--refine-focal` (at least
+    /// [`crate::MIN_CAMERAS_FOR_FOCAL`] cameras).
+    pub refine_focal: bool,
 }
 
 impl Default for AdjustOptions {
     fn default() -> Self {
-        AdjustOptions { rounds: 30, cauchy_px: 4.0, max_observations: 6000, joint_iterations: 100 }
+        AdjustOptions {
+            rounds: 30,
+            cauchy_px: 4.0,
+            max_observations: 6000,
+            joint_iterations: 100,
+            refine_focal: false,
+        }
     }
 }
 
@@ -246,8 +256,14 @@ pub fn intersect_all(obs: &Observations, placement: &mut Placement, scale: f64) 
     });
 }
 
-/// Runs the adjustment in place; returns the rounds run.
-pub fn adjust(obs: &Observations, placement: &mut Placement, options: &AdjustOptions) -> usize {
+/// Runs the adjustment in place; returns the rounds run and, per camera, the
+/// factor the joint adjustment found for its focal length (1 unless
+/// `refine_focal`), for the caller to fold into the intrinsics.
+pub fn adjust(
+    obs: &Observations,
+    placement: &mut Placement,
+    options: &AdjustOptions,
+) -> (usize, Vec<f64>) {
     let gauge = placement.seed.0;
     let mut last = f64::INFINITY;
     for round in 0..options.rounds {
@@ -265,21 +281,24 @@ pub fn adjust(obs: &Observations, placement: &mut Placement, options: &AdjustOpt
         placement.cameras = updated;
         let now = median_error(obs, placement);
         if round >= 2 && (last - now).abs() <= 1e-9 * last.max(1e-12) {
-            joint_step(obs, placement, options);
-            return round + 1;
+            return (round + 1, joint_step(obs, placement, options));
         }
         last = now;
     }
     intersect_all(obs, placement, options.cauchy_px);
-    joint_step(obs, placement, options);
-    options.rounds
+    (options.rounds, joint_step(obs, placement, options))
 }
 
-/// The alternation's result taken further by the joint adjustment.
-fn joint_step(obs: &Observations, placement: &mut Placement, options: &AdjustOptions) {
-    if options.joint_iterations > 0 {
-        let bundle =
-            BundleOptions { iterations: options.joint_iterations, cauchy_px: options.cauchy_px };
-        adjust_jointly(obs, placement, &bundle);
+/// The alternation's result taken further by the joint adjustment; the
+/// focal scales it found (1 without it).
+fn joint_step(obs: &Observations, placement: &mut Placement, options: &AdjustOptions) -> Vec<f64> {
+    if options.joint_iterations == 0 {
+        return vec![1.0; placement.cameras.len()];
     }
+    let bundle = BundleOptions {
+        iterations: options.joint_iterations,
+        cauchy_px: options.cauchy_px,
+        refine_focal: options.refine_focal,
+    };
+    adjust_jointly(obs, placement, &bundle).focal_scale
 }

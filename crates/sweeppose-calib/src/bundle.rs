@@ -20,6 +20,15 @@
 //! The gauge: the first seed camera is held, and the scale floats (it is
 //! fixed later from the people); the damping keeps the reduced system
 //! regular along the scale.
+//!
+//! With `refine_focal`, each camera (the gauge's too) has a seventh
+//! parameter, its focal scale `s`: the ray predicted is `s π(R (X - C))`
+//! against the ray undistorted with the starting focal length. The caller
+//! folds the scales found into the intrinsics and undistorts the rays again
+//! (`crate::adjust`), so that the distortion is exact at the fixed point.
+//! Without it the seventh parameter is pinned, and so is the gauge's pose
+//! with it: a pinned parameter's row and column are zero but for a 1 on the
+//! diagonal, and its step is 0.
 
 use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Point3, SMatrix, Vector2, Vector3};
 
@@ -27,9 +36,11 @@ use crate::geometry::{CamPose, rotation_from_vector};
 use crate::observations::{JOINTS, Observations};
 use crate::place::Placement;
 
-type Matrix6 = SMatrix<f64, 6, 6>;
-type Matrix6x3 = SMatrix<f64, 6, 3>;
-type Vector6 = SMatrix<f64, 6, 1>;
+/// Parameters per camera: rotation (3), centre (3), focal scale.
+const P: usize = 7;
+type MatrixP = SMatrix<f64, P, P>;
+type MatrixPx3 = SMatrix<f64, P, 3>;
+type VectorP = SMatrix<f64, P, 1>;
 
 /// How the joint adjustment runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,6 +49,17 @@ pub struct BundleOptions {
     pub iterations: usize,
     /// Scale of the Cauchy loss, px.
     pub cauchy_px: f64,
+    /// Also refine each camera's focal length (one scale for fx and fy).
+    pub refine_focal: bool,
+}
+
+/// What [`adjust_jointly`] did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Adjusted {
+    pub iterations: usize,
+    /// Per camera, the factor its focal length is to be multiplied by (1
+    /// unless `refine_focal`).
+    pub focal_scale: Vec<f64>,
 }
 
 /// One observation of a point: camera, its undistorted ray, its weight.
@@ -55,15 +77,17 @@ struct Point {
     seen: Vec<Seen>,
 }
 
-/// The residual (px) of `x` seen through `cam` at `ray`; `None` behind it.
+/// The residual (px) of `x` seen through `cam`, its focal scaled by `zoom`,
+/// at `ray`; `None` behind it.
 fn residual(
     cam: &CamPose,
+    zoom: f64,
     x: &Point3<f64>,
     ray: &Vector2<f64>,
     focal: f64,
 ) -> Option<Vector2<f64>> {
     let p = cam.rotation * (x - cam.center);
-    (p.z > 1e-9).then(|| focal * Vector2::new(p.x / p.z - ray.x, p.y / p.z - ray.y))
+    (p.z > 1e-9).then(|| focal * Vector2::new(zoom * p.x / p.z - ray.x, zoom * p.y / p.z - ray.y))
 }
 
 /// The Cauchy cost of a residual of squared length `e2`; behind a camera
@@ -73,16 +97,25 @@ fn rho(e2: Option<f64>, s: f64) -> f64 {
     s * s * (1.0 + e2 / (s * s)).ln()
 }
 
-fn total_cost(obs: &Observations, cams: &[Option<CamPose>], points: &[Point], s: f64) -> f64 {
+fn total_cost(
+    obs: &Observations,
+    cams: &[Option<CamPose>],
+    zoom: &[f64],
+    points: &[Point3<f64>],
+    seen: &[Point],
+    s: f64,
+) -> f64 {
     points
         .iter()
-        .map(|p| {
+        .zip(seen)
+        .map(|(x, p)| {
             p.seen
                 .iter()
                 .map(|v| {
-                    let cam = cams[v.camera].as_ref();
-                    let e2 = cam
-                        .and_then(|c| residual(c, &p.x, &v.ray, obs.focal_px[v.camera]))
+                    let c = v.camera;
+                    let e2 = cams[c]
+                        .as_ref()
+                        .and_then(|cam| residual(cam, zoom[c], x, &v.ray, obs.focal_px[c]))
                         .map(|r| r.norm_squared());
                     v.weight * rho(e2, s)
                 })
@@ -129,40 +162,46 @@ struct PointBlocks {
     v: Matrix3<f64>,
     g: Vector3<f64>,
     /// Per sighting by a free camera: (its index among the free, W = Jc^T Jp).
-    w: Vec<(usize, Matrix6x3)>,
+    w: Vec<(usize, MatrixPx3)>,
 }
 
-/// Adjusts every placed camera but the gauge and every point; returns the
-/// iterations run. People's joints not in the adjustment are left as they are.
+/// Adjusts every placed camera but the gauge and every point (and, with
+/// `refine_focal`, every camera's focal scale). People's joints not in the
+/// adjustment are left as they are.
 pub fn adjust_jointly(
     obs: &Observations,
     placement: &mut Placement,
     options: &BundleOptions,
-) -> usize {
+) -> Adjusted {
     let gauge = placement.seed.0;
     let s = options.cauchy_px;
+    let n = placement.cameras.len();
+    let mut zoom = vec![1.0; n];
     let mut points = points_of(obs, placement);
-    // Free cameras, numbered 0..k.
-    let free: Vec<usize> = (0..placement.cameras.len())
-        .filter(|&c| c != gauge && placement.cameras[c].is_some())
+    // Cameras in the system, numbered 0..k, and which of their parameters
+    // are held: the gauge's pose, and every focal scale unless refined.
+    let free: Vec<usize> = (0..n)
+        .filter(|&c| placement.cameras[c].is_some() && (c != gauge || options.refine_focal))
         .collect();
-    let mut slot = vec![None; placement.cameras.len()];
+    let pinned = |c: usize, d: usize| if d < 6 { c == gauge } else { !options.refine_focal };
+    let mut slot = vec![None; n];
     for (k, &c) in free.iter().enumerate() {
         slot[c] = Some(k);
     }
     let k = free.len();
     if k == 0 || points.is_empty() {
-        return 0;
+        return Adjusted { iterations: 0, focal_scale: zoom };
     }
     let mut cams = placement.cameras.clone();
-    let mut cost = total_cost(obs, &cams, &points, s);
+    let xs: Vec<Point3<f64>> = points.iter().map(|p| p.x).collect();
+    let mut cost = total_cost(obs, &cams, &zoom, &xs, &points, s);
     let mut lambda = 1e-3;
     let mut iterations = 0;
     for _ in 0..options.iterations {
         iterations += 1;
         // The normal equations at the current estimate, IRLS weights.
-        let mut u = vec![Matrix6::zeros(); k];
-        let mut gc = vec![Vector6::zeros(); k];
+        let mut u = vec![MatrixP::zeros(); k];
+        let mut gc = vec![VectorP::zeros(); k];
         let mut blocks: Vec<PointBlocks> = Vec::with_capacity(points.len());
         for p in &points {
             let mut b = PointBlocks { v: Matrix3::zeros(), g: Vector3::zeros(), w: Vec::new() };
@@ -172,18 +211,26 @@ pub fn adjust_jointly(
                 if q.z <= 1e-9 {
                     continue;
                 }
-                let f = obs.focal_px[v.camera];
-                let r = f * Vector2::new(q.x / q.z - v.ray.x, q.y / q.z - v.ray.y);
+                let (f, z) = (obs.focal_px[v.camera], zoom[v.camera]);
+                let projected = Vector2::new(q.x / q.z, q.y / q.z);
+                let r = f * (z * projected - v.ray);
                 let omega = v.weight / (1.0 + r.norm_squared() / (s * s));
-                let a = Matrix2x3::new(1.0, 0.0, -q.x / q.z, 0.0, 1.0, -q.y / q.z) * (f / q.z);
+                let a = Matrix2x3::new(1.0, 0.0, -q.x / q.z, 0.0, 1.0, -q.y / q.z) * (f * z / q.z);
                 let jp = a * cam.rotation;
                 b.v += omega * jp.transpose() * jp;
                 b.g += omega * jp.transpose() * r;
                 if let Some(c) = slot[v.camera] {
-                    // d q / d ω = -[q]x (left-multiplied update), d q / d C = -R.
-                    let mut jc = SMatrix::<f64, 2, 6>::zeros();
+                    // d q / d ω = -[q]x (left-multiplied update), d q / d C = -R,
+                    // d r / d s = f π(q).
+                    let mut jc = SMatrix::<f64, 2, P>::zeros();
                     jc.fixed_view_mut::<2, 3>(0, 0).copy_from(&(a * -skew(&q)));
                     jc.fixed_view_mut::<2, 3>(0, 3).copy_from(&(-jp));
+                    jc.fixed_view_mut::<2, 1>(0, 6).copy_from(&(f * projected));
+                    for d in 0..P {
+                        if pinned(v.camera, d) {
+                            jc.column_mut(d).fill(0.0);
+                        }
+                    }
                     u[c] += omega * jc.transpose() * jc;
                     gc[c] += omega * jc.transpose() * r;
                     b.w.push((c, omega * jc.transpose() * jp));
@@ -195,15 +242,15 @@ pub fn adjust_jointly(
         // Damped steps until one lowers the cost.
         let mut accepted = false;
         for _ in 0..10 {
-            let mut sys = DMatrix::<f64>::zeros(6 * k, 6 * k);
-            let mut rhs = DVector::<f64>::zeros(6 * k);
+            let mut sys = DMatrix::<f64>::zeros(P * k, P * k);
+            let mut rhs = DVector::<f64>::zeros(P * k);
             for c in 0..k {
                 let mut uc = u[c];
-                for d in 0..6 {
+                for d in 0..P {
                     uc[(d, d)] += lambda * uc[(d, d)].max(1e-9);
                 }
-                sys.fixed_view_mut::<6, 6>(6 * c, 6 * c).copy_from(&uc);
-                rhs.fixed_rows_mut::<6>(6 * c).copy_from(&(-gc[c]));
+                sys.fixed_view_mut::<P, P>(P * c, P * c).copy_from(&uc);
+                rhs.fixed_rows_mut::<P>(P * c).copy_from(&(-gc[c]));
             }
             let mut v_inv = Vec::with_capacity(blocks.len());
             for b in &blocks {
@@ -214,14 +261,24 @@ pub fn adjust_jointly(
                 let inv = v.try_inverse().unwrap_or_else(Matrix3::zeros);
                 for (c1, w1) in &b.w {
                     let wv = w1 * inv;
-                    let mut r = rhs.fixed_rows_mut::<6>(6 * c1);
+                    let mut r = rhs.fixed_rows_mut::<P>(P * c1);
                     r += wv * b.g;
                     for (c2, w2) in &b.w {
-                        let mut blk = sys.fixed_view_mut::<6, 6>(6 * c1, 6 * c2);
+                        let mut blk = sys.fixed_view_mut::<P, P>(P * c1, P * c2);
                         blk -= wv * w2.transpose();
                     }
                 }
                 v_inv.push(inv);
+            }
+            // A pinned parameter: its row and column cleared, 1 on the diagonal.
+            for (c, &camera) in free.iter().enumerate() {
+                for d in (0..P).filter(|&d| pinned(camera, d)) {
+                    let i = P * c + d;
+                    sys.row_mut(i).fill(0.0);
+                    sys.column_mut(i).fill(0.0);
+                    sys[(i, i)] = 1.0;
+                    rhs[i] = 0.0;
+                }
             }
             let Some(chol) = sys.clone().cholesky() else {
                 lambda *= 10.0;
@@ -230,14 +287,16 @@ pub fn adjust_jointly(
             let dc = chol.solve(&rhs);
             // Back-substitute the points and try the step.
             let mut trial_cams = cams.clone();
+            let mut trial_zoom = zoom.clone();
             for (slot_k, &c) in free.iter().enumerate() {
                 let Some(cam) = cams[c] else { continue };
-                let d = dc.fixed_rows::<6>(6 * slot_k);
+                let d = dc.fixed_rows::<P>(P * slot_k);
                 let w = Vector3::new(d[0], d[1], d[2]);
                 trial_cams[c] = Some(CamPose {
                     rotation: rotation_from_vector(&w) * cam.rotation,
                     center: cam.center + Vector3::new(d[3], d[4], d[5]),
                 });
+                trial_zoom[c] = zoom[c] + d[6];
             }
             let trial_points: Vec<Point3<f64>> = points
                 .iter()
@@ -246,24 +305,17 @@ pub fn adjust_jointly(
                 .map(|((p, b), inv)| {
                     let mut g = b.g;
                     for (c, w) in &b.w {
-                        g += w.transpose() * dc.fixed_rows::<6>(6 * c);
+                        g += w.transpose() * dc.fixed_rows::<P>(P * c);
                     }
                     p.x - inv * g
                 })
                 .collect();
-            let mut trial_cost = 0.0;
-            for (p, x) in points.iter().zip(&trial_points) {
-                for v in &p.seen {
-                    let e2 = trial_cams[v.camera]
-                        .as_ref()
-                        .and_then(|c| residual(c, x, &v.ray, obs.focal_px[v.camera]))
-                        .map(|r| r.norm_squared());
-                    trial_cost += v.weight * rho(e2, s);
-                }
-            }
-            if trial_cost.is_finite() && trial_cost < cost {
+            let trial_cost = total_cost(obs, &trial_cams, &trial_zoom, &trial_points, &points, s);
+            let zoom_ok = trial_zoom.iter().all(|&z| z > 0.0);
+            if zoom_ok && trial_cost.is_finite() && trial_cost < cost {
                 let gain = cost - trial_cost;
                 cams = trial_cams;
+                zoom = trial_zoom;
                 for (p, x) in points.iter_mut().zip(trial_points) {
                     p.x = x;
                 }
@@ -271,7 +323,7 @@ pub fn adjust_jointly(
                 lambda = (lambda / 3.0).max(1e-9);
                 accepted = true;
                 if gain <= 1e-10 * cost.max(1e-300) {
-                    return finish(placement, cams, &points, iterations);
+                    return finish(placement, cams, zoom, &points, iterations);
                 }
                 break;
             }
@@ -281,20 +333,21 @@ pub fn adjust_jointly(
             break;
         }
     }
-    finish(placement, cams, &points, iterations)
+    finish(placement, cams, zoom, &points, iterations)
 }
 
 fn finish(
     placement: &mut Placement,
     cams: Vec<Option<CamPose>>,
+    zoom: Vec<f64>,
     points: &[Point],
     iterations: usize,
-) -> usize {
+) -> Adjusted {
     placement.cameras = cams;
     for p in points {
         placement.people[p.person].joints[p.joint] = Some(p.x);
     }
-    iterations
+    Adjusted { iterations, focal_scale: zoom }
 }
 
 #[cfg(test)]
@@ -361,8 +414,8 @@ mod tests {
             }
         }
         let before = median_error(&obs, &placement);
-        let options = BundleOptions { iterations: 200, cauchy_px: 4.0 };
-        let iterations = adjust_jointly(&obs, &mut placement, &options);
+        let options = BundleOptions { iterations: 200, cauchy_px: 4.0, refine_focal: false };
+        let iterations = adjust_jointly(&obs, &mut placement, &options).iterations;
         let after = median_error(&obs, &placement);
         assert!(before > 1.0, "the start is off: {before} px");
         assert!(after < 1e-6, "{after} px after {iterations} iterations");

@@ -126,6 +126,17 @@ pub fn calibrate(
     frames: &[Frame],
     options: &CalibrateOptions,
 ) -> Result<Calibrated, CalibError> {
+    if options.adjust.refine_focal && start.len() < MIN_CAMERAS_FOR_FOCAL {
+        // Measured on `sweeppose eval calibration --refine-focal
+        // --focal-error-percent 3`: the dome's 2-camera cut with 6 people
+        // passed every check with its focal lengths 83 % off.
+        return Err(CalibError::Input(format!(
+            "refining focal lengths needs at least {MIN_CAMERAS_FOR_FOCAL} cameras; with {}, \
+             the focal lengths and the people's depths trade off and the images do not hold \
+             them",
+            start.len()
+        )));
+    }
     let Some(max) = options.sync_max_frames else {
         return calibrate_synchronised(start, frames, options);
     };
@@ -222,24 +233,53 @@ fn solve_from(
         });
     }
     seconds.placement = clock.elapsed().as_secs_f64() - seconds.pairs;
-    let mut rounds = adjust::adjust(obs, &mut placement, &options.adjust);
+    // The intrinsics as solved: the start's, with `refine_focal` their focal
+    // lengths scaled by what each adjustment finds, the rays undistorted again.
+    let mut working = start.clone();
+    let mut obs = std::borrow::Cow::Borrowed(obs);
+    let mut adjust_and_fold = |obs: &mut std::borrow::Cow<'_, Observations>,
+                               placement: &mut place::Placement|
+     -> Result<(usize, f64), CalibError> {
+        let (rounds, scale) = adjust::adjust(obs, placement, &options.adjust);
+        let moved = fold_focal(&mut working, &scale);
+        if moved > 0.0 {
+            *obs = std::borrow::Cow::Owned(Observations::new(
+                &working,
+                frames,
+                options.min_confidence,
+            )?);
+        }
+        Ok((rounds, moved))
+    };
+    let (mut rounds, mut moved) = adjust_and_fold(&mut obs, &mut placement)?;
     for _ in 0..options.reassociations {
         for (c, &t) in thr.iter().enumerate() {
-            assign_camera(obs, &mut placement, c, t, true);
+            assign_camera(&obs, &mut placement, c, t, true);
         }
         placement.people.retain(|p| p.views() >= 2);
         let cams = placement.cameras.clone();
         let loose = thr.iter().cloned().fold(0.0, f64::max) * 2.0;
         for person in &mut placement.people {
-            retriangulate(obs, &cams, person, loose);
+            retriangulate(&obs, &cams, person, loose);
         }
-        rounds += adjust::adjust(obs, &mut placement, &options.adjust);
+        let (r, m) = adjust_and_fold(&mut obs, &mut placement)?;
+        (rounds, moved) = (rounds + r, m);
     }
+    // Focal lengths still moving: adjust again on the rays undistorted with
+    // them, until they settle.
+    for _ in 0..FOCAL_SETTLE_ROUNDS {
+        if moved <= FOCAL_SETTLED {
+            break;
+        }
+        let (r, m) = adjust_and_fold(&mut obs, &mut placement)?;
+        (rounds, moved) = (rounds + r, m);
+    }
+    let obs: &Observations = &obs;
 
     // The solver's frame -> metric, z-up world.
     seconds.adjustment = clock.elapsed().as_secs_f64() - seconds.pairs - seconds.placement;
     let solved = Rig::new(
-        start
+        working
             .cameras
             .iter()
             .zip(&placement.cameras)
@@ -262,8 +302,13 @@ fn solve_from(
         }
     }
 
-    let cameras =
+    let mut cameras =
         report::camera_reports(&rig, frames, obs, &placement.people, options.min_confidence, &thr);
+    for (report, (solved, given)) in
+        cameras.iter_mut().zip(working.cameras.iter().zip(&start.cameras))
+    {
+        report.focal_scale = solved.fx / given.fx;
+    }
     let mut warnings = fix.warnings.clone();
     for c in &cameras {
         if c.frames < 10 {
@@ -299,6 +344,29 @@ fn solve_from(
     };
     let people = placement.people.iter().map(|p| (obs.frame_numbers[p.frame], p.joints)).collect();
     Ok(Calibrated { rig, people, report })
+}
+
+/// `refine_focal` needs at least this many cameras.
+pub const MIN_CAMERAS_FOR_FOCAL: usize = 3;
+
+/// Adjustments after the last re-association, at most, while focal lengths
+/// still move (`refine_focal`).
+const FOCAL_SETTLE_ROUNDS: usize = 5;
+/// A focal length moving by less than this fraction has settled.
+const FOCAL_SETTLED: f64 = 1e-10;
+
+/// Multiplies each camera's focal lengths (fx and fy) by its `scale`;
+/// returns the largest relative change.
+fn fold_focal(rig: &mut Rig, scale: &[f64]) -> f64 {
+    let mut moved: f64 = 0.0;
+    for (camera, &s) in rig.cameras.iter_mut().zip(scale) {
+        if s != 1.0 {
+            camera.fx *= s;
+            camera.fy *= s;
+            moved = moved.max((s - 1.0).abs());
+        }
+    }
+    moved
 }
 
 /// How well `rig` as it is (intrinsics and camera poses) explains `frames`:

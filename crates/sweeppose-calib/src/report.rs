@@ -29,6 +29,9 @@ pub struct CameraReport {
     /// Frame offset against the first camera: its frame `n + offset` shows
     /// the first camera's frame `n` (0 unless `--sync` solved it).
     pub time_offset_frames: i64,
+    /// Its focal length as solved over the starting one (1 unless
+    /// `--refine-focal`).
+    pub focal_scale: f64,
     /// Its poses (with enough confident joints to be used) and those that
     /// belong to a person the rig triangulates with other cameras: a camera
     /// the rig misplaces explains few of its poses, whatever its residuals
@@ -167,6 +170,7 @@ pub fn camera_reports(
                 joints: errors.len(),
                 frames: seen_frames.len(),
                 time_offset_frames: 0,
+                focal_scale: 1.0,
                 poses: obs.poses.iter().map(|f| f[c].len()).sum(),
                 poses_explained: people.iter().filter(|p| p.members[c].is_some()).count(),
             }

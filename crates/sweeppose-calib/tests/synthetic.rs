@@ -253,3 +253,69 @@ fn calibrate_write_read_infer_round_trip() {
         }
     }
 }
+
+#[test]
+fn refine_focal_brings_back_focal_lengths_started_off() {
+    let mut truth = shelf_rig();
+    // Lens distortion on some cameras: their rays must be undistorted again
+    // with the focal length found for the result to be exact.
+    for c in truth.cameras.iter_mut().step_by(2) {
+        c.distortion = sweeppose_core::camera::Distortion::BrownConrady {
+            k1: -0.12,
+            k2: 0.03,
+            k3: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+        };
+    }
+    let frames = frames_of(&truth, &walking(30, 3));
+    let mut start = scrambled(&truth);
+    for (i, c) in start.cameras.iter_mut().enumerate() {
+        let s = [1.04, 0.97, 1.02, 0.95, 1.03][i];
+        c.fx *= s;
+        c.fy *= s;
+    }
+    let mut options = CalibrateOptions::default();
+    // Without the refinement the focal lengths stay as started, and the rig
+    // bends to make up for them.
+    let plain = calibrate(&start, &frames, &options).expect("calibrated");
+    let bent = compare_rigs(&plain.rig, &truth).expect("comparison");
+    assert!(bent.worst_rotation_deg > 0.1, "rotation error {}°", bent.worst_rotation_deg);
+    options.adjust.refine_focal = true;
+    let found = calibrate(&start, &frames, &options).expect("calibrated");
+    found.report.check().expect("residuals within the limit");
+    let cmp = compare_rigs(&found.rig, &truth).expect("comparison");
+    assert!(cmp.worst_rotation_deg < 1e-6, "rotation error {}°", cmp.worst_rotation_deg);
+    assert!(cmp.worst_center_mm < 1e-3, "centre error {} mm", cmp.worst_center_mm);
+    for (i, c) in found.rig.cameras.iter().enumerate() {
+        let t = &truth.cameras[i];
+        assert!(
+            (c.fx / t.fx - 1.0).abs() < 1e-9,
+            "camera {}: fx {} against {}",
+            c.name,
+            c.fx,
+            t.fx
+        );
+        assert!(
+            (c.fy / t.fy - 1.0).abs() < 1e-9,
+            "camera {}: fy {} against {}",
+            c.name,
+            c.fy,
+            t.fy
+        );
+        let scale = found.report.cameras[i].focal_scale;
+        assert!((scale - c.fx / start.cameras[i].fx).abs() < 1e-12, "camera {}: {scale}", c.name);
+    }
+}
+
+#[test]
+fn refine_focal_with_two_cameras_is_refused() {
+    let truth = shelf_rig();
+    let two = Rig::new(truth.cameras[..2].to_vec());
+    let frames = frames_of(&two, &walking(5, 1));
+    let mut options = CalibrateOptions::default();
+    options.adjust.refine_focal = true;
+    let err = calibrate(&scrambled(&two), &frames, &options).expect_err("two cameras");
+    assert!(matches!(err, CalibError::Input(_)), "{err}");
+    assert!(err.to_string().contains("at least 3 cameras"), "{err}");
+}

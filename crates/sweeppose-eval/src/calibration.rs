@@ -60,6 +60,9 @@ pub struct CalibrationRow {
     pub reference_worst_median_px: Option<f64>,
     /// With `--sync`: each camera's frame offset found (the report's).
     pub time_offsets: Option<Vec<i64>>,
+    /// With focal lengths refined or started off: the largest relative
+    /// error of a camera's focal length found against the truth, percent.
+    pub worst_focal_error_percent: Option<f64>,
 }
 
 impl CalibrationRow {
@@ -84,6 +87,7 @@ impl CalibrationRow {
             failure: None,
             reference_worst_median_px: None,
             time_offsets: None,
+            worst_focal_error_percent: None,
         }
     }
 }
@@ -99,12 +103,17 @@ pub struct CalibrationTable {
     pub rows: Vec<CalibrationRow>,
 }
 
-/// The true rig with its camera poses thrown away (intrinsics kept).
-pub fn scrambled(rig: &Rig) -> Rig {
+/// The true rig with its camera poses thrown away (intrinsics kept), and
+/// with `focal_error` (a fraction) every camera's focal lengths scaled by
+/// `1 + focal_error` and `1 - focal_error` in turn.
+pub fn scrambled(rig: &Rig, focal_error: f64) -> Rig {
     let mut out = rig.clone();
-    for c in &mut out.cameras {
+    for (i, c) in out.cameras.iter_mut().enumerate() {
         c.rotation = nalgebra::Matrix3::identity();
         c.center = nalgebra::Point3::origin();
+        let s = if i % 2 == 0 { 1.0 + focal_error } else { 1.0 - focal_error };
+        c.fx *= s;
+        c.fy *= s;
     }
     out
 }
@@ -128,6 +137,7 @@ pub fn calibration_row(
     frames: usize,
     seed: u64,
     options: &CalibrateOptions,
+    focal_error: f64,
 ) -> CalibrationRow {
     let mut row = CalibrationRow::new(&case.rig_name, &case.rig, case.persons, frames);
     let Some(region) = derive_ground_region(&case.rig) else {
@@ -149,7 +159,7 @@ pub fn calibration_row(
             return row;
         }
     };
-    solve_and_compare(row, &case.rig, &scene.detections, options)
+    solve_and_compare(row, &case.rig, &scene.detections, options, focal_error)
 }
 
 /// A real set: `reference` (its calibration) and its detections; the rig
@@ -159,6 +169,7 @@ pub fn real_row(
     reference: &Rig,
     frames: &[Frame],
     options: &CalibrateOptions,
+    focal_error: f64,
 ) -> CalibrationRow {
     let persons =
         frames.iter().map(|f| f.views.iter().map(Vec::len).max().unwrap_or(0)).max().unwrap_or(0);
@@ -166,7 +177,7 @@ pub fn real_row(
     row.reference_worst_median_px = sweeppose_calib::check(reference, frames, options)
         .ok()
         .and_then(|r| r.cameras.iter().map(|c| c.median_px).reduce(f64::max));
-    solve_and_compare(row, reference, frames, options)
+    solve_and_compare(row, reference, frames, options, focal_error)
 }
 
 fn solve_and_compare(
@@ -174,9 +185,10 @@ fn solve_and_compare(
     truth: &Rig,
     frames: &[Frame],
     options: &CalibrateOptions,
+    focal_error: f64,
 ) -> CalibrationRow {
     let started = Instant::now();
-    let found = calibrate(&scrambled(truth), frames, options);
+    let found = calibrate(&scrambled(truth, focal_error), frames, options);
     row.seconds = started.elapsed().as_secs_f64();
     let found = match found {
         Ok(f) => f,
@@ -188,6 +200,15 @@ fn solve_and_compare(
     if options.sync_max_frames.is_some() {
         row.time_offsets =
             Some(found.report.cameras.iter().map(|c| c.time_offset_frames).collect());
+    }
+    if options.adjust.refine_focal || focal_error != 0.0 {
+        row.worst_focal_error_percent = found
+            .rig
+            .cameras
+            .iter()
+            .zip(&truth.cameras)
+            .map(|(f, t)| 100.0 * (f.fx / t.fx - 1.0).abs())
+            .reduce(f64::max);
     }
     row.pairs_seconds = Some(found.report.seconds.pairs);
     row.placement_seconds = Some(found.report.seconds.placement);
@@ -219,6 +240,8 @@ pub struct CalibrationRun<'a> {
     pub frames: usize,
     pub seed: u64,
     pub options: CalibrateOptions,
+    /// Every camera's starting focal length this fraction off (see [`scrambled`]).
+    pub focal_error: f64,
 }
 
 /// Every case, one after the other (each calibration is parallel inside).
@@ -237,6 +260,7 @@ pub fn calibration_table(
                 run.frames,
                 run.seed,
                 &run.options,
+                run.focal_error,
             );
             progress(&row);
             row
@@ -272,10 +296,13 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
          |---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---:|\n"
     });
     for r in rows {
-        let offsets = r.time_offsets.as_ref().map_or_else(String::new, |o| {
+        let mut offsets = r.time_offsets.as_ref().map_or_else(String::new, |o| {
             let o: Vec<String> = o.iter().map(|d| format!("{d:+}")).collect();
             format!(", frame offsets found {}", o.join(" "))
         });
+        if let Some(e) = r.worst_focal_error_percent {
+            offsets.push_str(&format!(", focal lengths within {e:.2} %"));
+        }
         let check = match (&r.failure, r.passed) {
             (None, true) => format!("passed{offsets}"),
             (Some(f), _) => format!("failed: {f}"),
@@ -336,7 +363,8 @@ mod tests {
         let mut rig = shelf_rig();
         rig.cameras.truncate(1);
         let case = CalibrationCase { rig_name: "one".into(), rig, persons: 1 };
-        let row = calibration_row(&case, &[], &SceneConfig::default(), 10, 0, &Default::default());
+        let row =
+            calibration_row(&case, &[], &SceneConfig::default(), 10, 0, &Default::default(), 0.0);
         assert!(row.failure.is_some());
         assert!(!row.passed);
         assert!(row.worst_rotation_deg.is_none());

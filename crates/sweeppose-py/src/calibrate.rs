@@ -12,6 +12,7 @@ use std::sync::Arc;
 
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
+use sweeppose_calib::adjust::AdjustOptions;
 use sweeppose_calib::report::Report;
 use sweeppose_calib::world::ScaleSource;
 use sweeppose_calib::{CalibrateOptions, calibrate as calib_calibrate, check as calib_check};
@@ -36,6 +37,7 @@ fn calibrate_options(
     hypotheses: Option<i64>,
     seed: Option<u64>,
     refine: bool,
+    refine_focal: bool,
     sync: Option<i64>,
 ) -> PyResult<CalibrateOptions> {
     let defaults = CalibrateOptions::default();
@@ -103,6 +105,7 @@ fn calibrate_options(
         hypotheses,
         refine,
         sync_max_frames,
+        adjust: AdjustOptions { refine_focal, ..defaults.adjust },
         ..defaults
     })
 }
@@ -139,6 +142,7 @@ fn options_to_python<'py>(
     d.set_item("hypotheses", options.hypotheses)?;
     d.set_item("seed", options.seed)?;
     d.set_item("refine", options.refine)?;
+    d.set_item("refine_focal", options.adjust.refine_focal)?;
     d.set_item("sync", options.sync_max_frames)?;
     Ok(d)
 }
@@ -273,7 +277,8 @@ impl PyCalibration {
 
     /// The report, a new dict on each access (`sweeppose calibrate
     /// --report`'s JSON): `cameras` (per camera `name`, `median_px`,
-    /// `p90_px`, `inlier_joints`, `joints`, `frames`, `time_offset_frames`),
+    /// `p90_px`, `inlier_joints`, `joints`, `frames`, `time_offset_frames`,
+    /// `focal_scale`),
     /// `pairs`, `seed`, `people`, `frames`, `scale_from`, `world_frame`,
     /// `adjustment_rounds`, `limit_px` (the median error a camera fails
     /// at), `warnings`.
@@ -285,7 +290,8 @@ impl PyCalibration {
     /// The keywords the calibration was made with, every one, defaults
     /// filled in (the library's, which are `sweeppose calibrate`'s):
     /// `person_height` (metres; None with `distance` or `refine`),
-    /// `distance`, `min_confidence`, `hypotheses`, `seed`, `refine`.
+    /// `distance`, `min_confidence`, `hypotheses`, `seed`, `refine`,
+    /// `refine_focal`, `sync`.
     #[getter]
     fn options<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         options_to_python(py, &self.options, &self.cameras)
@@ -355,6 +361,9 @@ impl PyCalibration {
 ///     refine: start from the rig's camera poses (a roughly right board
 ///         calibration) and keep its world frame and scale; not with
 ///         `person_height` or `distance`.
+///     refine_focal: also refine each camera's focal length (fx and fy by
+///         one factor) in the bundle adjustment (`--refine-focal`); the
+///         report's cameras give the factor (`focal_scale`).
 ///     sync: also solve each camera's frame offset against the first,
 ///         searched within this many frames either way (`--sync N`; None:
 ///         the cameras are in step); the offsets are in the report's
@@ -388,6 +397,7 @@ impl PyCalibration {
     hypotheses = None,
     seed = None,
     refine = false,
+    refine_focal = false,
     sync = None,
     check = true,
     skeleton = None,
@@ -403,6 +413,7 @@ pub fn calibrate(
     hypotheses: Option<i64>,
     seed: Option<u64>,
     refine: bool,
+    refine_focal: bool,
     sync: Option<i64>,
     check: bool,
     skeleton: Option<&str>,
@@ -415,6 +426,7 @@ pub fn calibrate(
         hypotheses,
         seed,
         refine,
+        refine_focal,
         sync,
     )?;
     let frames = frames_of(py, rig, detections, skeleton)?;

@@ -13,6 +13,7 @@ use crate::cli::output::{Output, print_report};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use sweeppose_calib::CalibrateOptions;
+use sweeppose_calib::adjust::AdjustOptions;
 use sweeppose_core::pose::Frame;
 use sweeppose_core::rig::Rig;
 use sweeppose_core::skeleton::Skeleton;
@@ -62,6 +63,13 @@ pub struct CalibrationArgs {
     /// Leave the synthetic scenes out.
     #[arg(long)]
     no_synthetic: bool,
+    /// Start every camera's focal length this many percent off (+, -, + ...
+    /// in camera order), to see whether `--refine-focal` brings it back.
+    #[arg(long, default_value_t = 0.0)]
+    focal_error_percent: f64,
+    /// Calibrate with `--refine-focal` (focal lengths refined too).
+    #[arg(long)]
+    refine_focal: bool,
 }
 
 fn rigs(a: &CalibrationArgs, out: Output) -> anyhow::Result<Vec<(String, Rig)>> {
@@ -124,6 +132,11 @@ fn real_sets(a: &CalibrationArgs, out: Output) -> anyhow::Result<Vec<(String, Ri
 
 pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
     anyhow::ensure!(a.frames > 0, "--frames must be at least 1");
+    anyhow::ensure!(
+        a.focal_error_percent.is_finite() && a.focal_error_percent.abs() < 50.0,
+        "--focal-error-percent {}: give a percentage within ±50",
+        a.focal_error_percent
+    );
     if let Some(p) = a.persons.iter().find(|&&p| !(1..=6).contains(&p)) {
         anyhow::bail!("--persons {p}: give 1 to 6 people per scene");
     }
@@ -158,7 +171,14 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
         detector: seen_by,
         frames: a.frames,
         seed: a.seed,
-        options: CalibrateOptions::default(),
+        options: CalibrateOptions {
+            adjust: AdjustOptions {
+                refine_focal: a.refine_focal,
+                ..CalibrateOptions::default().adjust
+            },
+            ..CalibrateOptions::default()
+        },
+        focal_error: a.focal_error_percent / 100.0,
     };
     let real = if a.no_real { Vec::new() } else { real_sets(&a, out)? };
     let real: Vec<_> = real.into_iter().filter(|(name, _, _)| wanted(name)).collect();
@@ -166,20 +186,20 @@ pub fn run(a: CalibrationArgs, json: bool, out: Output) -> anyhow::Result<()> {
     let mut real_rows: Vec<_> = real
         .iter()
         .map(|(name, rig, frames)| {
-            let row = real_row(name, rig, frames, &run.options);
+            let row = real_row(name, rig, frames, &run.options, run.focal_error);
             bar.inc(1);
             row
         })
         .collect();
     if let Some(shift) = a.sync_shift {
-        let options = CalibrateOptions { sync_max_frames: Some(10), ..CalibrateOptions::default() };
+        let options = CalibrateOptions { sync_max_frames: Some(10), ..run.options.clone() };
         for (name, rig, frames) in &real {
             // The last camera's frame n shows the others' frame n - shift.
             let mut offsets = vec![0; rig.len()];
             offsets[rig.len() - 1] = -shift;
             let late = sweeppose_core::pose::shift_views(frames, &offsets);
             let label = format!("{name}, last camera {shift:+} frames, --sync");
-            real_rows.push(real_row(&label, rig, &late, &options));
+            real_rows.push(real_row(&label, rig, &late, &options, run.focal_error));
         }
     }
     let mut table = calibration_table(&cases, &run, &mut |_| bar.inc(1));
