@@ -405,6 +405,8 @@ class _CameraReport(TypedDict):
     """Its frame n + offset shows the first camera's frame n (0 without sync)."""
     focal_scale: float
     """Its focal length as solved over the starting one (1 without refine_focal)."""
+    focal_sigma: Optional[float]
+    """With refine_focal: the standard deviation of focal_scale (a lower bound on its error)."""
     poses: int
     poses_explained: int
     """Its poses that belong to a person triangulated with other cameras."""

@@ -205,7 +205,14 @@ pub fn run(args: Args, out: Output) -> anyhow::Result<()> {
             .iter()
             .zip(&found.rig.cameras)
             .map(|(c, cam)| {
-                format!("{} {:.1} px ({:+.2} %)", c.name, cam.fx, 100.0 * (c.focal_scale - 1.0))
+                let sigma =
+                    c.focal_sigma.map_or_else(String::new, |s| format!(" ±{:.2}", 100.0 * s));
+                format!(
+                    "{} {:.1} px ({:+.2}{sigma} %)",
+                    c.name,
+                    cam.fx,
+                    100.0 * (c.focal_scale - 1.0)
+                )
             })
             .collect();
         println!("focal lengths (fx) refined: {}", focal.join(", "));

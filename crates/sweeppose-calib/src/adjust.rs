@@ -14,7 +14,7 @@ use nalgebra::{Point3, Vector2, Vector3};
 use nalgebra34 as na34;
 use rayon::prelude::*;
 
-use crate::bundle::{BundleOptions, adjust_jointly};
+use crate::bundle::{Adjusted, BundleOptions, adjust_jointly};
 use crate::geometry::{CamPose, rotation_from_vector, triangulate};
 use crate::observations::{JOINTS, Observations};
 use crate::place::{Person, Placement};
@@ -256,14 +256,14 @@ pub fn intersect_all(obs: &Observations, placement: &mut Placement, scale: f64) 
     });
 }
 
-/// Runs the adjustment in place; returns the rounds run and, per camera, the
-/// factor the joint adjustment found for its focal length (1 unless
+/// Runs the adjustment in place; returns the rounds run and what the joint
+/// adjustment found of the focal lengths (factors of 1 unless
 /// `refine_focal`), for the caller to fold into the intrinsics.
 pub fn adjust(
     obs: &Observations,
     placement: &mut Placement,
     options: &AdjustOptions,
-) -> (usize, Vec<f64>) {
+) -> (usize, Adjusted) {
     let gauge = placement.seed.0;
     let mut last = f64::INFINITY;
     for round in 0..options.rounds {
@@ -289,16 +289,16 @@ pub fn adjust(
     (options.rounds, joint_step(obs, placement, options))
 }
 
-/// The alternation's result taken further by the joint adjustment; the
-/// focal scales it found (1 without it).
-fn joint_step(obs: &Observations, placement: &mut Placement, options: &AdjustOptions) -> Vec<f64> {
+/// The alternation's result taken further by the joint adjustment.
+fn joint_step(obs: &Observations, placement: &mut Placement, options: &AdjustOptions) -> Adjusted {
     if options.joint_iterations == 0 {
-        return vec![1.0; placement.cameras.len()];
+        let n = placement.cameras.len();
+        return Adjusted { iterations: 0, focal_scale: vec![1.0; n], focal_sigma: vec![None; n] };
     }
     let bundle = BundleOptions {
         iterations: options.joint_iterations,
         cauchy_px: options.cauchy_px,
         refine_focal: options.refine_focal,
     };
-    adjust_jointly(obs, placement, &bundle).focal_scale
+    adjust_jointly(obs, placement, &bundle)
 }

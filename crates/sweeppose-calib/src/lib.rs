@@ -237,11 +237,13 @@ fn solve_from(
     // lengths scaled by what each adjustment finds, the rays undistorted again.
     let mut working = start.clone();
     let mut obs = std::borrow::Cow::Borrowed(obs);
+    let mut focal_sigma = vec![None; start.len()];
     let mut adjust_and_fold = |obs: &mut std::borrow::Cow<'_, Observations>,
                                placement: &mut place::Placement|
      -> Result<(usize, f64), CalibError> {
-        let (rounds, scale) = adjust::adjust(obs, placement, &options.adjust);
-        let moved = fold_focal(&mut working, &scale);
+        let (rounds, adjusted) = adjust::adjust(obs, placement, &options.adjust);
+        let moved = fold_focal(&mut working, &adjusted.focal_scale);
+        focal_sigma = adjusted.focal_sigma;
         if moved > 0.0 {
             *obs = std::borrow::Cow::Owned(Observations::new(
                 &working,
@@ -304,15 +306,23 @@ fn solve_from(
 
     let mut cameras =
         report::camera_reports(&rig, frames, obs, &placement.people, options.min_confidence, &thr);
-    for (report, (solved, given)) in
-        cameras.iter_mut().zip(working.cameras.iter().zip(&start.cameras))
-    {
-        report.focal_scale = solved.fx / given.fx;
+    for (c, report) in cameras.iter_mut().enumerate() {
+        report.focal_scale = working.cameras[c].fx / start.cameras[c].fx;
+        report.focal_sigma = focal_sigma[c];
     }
     let mut warnings = fix.warnings.clone();
     for c in &cameras {
         if c.frames < 10 {
             warnings.push(format!("camera '{}' rests on only {} frames", c.name, c.frames));
+        }
+        if let Some(sigma) = c.focal_sigma.filter(|&s| s > WEAK_FOCAL_SIGMA) {
+            warnings.push(format!(
+                "camera '{}': the images hold its focal length only to ±{:.1} % (one standard \
+                 deviation, a lower bound on its error): the focal length found is not to be \
+                 trusted",
+                c.name,
+                100.0 * sigma
+            ));
         }
     }
     let limit_px =
@@ -345,6 +355,11 @@ fn solve_from(
     let people = placement.people.iter().map(|p| (obs.frame_numbers[p.frame], p.joints)).collect();
     Ok(Calibrated { rig, people, report })
 }
+
+/// A refined focal length whose standard deviation passes this fraction is
+/// warned of: on `sweeppose eval calibration --refine-focal` every synthetic
+/// set past it ended more than 1 % off.
+const WEAK_FOCAL_SIGMA: f64 = 0.01;
 
 /// `refine_focal` needs at least this many cameras.
 pub const MIN_CAMERAS_FOR_FOCAL: usize = 3;

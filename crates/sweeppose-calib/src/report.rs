@@ -32,6 +32,9 @@ pub struct CameraReport {
     /// Its focal length as solved over the starting one (1 unless
     /// `--refine-focal`).
     pub focal_scale: f64,
+    /// With `--refine-focal`: the standard deviation of that factor at the
+    /// solution (how firmly the images hold the focal length).
+    pub focal_sigma: Option<f64>,
     /// Its poses (with enough confident joints to be used) and those that
     /// belong to a person the rig triangulates with other cameras: a camera
     /// the rig misplaces explains few of its poses, whatever its residuals
@@ -171,6 +174,7 @@ pub fn camera_reports(
                 frames: seen_frames.len(),
                 time_offset_frames: 0,
                 focal_scale: 1.0,
+                focal_sigma: None,
                 poses: obs.poses.iter().map(|f| f[c].len()).sum(),
                 poses_explained: people.iter().filter(|p| p.members[c].is_some()).count(),
             }

@@ -305,6 +305,9 @@ fn refine_focal_brings_back_focal_lengths_started_off() {
         );
         let scale = found.report.cameras[i].focal_scale;
         assert!((scale - c.fx / start.cameras[i].fx).abs() < 1e-12, "camera {}: {scale}", c.name);
+        // Exact detections leave no spread.
+        let sigma = found.report.cameras[i].focal_sigma.expect("a standard deviation");
+        assert!(sigma < 1e-6, "camera {}: σ {sigma}", c.name);
     }
 }
 

@@ -63,6 +63,9 @@ pub struct CalibrationRow {
     /// With focal lengths refined or started off: the largest relative
     /// error of a camera's focal length found against the truth, percent.
     pub worst_focal_error_percent: Option<f64>,
+    /// With focal lengths refined: the largest standard deviation the
+    /// report gives a camera's focal length, percent.
+    pub worst_focal_sigma_percent: Option<f64>,
 }
 
 impl CalibrationRow {
@@ -88,6 +91,7 @@ impl CalibrationRow {
             reference_worst_median_px: None,
             time_offsets: None,
             worst_focal_error_percent: None,
+            worst_focal_sigma_percent: None,
         }
     }
 }
@@ -209,6 +213,13 @@ fn solve_and_compare(
             .zip(&truth.cameras)
             .map(|(f, t)| 100.0 * (f.fx / t.fx - 1.0).abs())
             .reduce(f64::max);
+        row.worst_focal_sigma_percent = found
+            .report
+            .cameras
+            .iter()
+            .filter_map(|c| c.focal_sigma)
+            .map(|s| 100.0 * s)
+            .reduce(f64::max);
     }
     row.pairs_seconds = Some(found.report.seconds.pairs);
     row.placement_seconds = Some(found.report.seconds.placement);
@@ -302,6 +313,9 @@ fn markdown_rows(rows: &[CalibrationRow], real: bool) -> String {
         });
         if let Some(e) = r.worst_focal_error_percent {
             offsets.push_str(&format!(", focal lengths within {e:.2} %"));
+        }
+        if let Some(e) = r.worst_focal_sigma_percent {
+            offsets.push_str(&format!(" (σ up to {e:.2} %)"));
         }
         let check = match (&r.failure, r.passed) {
             (None, true) => format!("passed{offsets}"),

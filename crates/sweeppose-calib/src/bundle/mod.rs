@@ -30,17 +30,14 @@
 //! with it: a pinned parameter's row and column are zero but for a 1 on the
 //! diagonal, and its step is 0.
 
-use nalgebra::{DMatrix, DVector, Matrix2x3, Matrix3, Point3, SMatrix, Vector2, Vector3};
+mod system;
+
+use nalgebra::{Point3, Vector2, Vector3};
 
 use crate::geometry::{CamPose, rotation_from_vector};
 use crate::observations::{JOINTS, Observations};
 use crate::place::Placement;
-
-/// Parameters per camera: rotation (3), centre (3), focal scale.
-const P: usize = 7;
-type MatrixP = SMatrix<f64, P, P>;
-type MatrixPx3 = SMatrix<f64, P, 3>;
-type VectorP = SMatrix<f64, P, 1>;
+use system::{Layout, P, focal_sigma, normal_equations, reduced_system};
 
 /// How the joint adjustment runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -60,6 +57,9 @@ pub struct Adjusted {
     /// Per camera, the factor its focal length is to be multiplied by (1
     /// unless `refine_focal`).
     pub focal_scale: Vec<f64>,
+    /// Per camera, the standard deviation of that factor (`None` unless
+    /// `refine_focal`): how firmly the images hold its focal length.
+    pub focal_sigma: Vec<Option<f64>>,
 }
 
 /// One observation of a point: camera, its undistorted ray, its weight.
@@ -124,11 +124,6 @@ fn total_cost(
         .sum()
 }
 
-fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
-    Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
-}
-
-/// The points of `placement`: every triangulated joint with two or more
 /// weighted sightings by placed cameras.
 fn points_of(obs: &Observations, placement: &Placement) -> Vec<Point> {
     let mut points = Vec::new();
@@ -157,14 +152,6 @@ fn points_of(obs: &Observations, placement: &Placement) -> Vec<Point> {
     points
 }
 
-/// One point's blocks of the normal equations.
-struct PointBlocks {
-    v: Matrix3<f64>,
-    g: Vector3<f64>,
-    /// Per sighting by a free camera: (its index among the free, W = Jc^T Jp).
-    w: Vec<(usize, MatrixPx3)>,
-}
-
 /// Adjusts every placed camera but the gauge and every point (and, with
 /// `refine_focal`, every camera's focal scale). People's joints not in the
 /// adjustment are left as they are.
@@ -178,19 +165,16 @@ pub fn adjust_jointly(
     let n = placement.cameras.len();
     let mut zoom = vec![1.0; n];
     let mut points = points_of(obs, placement);
-    // Cameras in the system, numbered 0..k, and which of their parameters
-    // are held: the gauge's pose, and every focal scale unless refined.
     let free: Vec<usize> = (0..n)
         .filter(|&c| placement.cameras[c].is_some() && (c != gauge || options.refine_focal))
         .collect();
-    let pinned = |c: usize, d: usize| if d < 6 { c == gauge } else { !options.refine_focal };
     let mut slot = vec![None; n];
     for (k, &c) in free.iter().enumerate() {
         slot[c] = Some(k);
     }
-    let k = free.len();
-    if k == 0 || points.is_empty() {
-        return Adjusted { iterations: 0, focal_scale: zoom };
+    let layout = Layout { free, slot, gauge, refine_focal: options.refine_focal };
+    if layout.free.is_empty() || points.is_empty() {
+        return Adjusted { iterations: 0, focal_scale: zoom, focal_sigma: vec![None; n] };
     }
     let mut cams = placement.cameras.clone();
     let xs: Vec<Point3<f64>> = points.iter().map(|p| p.x).collect();
@@ -199,88 +183,13 @@ pub fn adjust_jointly(
     let mut iterations = 0;
     for _ in 0..options.iterations {
         iterations += 1;
-        // The normal equations at the current estimate, IRLS weights.
-        let mut u = vec![MatrixP::zeros(); k];
-        let mut gc = vec![VectorP::zeros(); k];
-        let mut blocks: Vec<PointBlocks> = Vec::with_capacity(points.len());
-        for p in &points {
-            let mut b = PointBlocks { v: Matrix3::zeros(), g: Vector3::zeros(), w: Vec::new() };
-            for v in &p.seen {
-                let Some(cam) = cams[v.camera] else { continue };
-                let q = cam.rotation * (p.x - cam.center);
-                if q.z <= 1e-9 {
-                    continue;
-                }
-                let (f, z) = (obs.focal_px[v.camera], zoom[v.camera]);
-                let projected = Vector2::new(q.x / q.z, q.y / q.z);
-                let r = f * (z * projected - v.ray);
-                let omega = v.weight / (1.0 + r.norm_squared() / (s * s));
-                let a = Matrix2x3::new(1.0, 0.0, -q.x / q.z, 0.0, 1.0, -q.y / q.z) * (f * z / q.z);
-                let jp = a * cam.rotation;
-                b.v += omega * jp.transpose() * jp;
-                b.g += omega * jp.transpose() * r;
-                if let Some(c) = slot[v.camera] {
-                    // d q / d ω = -[q]x (left-multiplied update), d q / d C = -R,
-                    // d r / d s = f π(q).
-                    let mut jc = SMatrix::<f64, 2, P>::zeros();
-                    jc.fixed_view_mut::<2, 3>(0, 0).copy_from(&(a * -skew(&q)));
-                    jc.fixed_view_mut::<2, 3>(0, 3).copy_from(&(-jp));
-                    jc.fixed_view_mut::<2, 1>(0, 6).copy_from(&(f * projected));
-                    for d in 0..P {
-                        if pinned(v.camera, d) {
-                            jc.column_mut(d).fill(0.0);
-                        }
-                    }
-                    u[c] += omega * jc.transpose() * jc;
-                    gc[c] += omega * jc.transpose() * r;
-                    b.w.push((c, omega * jc.transpose() * jp));
-                }
-            }
-            blocks.push(b);
-        }
-
+        let normal = normal_equations(obs, &cams, &zoom, &points, &layout, s);
         // Damped steps until one lowers the cost.
         let mut accepted = false;
+        let mut converged = false;
         for _ in 0..10 {
-            let mut sys = DMatrix::<f64>::zeros(P * k, P * k);
-            let mut rhs = DVector::<f64>::zeros(P * k);
-            for c in 0..k {
-                let mut uc = u[c];
-                for d in 0..P {
-                    uc[(d, d)] += lambda * uc[(d, d)].max(1e-9);
-                }
-                sys.fixed_view_mut::<P, P>(P * c, P * c).copy_from(&uc);
-                rhs.fixed_rows_mut::<P>(P * c).copy_from(&(-gc[c]));
-            }
-            let mut v_inv = Vec::with_capacity(blocks.len());
-            for b in &blocks {
-                let mut v = b.v;
-                for d in 0..3 {
-                    v[(d, d)] += lambda * v[(d, d)].max(1e-9);
-                }
-                let inv = v.try_inverse().unwrap_or_else(Matrix3::zeros);
-                for (c1, w1) in &b.w {
-                    let wv = w1 * inv;
-                    let mut r = rhs.fixed_rows_mut::<P>(P * c1);
-                    r += wv * b.g;
-                    for (c2, w2) in &b.w {
-                        let mut blk = sys.fixed_view_mut::<P, P>(P * c1, P * c2);
-                        blk -= wv * w2.transpose();
-                    }
-                }
-                v_inv.push(inv);
-            }
-            // A pinned parameter: its row and column cleared, 1 on the diagonal.
-            for (c, &camera) in free.iter().enumerate() {
-                for d in (0..P).filter(|&d| pinned(camera, d)) {
-                    let i = P * c + d;
-                    sys.row_mut(i).fill(0.0);
-                    sys.column_mut(i).fill(0.0);
-                    sys[(i, i)] = 1.0;
-                    rhs[i] = 0.0;
-                }
-            }
-            let Some(chol) = sys.clone().cholesky() else {
+            let (sys, rhs, v_inv) = reduced_system(&normal, &layout, lambda);
+            let Some(chol) = sys.cholesky() else {
                 lambda *= 10.0;
                 continue;
             };
@@ -288,7 +197,7 @@ pub fn adjust_jointly(
             // Back-substitute the points and try the step.
             let mut trial_cams = cams.clone();
             let mut trial_zoom = zoom.clone();
-            for (slot_k, &c) in free.iter().enumerate() {
+            for (slot_k, &c) in layout.free.iter().enumerate() {
                 let Some(cam) = cams[c] else { continue };
                 let d = dc.fixed_rows::<P>(P * slot_k);
                 let w = Vector3::new(d[0], d[1], d[2]);
@@ -300,7 +209,7 @@ pub fn adjust_jointly(
             }
             let trial_points: Vec<Point3<f64>> = points
                 .iter()
-                .zip(&blocks)
+                .zip(&normal.blocks)
                 .zip(&v_inv)
                 .map(|((p, b), inv)| {
                     let mut g = b.g;
@@ -322,32 +231,31 @@ pub fn adjust_jointly(
                 cost = trial_cost;
                 lambda = (lambda / 3.0).max(1e-9);
                 accepted = true;
-                if gain <= 1e-10 * cost.max(1e-300) {
-                    return finish(placement, cams, zoom, &points, iterations);
-                }
+                converged = gain <= 1e-10 * cost.max(1e-300);
                 break;
             }
             lambda *= 4.0;
         }
-        if !accepted {
+        if !accepted || converged {
             break;
         }
     }
-    finish(placement, cams, zoom, &points, iterations)
+    let sigma = focal_sigma(obs, &cams, &zoom, &points, &layout, s);
+    finish(placement, cams, &points, iterations);
+    Adjusted { iterations, focal_scale: zoom, focal_sigma: sigma }
 }
 
 fn finish(
     placement: &mut Placement,
     cams: Vec<Option<CamPose>>,
-    zoom: Vec<f64>,
     points: &[Point],
     iterations: usize,
-) -> Adjusted {
+) -> usize {
     placement.cameras = cams;
     for p in points {
         placement.people[p.person].joints[p.joint] = Some(p.x);
     }
-    Adjusted { iterations, focal_scale: zoom }
+    iterations
 }
 
 #[cfg(test)]
