@@ -289,20 +289,10 @@ fn refine_focal_brings_back_focal_lengths_started_off() {
     assert!(cmp.worst_center_mm < 1e-3, "centre error {} mm", cmp.worst_center_mm);
     for (i, c) in found.rig.cameras.iter().enumerate() {
         let t = &truth.cameras[i];
-        assert!(
-            (c.fx / t.fx - 1.0).abs() < 1e-9,
-            "camera {}: fx {} against {}",
-            c.name,
-            c.fx,
-            t.fx
-        );
-        assert!(
-            (c.fy / t.fy - 1.0).abs() < 1e-9,
-            "camera {}: fy {} against {}",
-            c.name,
-            c.fy,
-            t.fy
-        );
+        for (found_f, true_f, axis) in [(c.fx, t.fx, "fx"), (c.fy, t.fy, "fy")] {
+            let e = found_f / true_f - 1.0;
+            assert!(e.abs() < 1e-9, "camera {}: {axis} {found_f} against {true_f}", c.name);
+        }
         let scale = found.report.cameras[i].focal_scale;
         assert!((scale - c.fx / start.cameras[i].fx).abs() < 1e-12, "camera {}: {scale}", c.name);
         // Exact detections leave no spread.

@@ -240,7 +240,11 @@ pub fn adjust_jointly(
             break;
         }
     }
-    let sigma = focal_sigma(obs, &cams, &zoom, &points, &layout, s);
+    let sigma = if layout.refine_focal {
+        focal_sigma(&normal_equations(obs, &cams, &zoom, &points, &layout, s), &layout, n)
+    } else {
+        vec![None; n]
+    };
     finish(placement, cams, &points, iterations);
     Adjusted { iterations, focal_scale: zoom, focal_sigma: sigma }
 }

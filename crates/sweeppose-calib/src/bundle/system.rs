@@ -165,33 +165,26 @@ pub(super) fn reduced_system(
 const GAUGE_DAMPING: f64 = 1e-8;
 
 /// Per camera, the standard deviation of its focal scale at the estimate
+/// whose normal equations `normal` holds
 /// (`None` where not refined or the system is singular): the reduced
 /// system's inverse times the residuals' weighted variance. This
 /// is the spread the images leave the focal length once every other
 /// parameter has taken up what it can (the points marginalised by the Schur
 /// complement), so a focal length that trades off with the distance to the
 /// people shows a large one.
-pub(super) fn focal_sigma(
-    obs: &Observations,
-    cams: &[Option<CamPose>],
-    zoom: &[f64],
-    points: &[Point],
-    layout: &Layout,
-    s: f64,
-) -> Vec<Option<f64>> {
-    let mut sigma = vec![None; cams.len()];
+pub(super) fn focal_sigma(normal: &Normal, layout: &Layout, cameras: usize) -> Vec<Option<f64>> {
+    let mut sigma = vec![None; cameras];
     if !layout.refine_focal {
         return sigma;
     }
-    let normal = normal_equations(obs, cams, zoom, points, layout, s);
-    let params = layout.free.len() * P + 3 * points.len();
+    let params = layout.free.len() * P + 3 * normal.blocks.len();
     if normal.residuals <= params {
         return sigma;
     }
     let variance = normal.weighted_sq / (normal.residuals - params) as f64;
     // Damped a hair: the scale is a gauge freedom (of the centres and points,
     // not of a focal length), which leaves the undamped system singular.
-    let (sys, _, _) = reduced_system(&normal, layout, GAUGE_DAMPING);
+    let (sys, _, _) = reduced_system(normal, layout, GAUGE_DAMPING);
     let Some(inverse) = sys.cholesky().map(|c| c.inverse()) else { return sigma };
     for (c, &camera) in layout.free.iter().enumerate() {
         let i = P * c + 6;
