@@ -116,7 +116,7 @@ def test_keywords_map_onto_the_cli_flags(campus_rig, cli_calibrate):
     assert cal.ok and cal.error is None
     assert cal.options == dict(
         person_height=None, distance=("0", "2", 7.5), min_confidence=0.4, hypotheses=300, seed=7, refine=False,
-        sync=None,
+        refine_focal=False, sync=None,
     )
     cli_rig, cli_report = cli_calibrate(
         "--distance", "0", "2", "7.5", "--min-confidence", "0.4", "--hypotheses", "300", "--seed", "7"
@@ -125,6 +125,23 @@ def test_keywords_map_onto_the_cli_flags(campus_rig, cli_calibrate):
     np.testing.assert_allclose(cal.rig.centers, cli_rig.centers, rtol=0, atol=1e-6)
     c = np.asarray(cal.rig.centers)
     assert np.linalg.norm(c[0] - c[2]) == pytest.approx(7500.0, rel=1e-9)
+    assert timeless(cal.report) == timeless(cli_report)
+
+
+@needs_campus
+def test_refine_focal_is_the_cli_flag(campus_rig, cli_calibrate):
+    cal = sp.calibrate(campus_rig, CAMPUS_PRED, refine_focal=True)
+    assert cal.options["refine_focal"] is True
+    cli_rig, cli_report = cli_calibrate("--refine-focal")
+    # The focal lengths moved (and were written), the same in both.
+    k, k0 = np.asarray(cal.rig.K), np.asarray(campus_rig.K)
+    assert not np.allclose(k[:, 0, 0], k0[:, 0, 0])
+    np.testing.assert_allclose(k, np.asarray(cli_rig.K), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(cal.rig.R, cli_rig.R, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(cal.rig.centers, cli_rig.centers, rtol=0, atol=1e-6)
+    for c, cli_c in zip(cal.report["cameras"], cli_report["cameras"]):
+        assert c["focal_scale"] == cli_c["focal_scale"] and c["focal_sigma"] == cli_c["focal_sigma"]
+        assert c["focal_sigma"] is not None and 0 < c["focal_sigma"] < 0.05
     assert timeless(cal.report) == timeless(cli_report)
 
 
