@@ -245,21 +245,11 @@ pub fn adjust_jointly(
     } else {
         vec![None; n]
     };
-    finish(placement, cams, &points, iterations);
-    Adjusted { iterations, focal_scale: zoom, focal_sigma: sigma }
-}
-
-fn finish(
-    placement: &mut Placement,
-    cams: Vec<Option<CamPose>>,
-    points: &[Point],
-    iterations: usize,
-) -> usize {
     placement.cameras = cams;
-    for p in points {
+    for p in &points {
         placement.people[p.person].joints[p.joint] = Some(p.x);
     }
-    iterations
+    Adjusted { iterations, focal_scale: zoom, focal_sigma: sigma }
 }
 
 #[cfg(test)]

@@ -166,7 +166,7 @@ const GAUGE_DAMPING: f64 = 1e-8;
 
 /// Per camera, the standard deviation of its focal scale at the estimate
 /// whose normal equations `normal` holds
-/// (`None` where not refined or the system is singular): the reduced
+/// (`None` where the system is singular; called only with `refine_focal`): the reduced
 /// system's inverse times the residuals' weighted variance. This
 /// is the spread the images leave the focal length once every other
 /// parameter has taken up what it can (the points marginalised by the Schur
@@ -174,9 +174,6 @@ const GAUGE_DAMPING: f64 = 1e-8;
 /// people shows a large one.
 pub(super) fn focal_sigma(normal: &Normal, layout: &Layout, cameras: usize) -> Vec<Option<f64>> {
     let mut sigma = vec![None; cameras];
-    if !layout.refine_focal {
-        return sigma;
-    }
     let params = layout.free.len() * P + 3 * normal.blocks.len();
     if normal.residuals <= params {
         return sigma;
